@@ -1,0 +1,32 @@
+"""Angle helpers shared by every module (radians throughout).
+
+``np.mod`` is avoided on purpose: on arrays holding NaN it is very slow, ``x - 2*pi*floor(x / 2*pi)``
+is not (see the field notes).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+TWO_PI = 2.0 * np.pi
+
+
+def mod_2pi(angle: ArrayLike) -> NDArray[np.float64]:
+    """Map angles (rad, any shape) into [0, 2*pi)."""
+    a = np.asarray(angle, dtype=float)
+    out = a - TWO_PI * np.floor(a / TWO_PI)
+    # Floating point can return exactly 2*pi for tiny negative inputs; fold it back to 0.
+    return np.where(out >= TWO_PI, out - TWO_PI, out)
+
+
+def wrap_to_pi(angle: ArrayLike) -> NDArray[np.float64]:
+    """Map angles (rad, any shape) into [-pi, pi)."""
+    return mod_2pi(np.asarray(angle, dtype=float) + np.pi) - np.pi
+
+
+def rotation_matrices(phi: ArrayLike) -> NDArray[np.float64]:
+    """2-D rotation matrices for angles ``phi`` (rad, shape S) as an array of shape S + (2, 2)."""
+    p = np.asarray(phi, dtype=float)
+    c, s = np.cos(p), np.sin(p)
+    return np.stack([np.stack([c, -s], axis=-1), np.stack([s, c], axis=-1)], axis=-2)

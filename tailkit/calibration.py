@@ -1,0 +1,211 @@
+"""Recorded runs and Gaussian fitting (the protocol of Kim & Shell, Appendix A).
+
+A run is one execution of a primitive with phi = 0 from the object at (0, 0, 0): it yields the object's
+pose change (dx, dy, dtheta) and the robot's final pose relative to the object's new position, both in
+the model frame of `tailkit.motion_models`. Runs recorded at another phi or direction are mapped into that
+frame with `to_model_frame` first.
+
+Files are plain CSV with a commented header (units, primitive, source). `append_run` writes one run and
+closes the file, so a calibration that crashes or is interrupted keeps every run recorded before.
+
+Angles: dtheta may be recorded unwrapped (total rotation, e.g. 4.9 rad) or wrapped to [-pi, pi). The fit
+treats it as circular: deviations are taken about the circular mean, and the mean is reported in the 2*pi
+window nearest the arithmetic mean of the recorded values, so both recordings give the same model.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import os
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from tailkit.angles import TWO_PI, wrap_to_pi
+from tailkit.errors import ModelDataError
+from tailkit.motion_models import GaussianMotionModel, Primitive, check_direction, frame_to_world
+
+FloatArray = NDArray[np.float64]
+
+RUN_COLUMNS = ("dx_m", "dy_m", "dtheta_rad", "robot_dx_m", "robot_dy_m", "robot_dtheta_rad")
+#: Smallest number of runs `fit_gaussian` accepts by default (the paper recorded "over 20").
+MIN_RUNS = 10
+
+
+@dataclass(frozen=True)
+class GaussianFit:
+    """Mean (3,) and covariance (3, 3) of pose changes in (m, m, rad), and the number of runs used."""
+
+    mean: FloatArray
+    cov: FloatArray
+    n: int
+
+
+def _check_runs(samples: ArrayLike, name: str, min_runs: int) -> FloatArray:
+    x = np.asarray(samples, dtype=float)
+    if x.ndim != 2 or x.shape[1] != 3:
+        raise ModelDataError(f"{name} must be an (n, 3) array of pose changes (m, m, rad), got shape {x.shape}")
+    if not np.all(np.isfinite(x)):
+        bad = np.flatnonzero(~np.all(np.isfinite(x), axis=1))
+        raise ModelDataError(f"{name} has NaN or infinite values in run(s) {bad.tolist()}")
+    if len(x) < min_runs:
+        raise ModelDataError(f"{name}: {len(x)} runs are too few to fit a 3-D Gaussian; need at least {min_runs}")
+    return x
+
+
+def fit_gaussian(samples: ArrayLike, min_runs: int = MIN_RUNS, definite: bool = True) -> GaussianFit:
+    """Fit mean and (unbiased) covariance to pose changes (n, 3), the heading treated as circular.
+
+    Raises ModelDataError for a wrong shape, NaN, fewer than ``min_runs`` runs, or (with ``definite``) a
+    degenerate covariance, e.g. runs that all lie on a line.
+    """
+    x = _check_runs(samples, "samples", max(int(min_runs), 4))
+    theta = x[:, 2]
+    circ = np.arctan2(np.sin(theta).mean(), np.cos(theta).mean())
+    # Put the circular mean in the 2*pi window nearest the arithmetic mean (keeps 4.9 rad as 4.9 rad).
+    circ += TWO_PI * np.round((theta.mean() - circ) / TWO_PI)
+    dev = x - np.array([x[:, 0].mean(), x[:, 1].mean(), circ])
+    dev[:, 2] = wrap_to_pi(dev[:, 2])
+    mean = np.array([x[:, 0].mean(), x[:, 1].mean(), circ + dev[:, 2].mean()])
+    dev[:, 2] -= dev[:, 2].mean()
+    cov = dev.T @ dev / (len(x) - 1)
+    w = np.linalg.eigvalsh(cov)
+    if definite and w[0] <= 1e-10 * max(w[-1], 1e-300):
+        raise ModelDataError(
+            f"the runs give a degenerate covariance (eigenvalues {w.tolist()}): they do not spread in all "
+            "three of dx, dy, dtheta; record more varied runs"
+        )
+    return GaussianFit(mean, cov, len(x))
+
+
+@dataclass(frozen=True, eq=False)
+class RecordedRuns:
+    """Runs of one primitive in the model frame.
+
+    Attributes:
+        primitive: which primitive was run.
+        object_delta: (n, 3) object pose changes (m, m, rad).
+        robot_relative: (n, 3) robot pose relative to the object's new position (m, m, rad).
+        source: free text (who, where, simulated or real).
+    """
+
+    primitive: Primitive
+    object_delta: FloatArray
+    robot_relative: FloatArray
+    source: str = ""
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "primitive", Primitive.parse(self.primitive))
+        obj = np.asarray(self.object_delta, dtype=float)
+        rob = np.asarray(self.robot_relative, dtype=float)
+        obj, rob = (a.reshape(-1, 3) if a.size % 3 == 0 and a.ndim <= 2 else a for a in (obj, rob))
+        if obj.shape != rob.shape or obj.ndim != 2 or obj.shape[1] != 3:
+            raise ModelDataError(
+                f"object_delta {obj.shape} and robot_relative {rob.shape} must both be (n, 3) with the same n"
+            )
+        object.__setattr__(self, "object_delta", obj)
+        object.__setattr__(self, "robot_relative", rob)
+
+    def __len__(self) -> int:
+        return len(self.object_delta)
+
+    def fit(self, min_runs: int = MIN_RUNS) -> GaussianMotionModel:
+        """Fit the primitive's Gaussian model (Eq. 9/10): object change and robot relative pose."""
+        obj = fit_gaussian(self.object_delta, min_runs)
+        # The robot's heading error may be exactly zero (as in the paper's Sigma2), so only PSD is required.
+        rob = fit_gaussian(self.robot_relative, min_runs, definite=False)
+        return GaussianMotionModel(
+            obj.mean, obj.cov, rob.mean, rob.cov, name=self.primitive.name,
+            source=f"fitted from {len(self)} recorded runs" + (f" ({self.source})" if self.source else ""),
+        )
+
+
+def to_model_frame(world_delta: ArrayLike, phi: ArrayLike, direction: ArrayLike = 1) -> FloatArray:
+    """Inverse of `frame_to_world`: world-frame pose changes (n, 3) of runs at phi, direction -> model frame."""
+    sign = check_direction(direction)
+    local = frame_to_world(world_delta, -np.asarray(phi, dtype=float), 1)
+    local[..., 1] *= sign
+    local[..., 2] *= sign
+    return local
+
+
+def _header(primitive: Primitive, source: str) -> str:
+    return (
+        "# tailkit recorded runs, format tailkit.runs/1\n"
+        f"# primitive: {primitive.name}\n"
+        f"# source: {source.replace(chr(10), ' ')}\n"
+        "# frame: model frame (phi = 0, direction +1); robot pose relative to the object's new position\n"
+        "# units: m, m, rad\n"
+        + ",".join(RUN_COLUMNS)
+        + "\n"
+    )
+
+
+def _row(object_delta: ArrayLike, robot_relative: ArrayLike) -> str:
+    vals = np.concatenate([np.asarray(object_delta, dtype=float).ravel(), np.asarray(robot_relative, dtype=float).ravel()])
+    if vals.shape != (6,):
+        raise ModelDataError(f"a run needs 3 object and 3 robot values, got {vals.size} values")
+    return ",".join(repr(float(v)) for v in vals) + "\n"
+
+
+def write_runs(path: str | os.PathLike, runs: RecordedRuns) -> Path:
+    """Write all runs to a CSV file (replacing it)."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    body = "".join(_row(o, r) for o, r in zip(runs.object_delta, runs.robot_relative, strict=True))
+    path.write_text(_header(runs.primitive, runs.source) + body)
+    return path
+
+
+def append_run(
+    path: str | os.PathLike, primitive: Primitive | int | str, object_delta: ArrayLike, robot_relative: ArrayLike,
+    source: str = "",
+) -> Path:
+    """Append one run to a CSV file, writing the header if the file is new; flushed and closed at return."""
+    path = Path(path)
+    p = Primitive.parse(primitive)
+    row = _row(object_delta, robot_relative)
+    if path.exists() and path.stat().st_size > 0:
+        existing = read_runs(path)
+        if existing.primitive is not p:
+            raise ModelDataError(f"{path} records {existing.primitive.name} runs; cannot append a {p.name} run")
+        text = row
+    else:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        text = _header(p, source) + row
+    with open(path, "a", encoding="utf-8") as fh:
+        fh.write(text)
+        fh.flush()
+        os.fsync(fh.fileno())
+    return path
+
+
+def read_runs(path: str | os.PathLike) -> RecordedRuns:
+    """Read a CSV of recorded runs (as written by `write_runs` / `append_run`)."""
+    path = Path(path)
+    try:
+        text = path.read_text(encoding="utf-8")
+    except OSError as exc:
+        raise ModelDataError(f"cannot read recorded runs {path}: {exc}") from exc
+    meta: dict[str, str] = {}
+    lines = []
+    for line in text.splitlines():
+        if line.startswith("#"):
+            key, _, value = line[1:].partition(":")
+            meta[key.strip()] = value.strip()
+        elif line.strip():
+            lines.append(line)
+    if "primitive" not in meta or meta.get("units") != "m, m, rad":
+        raise ModelDataError(f"{path}: missing '# primitive:' or '# units: m, m, rad' header line")
+    reader = csv.reader(io.StringIO("\n".join(lines)))
+    header = next(reader, None)
+    if header is None or tuple(header) != RUN_COLUMNS:
+        raise ModelDataError(f"{path}: column header must be {','.join(RUN_COLUMNS)}, got {header}")
+    try:
+        values = np.array([[float(v) for v in row] for row in reader], dtype=float).reshape(-1, 6)
+    except ValueError as exc:
+        raise ModelDataError(f"{path}: a row is not 6 numbers ({exc})") from exc
+    return RecordedRuns(Primitive.parse(meta["primitive"]), values[:, :3], values[:, 3:], meta.get("source", ""))

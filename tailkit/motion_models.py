@@ -1,0 +1,485 @@
+"""Motion models of the three primitives (Kim & Shell, Eqs. 8-10, Appendix A).
+
+Each model predicts the object's pose change for one primitive executed in direction ``phi`` (rad) with a
+rotation ``direction`` (+1 counterclockwise, -1 clockwise), and the robot's pose once it has stopped:
+
+* U0, quasi-static pulley drag: deterministic (Eq. 8) with a small added variance (`PulleyDragModel`);
+* U1, stick-slip drag, and U2, high-speed strike: Gaussians fitted from runs (`GaussianMotionModel`).
+
+Model frame. Means and covariances are stored for phi = 0 and direction +1, as the paper measured them
+(Fig. 13). Direction -1 is the mirror image about the drag axis (dy and dtheta change sign); phi then
+rotates the translation and its covariance. A robot mean (ahead, left, heading offset) is the robot's
+pose relative to the object's new position in that same frame; its heading is phi plus the offset.
+
+Model files (``data/*.json``) carry their length unit (m or cm) and source; `load_models` converts to SI.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from collections.abc import Mapping
+from dataclasses import dataclass
+from enum import IntEnum
+from pathlib import Path
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+from scipy.special import ndtr
+
+from tailkit.angles import TWO_PI, wrap_to_pi
+from tailkit.errors import ModelDataError, TailkitError
+from tailkit.pulley import u0_displacement
+from tailkit.system import TailSystem
+
+FloatArray = NDArray[np.float64]
+
+MODEL_FORMAT = "tailkit.motion_models/1"
+
+
+class Primitive(IntEnum):
+    """The three motion primitives of the paper."""
+
+    U0 = 0  #: quasi-static pulley drag, deterministic
+    U1 = 1  #: drag through stick-slip until the object stops, stochastic
+    U2 = 2  #: high-speed strike with the stiffened tail, stochastic
+
+    @classmethod
+    def parse(cls, value: Primitive | int | str) -> Primitive:
+        """Accept a Primitive, its index (0-2) or its name ('U0', 'u1', ...)."""
+        if isinstance(value, str):
+            try:
+                return cls[value.strip().upper()]
+            except KeyError:
+                pass
+        elif isinstance(value, (int, np.integer)) and not isinstance(value, bool):
+            if int(value) in (0, 1, 2):
+                return cls(int(value))
+        raise TailkitError(f"unknown primitive {value!r}; allowed: U0, U1, U2 (or 0, 1, 2)")
+
+
+def data_dir() -> Path:
+    """The project's ``data/`` folder: ``$TAILKIT_DATA`` if set, else the one beside the package."""
+    env = os.environ.get("TAILKIT_DATA")
+    path = Path(env) if env else Path(__file__).resolve().parents[1] / "data"
+    if not path.is_dir():
+        raise ModelDataError(
+            f"tailkit data folder {path} not found; set TAILKIT_DATA to the folder holding paper_models.json"
+        )
+    return path
+
+
+def check_direction(direction: ArrayLike) -> FloatArray:
+    """Validate rotation directions (+1 counterclockwise, -1 clockwise); returns them as floats."""
+    d = np.asarray(direction)
+    if d.dtype == bool or not np.all(np.isin(d, (1, -1))):
+        raise TailkitError(f"direction must be +1 (counterclockwise) or -1 (clockwise), got {direction!r}")
+    return d.astype(float)
+
+
+def _as_pose(state: ArrayLike, name: str) -> FloatArray:
+    s = np.asarray(state, dtype=float)
+    if s.shape[-1:] != (3,):
+        raise TailkitError(f"{name} must be a pose (x, y, theta) or an array of shape (n, 3), got shape {s.shape}")
+    if not np.all(np.isfinite(s)):
+        raise TailkitError(f"{name} contains NaN or infinity: {state!r}")
+    return s
+
+
+def _as_phi(phi: ArrayLike) -> FloatArray:
+    p = np.asarray(phi, dtype=float)
+    if not np.all(np.isfinite(p)):
+        raise TailkitError(f"phi must be finite angles in rad, got {phi!r}")
+    return p
+
+
+def frame_to_world(local: ArrayLike, phi: ArrayLike, direction: ArrayLike = 1) -> FloatArray:
+    """Map pose changes from the model frame (phi = 0, direction +1) to the world.
+
+    Args:
+        local: (..., 3) changes (dx, dy, dtheta) in m, m, rad.
+        phi: drag direction (rad), broadcast against ``local[..., 0]``.
+        direction: +1 or -1, broadcast likewise; -1 mirrors dy and dtheta.
+    Returns:
+        (..., 3) world-frame changes.
+    """
+    v = np.asarray(local, dtype=float)
+    sign = check_direction(direction)
+    p = _as_phi(phi)
+    c, s = np.cos(p), np.sin(p)
+    dx, dy, dth = v[..., 0], sign * v[..., 1], sign * v[..., 2]
+    return np.stack(np.broadcast_arrays(c * dx - s * dy, s * dx + c * dy, dth), axis=-1)
+
+
+def covariance_to_world(cov: ArrayLike, phi: ArrayLike, direction: ArrayLike = 1) -> FloatArray:
+    """Rotate (and mirror) a model-frame covariance (3, 3) for drag directions phi: shape phi.shape + (3, 3)."""
+    sign = check_direction(direction)
+    p = _as_phi(phi)
+    p, sign = np.broadcast_arrays(p, sign)
+    c, s = np.cos(p), np.sin(p)
+    T = np.zeros(p.shape + (3, 3))
+    T[..., 0, 0], T[..., 0, 1] = c, -s * sign
+    T[..., 1, 0], T[..., 1, 1] = s, c * sign
+    T[..., 2, 2] = sign
+    return T @ np.asarray(cov, dtype=float) @ np.swapaxes(T, -1, -2)
+
+
+def _matrix_sqrt(cov: FloatArray) -> FloatArray:
+    """A factor S with S @ S.T == cov for a symmetric positive semi-definite matrix."""
+    w, V = np.linalg.eigh(cov)
+    return V * np.sqrt(np.clip(w, 0.0, None))
+
+
+def _check_cov(cov: ArrayLike, name: str, definite: bool) -> FloatArray:
+    c = np.array(cov, dtype=float)
+    if c.shape != (3, 3):
+        raise ModelDataError(f"{name} must be a 3x3 covariance, got shape {c.shape}")
+    if not np.all(np.isfinite(c)):
+        raise ModelDataError(f"{name} contains NaN or infinity")
+    if not np.allclose(c, c.T, rtol=1e-9, atol=1e-15):
+        raise ModelDataError(f"{name} must be symmetric, got {c.tolist()}")
+    w = np.linalg.eigvalsh(c)
+    scale = max(float(np.max(np.abs(w))), 1e-300)
+    if definite and w[0] <= 1e-12 * scale:
+        raise ModelDataError(
+            f"{name} is degenerate (eigenvalues {w.tolist()}); a motion model needs a positive-definite covariance"
+        )
+    if w[0] < -1e-9 * scale:
+        raise ModelDataError(f"{name} is not positive semi-definite (eigenvalues {w.tolist()})")
+    c.setflags(write=False)
+    return c
+
+
+def _check_vec(v: ArrayLike, name: str) -> FloatArray:
+    a = np.array(v, dtype=float)
+    if a.shape != (3,) or not np.all(np.isfinite(a)):
+        raise ModelDataError(f"{name} must be 3 finite numbers (dx m, dy m, dtheta rad), got {v!r}")
+    a.setflags(write=False)
+    return a
+
+
+@dataclass(frozen=True)
+class ToleranceRegion:
+    """A region around a target pose: within ``radius`` (m) in position and ``angle`` (rad) in heading.
+
+    ``angle = pi`` (the default) accepts any heading. The accuracy objective J2 uses these regions.
+    """
+
+    radius: float
+    angle: float = np.pi
+
+    def __post_init__(self) -> None:
+        if not np.isfinite(self.radius) or self.radius <= 0.0:
+            raise TailkitError(f"ToleranceRegion.radius must be > 0 m, got {self.radius!r}")
+        if not np.isfinite(self.angle) or not 0.0 < self.angle <= np.pi:
+            raise TailkitError(f"ToleranceRegion.angle must lie in (0, pi] rad, got {self.angle!r}")
+
+    def contains(self, states: ArrayLike, target: ArrayLike) -> NDArray[np.bool_]:
+        """Which poses (..., 3) lie in the region around target(s) (3,) or (..., 3)."""
+        s = _as_pose(states, "states")
+        t = _as_pose(target, "target")
+        close = np.hypot(s[..., 0] - t[..., 0], s[..., 1] - t[..., 1]) <= self.radius
+        if self.angle >= np.pi:
+            return close
+        return close & (np.abs(wrap_to_pi(s[..., 2] - t[..., 2])) <= self.angle)
+
+    def fraction(self, particles: ArrayLike, target: ArrayLike, weights: ArrayLike | None = None) -> FloatArray:
+        """Weighted fraction of particles (..., P, 3) within the region around target(s) (..., 3)."""
+        t = np.asarray(target, dtype=float)[..., None, :]
+        inside = self.contains(particles, t).astype(float)
+        if weights is None:
+            return inside.mean(axis=-1)
+        w = np.asarray(weights, dtype=float)
+        return (inside * w).sum(axis=-1) / w.sum(axis=-1)
+
+
+# Gauss-Legendre nodes for `_gaussian_probability`; 64 nodes over +-8 sigma resolve a Gaussian to ~1e-10.
+_GL_X, _GL_W = np.polynomial.legendre.leggauss(64)
+
+
+def _window_probability(mean: FloatArray, std: float, center: float, half: float) -> FloatArray:
+    """P(|wrap(theta - center)| <= half) for theta ~ N(mean, std^2), summed over the 2*pi copies."""
+    k = np.arange(-3, 4)[:, None] if std < 1.0 else np.arange(-12, 13)[:, None]
+    lo = (center - half + TWO_PI * k - mean) / std
+    hi = (center + half + TWO_PI * k - mean) / std
+    return np.clip((ndtr(hi) - ndtr(lo)).sum(axis=0), 0.0, 1.0)
+
+
+def _gaussian_probability(mean: FloatArray, cov: FloatArray, target: FloatArray, region: ToleranceRegion) -> float:
+    """P(X in region around target) for X ~ N(mean, cov) in (x, y, theta), by nested Gauss-Legendre.
+
+    x runs over the disc clipped to mean +- 8 sigma_x; y over the disc's chord clipped to the conditional
+    mean +- 8 sigma_{y|x}; the heading window is integrated in closed form given (x, y).
+    """
+    mx, my, mt = mean
+    sxx, sxy, syy = cov[0, 0], cov[0, 1], cov[1, 1]
+    sx = np.sqrt(sxx)
+    R, (cx, cy, ct) = region.radius, target
+    a, b = max(cx - R, mx - 8 * sx), min(cx + R, mx + 8 * sx)
+    if a >= b:
+        return 0.0
+    x = 0.5 * (b - a) * _GL_X + 0.5 * (a + b)  # (n,)
+    wx = 0.5 * (b - a) * _GL_W * np.exp(-0.5 * ((x - mx) / sx) ** 2) / (sx * np.sqrt(TWO_PI))
+    my_x = my + sxy / sxx * (x - mx)
+    sy_x = np.sqrt(max(syy - sxy**2 / sxx, 1e-300))
+    h = np.sqrt(np.clip(R**2 - (x - cx) ** 2, 0.0, None))
+    lo = np.maximum(cy - h, my_x - 8 * sy_x)
+    hi = np.minimum(cy + h, my_x + 8 * sy_x)
+    span = np.clip(hi - lo, 0.0, None)
+    y = 0.5 * span[:, None] * _GL_X[None, :] + 0.5 * (lo + hi)[:, None]  # (n, m)
+    wy = 0.5 * span[:, None] * _GL_W[None, :] * np.exp(-0.5 * ((y - my_x[:, None]) / sy_x) ** 2)
+    wy /= sy_x * np.sqrt(TWO_PI)
+    if region.angle >= np.pi:
+        pt = 1.0
+    else:
+        # theta | (x, y) is Gaussian with a mean linear in (x, y) and a constant variance.
+        Spp = cov[:2, :2]
+        gain = np.linalg.solve(Spp, cov[:2, 2])
+        var = max(cov[2, 2] - cov[2, :2] @ gain, 1e-300)
+        mt_xy = mt + gain[0] * (x[:, None] - mx) + gain[1] * (y - my)
+        pt = _window_probability(mt_xy.ravel(), np.sqrt(var), ct, region.angle).reshape(y.shape)
+    return float(np.clip(np.sum(wx[:, None] * wy * pt), 0.0, 1.0))
+
+
+@dataclass(frozen=True, eq=False)
+class GaussianMotionModel:
+    """A primitive's stochastic transition (Eqs. 9 and 10), in SI units and the model frame.
+
+    Attributes:
+        mean: (3,) mean object pose change (dx m, dy m, dtheta rad) for phi = 0, direction +1.
+        cov: (3, 3) its covariance (m^2, m*rad, rad^2), positive definite.
+        robot_mean: (3,) robot pose relative to the object's new position (m, m, rad offset from phi).
+        robot_cov: (3, 3) its covariance, positive semi-definite (the paper's has zero heading variance).
+        name: label, e.g. "U1".
+        source: where the numbers come from.
+    """
+
+    mean: FloatArray
+    cov: FloatArray
+    robot_mean: FloatArray
+    robot_cov: FloatArray
+    name: str = ""
+    source: str = ""
+
+    def __post_init__(self) -> None:
+        label = self.name or "model"
+        object.__setattr__(self, "mean", _check_vec(self.mean, f"{label}.mean"))
+        object.__setattr__(self, "cov", _check_cov(self.cov, f"{label}.cov", definite=True))
+        object.__setattr__(self, "robot_mean", _check_vec(self.robot_mean, f"{label}.robot_mean"))
+        object.__setattr__(self, "robot_cov", _check_cov(self.robot_cov, f"{label}.robot_cov", definite=False))
+        object.__setattr__(self, "_sqrt", _matrix_sqrt(self.cov))
+        object.__setattr__(self, "_robot_sqrt", _matrix_sqrt(self.robot_cov))
+
+    def displacement_mean(self, phi: ArrayLike = 0.0, direction: ArrayLike = 1) -> FloatArray:
+        """World-frame mean pose change for drag direction(s) phi: shape phi.shape + (3,)."""
+        return frame_to_world(self.mean, phi, direction)
+
+    def displacement_cov(self, phi: ArrayLike = 0.0, direction: ArrayLike = 1) -> FloatArray:
+        """World-frame covariance of the pose change: shape phi.shape + (3, 3)."""
+        return covariance_to_world(self.cov, phi, direction)
+
+    def sample_displacements(
+        self, phi: ArrayLike, n: int, rng: np.random.Generator, direction: ArrayLike = 1
+    ) -> FloatArray:
+        """Draw n world-frame pose changes, shape (n, 3); phi and direction may be (n,) arrays (one per draw)."""
+        n = _check_count(n)
+        z = _normal(rng, n)
+        return frame_to_world(self.mean + z @ self._sqrt.T, phi, direction)
+
+    def sample(
+        self, state: ArrayLike, phi: ArrayLike, n: int, rng: np.random.Generator, direction: ArrayLike = 1
+    ) -> FloatArray:
+        """Next object states (n, 3) from ``state`` (3,) or per-draw states (n, 3); theta wrapped to [-pi, pi)."""
+        s = _as_pose(state, "state")
+        out = s + self.sample_displacements(phi, n, rng, direction)
+        out[:, 2] = wrap_to_pi(out[:, 2])
+        return out
+
+    def robot_poses(
+        self, object_states: ArrayLike, phi: ArrayLike, rng: np.random.Generator | None = None,
+        direction: ArrayLike = 1,
+    ) -> FloatArray:
+        """Robot poses (n, 3) after the primitive, relative to the object's new states (n, 3).
+
+        With ``rng=None`` the mean pose is returned (the planner's deterministic robot, Design Decision 2);
+        otherwise the relative pose is drawn from N(robot_mean, robot_cov).
+        """
+        obj = np.atleast_2d(_as_pose(object_states, "object_states"))
+        rel = np.broadcast_to(self.robot_mean, obj.shape).copy()
+        if rng is not None:
+            rel += _normal(rng, len(obj)) @ self._robot_sqrt.T
+        phi_arr = np.broadcast_to(_as_phi(phi), obj.shape[:1])
+        world = frame_to_world(rel, phi_arr, direction)
+        out = np.empty_like(obj)
+        out[:, :2] = obj[:, :2] + world[:, :2]
+        out[:, 2] = wrap_to_pi(phi_arr + world[:, 2])
+        return out
+
+    def probability_within(
+        self, state: ArrayLike, phi: float, target: ArrayLike, region: ToleranceRegion, direction: int = 1
+    ) -> float:
+        """Probability that the next object state lies in ``region`` around ``target`` (exact quadrature)."""
+        s = _as_pose(state, "state")
+        t = _as_pose(target, "target")
+        mean = s + self.displacement_mean(phi, direction)
+        return _gaussian_probability(mean, self.displacement_cov(phi, direction), t, region)
+
+    def to_dict(self) -> dict:
+        """JSON-ready dict in SI (use with a file whose length_unit is 'm')."""
+        return {
+            "kind": "gaussian", "mean": self.mean.tolist(), "cov": self.cov.tolist(),
+            "robot_mean": self.robot_mean.tolist(), "robot_cov": self.robot_cov.tolist(), "note": self.source,
+        }
+
+
+@dataclass(frozen=True, eq=False)
+class PulleyDragModel:
+    """U0 (Eq. 8): object moves d along phi and turns 2d/r; the robot drives 2d from its grasp pose.
+
+    Attributes:
+        system: physical parameters (r, L, L_min bound d).
+        noise_cov: (3, 3) the small variance added to Eq. 8 (m^2, m*rad, rad^2), positive definite.
+        robot_cov: (3, 3) robot pose error, as Sigma2.
+        grasp_offset: (2,) where the drag starts: robot position relative to the object in the model frame (m).
+        source: where the numbers come from.
+    """
+
+    system: TailSystem
+    noise_cov: FloatArray
+    robot_cov: FloatArray
+    grasp_offset: FloatArray
+    source: str = ""
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "noise_cov", _check_cov(self.noise_cov, "U0.noise_cov", definite=True))
+        object.__setattr__(self, "robot_cov", _check_cov(self.robot_cov, "U0.robot_cov", definite=False))
+        g = np.array(self.grasp_offset, dtype=float)
+        if g.shape != (2,) or not np.all(np.isfinite(g)):
+            raise ModelDataError(f"U0.grasp_offset must be 2 finite numbers (m), got {self.grasp_offset!r}")
+        g.setflags(write=False)
+        object.__setattr__(self, "grasp_offset", g)
+
+    def at(self, d: float | None = None) -> GaussianMotionModel:
+        """The U0 transition for drag distance d (m) as a Gaussian model; default d = (L - L_min) / 2."""
+        d = self.system.max_drag_distance if d is None else d
+        mean = u0_displacement(self.system, d)
+        robot = np.array([self.grasp_offset[0] + d, self.grasp_offset[1], 0.0])
+        return GaussianMotionModel(mean, self.noise_cov, robot, self.robot_cov, name="U0", source=self.source)
+
+
+@dataclass(frozen=True, eq=False)
+class MotionModels:
+    """The models of U0, U1 and U2 that the planner and the notebooks use."""
+
+    u0: PulleyDragModel
+    u1: GaussianMotionModel
+    u2: GaussianMotionModel
+    source: str = ""
+
+    @classmethod
+    def paper(cls, system: TailSystem | None = None) -> MotionModels:
+        """The paper's models (``data/paper_models.json``) for ``system`` (default: the paper's setup)."""
+        return load_models(data_dir() / "paper_models.json", system)
+
+    def model(self, primitive: Primitive | int | str, d: float | None = None) -> GaussianMotionModel:
+        """The Gaussian transition of a primitive (U0 needs its drag distance d, default the largest)."""
+        p = Primitive.parse(primitive)
+        if p is Primitive.U0:
+            return self.u0.at(d)
+        return self.u1 if p is Primitive.U1 else self.u2
+
+    def replace(self, primitive: Primitive | int | str, model: GaussianMotionModel) -> MotionModels:
+        """A copy with U1's or U2's model replaced (e.g. by one fitted from recorded runs)."""
+        p = Primitive.parse(primitive)
+        if p is Primitive.U0:
+            raise TailkitError("U0 is the analytic pulley model; only U1 and U2 can be replaced by fitted models")
+        kwargs = {"u0": self.u0, "u1": self.u1, "u2": self.u2, "source": self.source}
+        kwargs["u1" if p is Primitive.U1 else "u2"] = model
+        return MotionModels(**kwargs)
+
+
+_LENGTH_SCALE = {"m": 1.0, "cm": 0.01}
+
+
+def _to_si(cov: ArrayLike, scale: float) -> FloatArray:
+    """Convert a (x, y, theta) covariance from length unit to metres."""
+    s = np.array([scale, scale, 1.0])
+    return np.asarray(cov, dtype=float) * np.outer(s, s)
+
+
+def load_models(path: str | os.PathLike, system: TailSystem | None = None) -> MotionModels:
+    """Read a model file (JSON, format ``tailkit.motion_models/1``) into SI `MotionModels`."""
+    path = Path(path)
+    try:
+        doc = json.loads(path.read_text())
+    except (OSError, json.JSONDecodeError) as exc:
+        raise ModelDataError(f"cannot read motion-model file {path}: {exc}") from exc
+    if doc.get("format") != MODEL_FORMAT:
+        raise ModelDataError(f"{path}: format must be {MODEL_FORMAT!r}, got {doc.get('format')!r}")
+    unit = doc.get("length_unit")
+    if unit not in _LENGTH_SCALE or doc.get("angle_unit") != "rad":
+        raise ModelDataError(
+            f"{path}: length_unit must be one of {sorted(_LENGTH_SCALE)} and angle_unit 'rad', "
+            f"got {unit!r} and {doc.get('angle_unit')!r}"
+        )
+    k = _LENGTH_SCALE[unit]
+    vec = np.array([k, k, 1.0])
+    system = system or TailSystem.paper()
+    models: Mapping = doc.get("models", {})
+    missing = {"U0", "U1", "U2"} - set(models)
+    if missing:
+        raise ModelDataError(f"{path}: models {sorted(missing)} missing; a model file holds U0, U1 and U2")
+    source = doc.get("source", "")
+    try:
+        u0 = models["U0"]
+        pulley = PulleyDragModel(
+            system, _to_si(u0["noise_cov"], k), _to_si(u0["robot_cov"], k),
+            np.asarray(u0["grasp_offset"], dtype=float) * k, source=u0.get("note", source),
+        )
+        gauss = {
+            name: GaussianMotionModel(
+                np.asarray(m["mean"], dtype=float) * vec, _to_si(m["cov"], k),
+                np.asarray(m["robot_mean"], dtype=float) * vec, _to_si(m["robot_cov"], k),
+                name=name, source=m.get("note", source),
+            )
+            for name, m in ((n, models[n]) for n in ("U1", "U2"))
+        }
+    except (KeyError, TypeError, ValueError) as exc:
+        if isinstance(exc, ModelDataError):
+            raise
+        raise ModelDataError(f"{path}: malformed model entry ({exc!r})") from exc
+    return MotionModels(pulley, gauss["U1"], gauss["U2"], source=source)
+
+
+def save_models(path: str | os.PathLike, models: MotionModels, source: str) -> Path:
+    """Write `MotionModels` as a JSON model file in SI units (``length_unit`` 'm'); returns the path."""
+    path = Path(path)
+    u0 = models.u0
+    doc = {
+        "format": MODEL_FORMAT, "source": source, "length_unit": "m", "angle_unit": "rad",
+        "frame": "Object pose change for phi = 0 and direction +1; robot mean relative to the object's new "
+        "position in the drag frame. Covariances in m^2, m*rad, rad^2.",
+        "models": {
+            "U0": {
+                "kind": "pulley", "noise_cov": u0.noise_cov.tolist(), "robot_cov": u0.robot_cov.tolist(),
+                "grasp_offset": u0.grasp_offset.tolist(), "note": u0.source,
+            },
+            "U1": models.u1.to_dict(),
+            "U2": models.u2.to_dict(),
+        },
+    }
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(json.dumps(doc, indent=2) + "\n")
+    return path
+
+
+def _check_count(n: int) -> int:
+    if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 1:
+        raise TailkitError(f"n (number of samples) must be a positive integer, got {n!r}")
+    return int(n)
+
+
+def _normal(rng: np.random.Generator, n: int) -> FloatArray:
+    if not isinstance(rng, np.random.Generator):
+        raise TailkitError(f"rng must be a numpy.random.Generator (np.random.default_rng(seed)), got {type(rng)}")
+    return rng.standard_normal((n, 3))
