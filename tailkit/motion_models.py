@@ -334,36 +334,34 @@ class GaussianMotionModel:
 
 @dataclass(frozen=True, eq=False)
 class PulleyDragModel:
-    """U0 (Eq. 8): object moves d along phi and turns 2d/r; the robot drives 2d from its grasp pose.
+    """U0 (Eq. 8): object moves d along phi and turns 2d/r; the robot drags 2d, then reverses d.
 
     Attributes:
         system: physical parameters (r, L, L_min bound d).
         noise_cov: (3, 3) the small variance added to Eq. 8 (m^2, m*rad, rad^2), positive definite.
         robot_cov: (3, 3) robot pose error, as Sigma2.
-        grasp_offset: (2,) where the drag starts: robot position relative to the object in the model frame (m).
         source: where the numbers come from.
+
+    The drag starts one turning radius to the right of the object (direction +1), where the hairpin of
+    `tailkit.primitives` leaves the robot. Eq. 8's robot state X_r + 2dA is the end of the drag; the
+    termination motion then reverses d over the tail, so once U0 is complete the robot stands one turning
+    radius beside the object's new position: the robot mean is (0, -rho, 0).
     """
 
     system: TailSystem
     noise_cov: FloatArray
     robot_cov: FloatArray
-    grasp_offset: FloatArray
     source: str = ""
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "noise_cov", _check_cov(self.noise_cov, "U0.noise_cov", definite=True))
         object.__setattr__(self, "robot_cov", _check_cov(self.robot_cov, "U0.robot_cov", definite=False))
-        g = np.array(self.grasp_offset, dtype=float)
-        if g.shape != (2,) or not np.all(np.isfinite(g)):
-            raise ModelDataError(f"U0.grasp_offset must be 2 finite numbers (m), got {self.grasp_offset!r}")
-        g.setflags(write=False)
-        object.__setattr__(self, "grasp_offset", g)
 
     def at(self, d: float | None = None) -> GaussianMotionModel:
         """The U0 transition for drag distance d (m) as a Gaussian model; default d = (L - L_min) / 2."""
         d = self.system.max_drag_distance if d is None else d
         mean = u0_displacement(self.system, d)
-        robot = np.array([self.grasp_offset[0] + d, self.grasp_offset[1], 0.0])
+        robot = np.array([0.0, -self.system.turning_radius, 0.0])
         return GaussianMotionModel(mean, self.noise_cov, robot, self.robot_cov, name="U0", source=self.source)
 
 
@@ -433,8 +431,7 @@ def load_models(path: str | os.PathLike, system: TailSystem | None = None) -> Mo
     try:
         u0 = models["U0"]
         pulley = PulleyDragModel(
-            system, _to_si(u0["noise_cov"], k), _to_si(u0["robot_cov"], k),
-            np.asarray(u0["grasp_offset"], dtype=float) * k, source=u0.get("note", source),
+            system, _to_si(u0["noise_cov"], k), _to_si(u0["robot_cov"], k), source=u0.get("note", source),
         )
         gauss = {
             name: GaussianMotionModel(
@@ -462,7 +459,7 @@ def save_models(path: str | os.PathLike, models: MotionModels, source: str) -> P
         "models": {
             "U0": {
                 "kind": "pulley", "noise_cov": u0.noise_cov.tolist(), "robot_cov": u0.robot_cov.tolist(),
-                "grasp_offset": u0.grasp_offset.tolist(), "note": u0.source,
+                "note": u0.source,
             },
             "U1": models.u1.to_dict(),
             "U2": models.u2.to_dict(),

@@ -42,8 +42,8 @@ def test_u0_is_eq8_with_small_variance():
     m = MODELS.model("U0", d=0.2)
     np.testing.assert_allclose(m.mean, [0.2, 0.0, 2 * 0.2 / s.r])
     assert np.sqrt(m.cov[0, 0]) == pytest.approx(0.005)
-    # The robot drives 2d from its grasp pose, so it ends d + grasp ahead of the object's new position.
-    assert m.robot_mean[0] == pytest.approx(0.2 + MODELS.u0.grasp_offset[0])
+    # The robot drags 2d from beside the object and reverses d: it stops beside the object's new position.
+    np.testing.assert_allclose(m.robot_mean, [0.0, -s.turning_radius, 0.0])
     assert MODELS.model(Primitive.U0).mean[0] == pytest.approx(s.max_drag_distance)
 
 
@@ -107,8 +107,8 @@ def test_robot_poses_relative_to_object():
     m = MODELS.u1
     obj = np.array([[1.0, 2.0, 0.3]])
     r = m.robot_poses(obj, np.pi / 2)
-    # Robot mean (0.5 ahead, 0.125 to the right) rotated by 90 degrees; heading phi.
-    np.testing.assert_allclose(r, [[1.0 + 0.125, 2.0 + 0.5, np.pi / 2]], atol=1e-12)
+    # Robot mean (0.5 ahead, 0.3 to the right) rotated by 90 degrees; heading phi.
+    np.testing.assert_allclose(r, [[1.0 + 0.3, 2.0 + 0.5, np.pi / 2]], atol=1e-12)
     noisy = m.robot_poses(np.repeat(obj, 20_000, 0), 0.0, np.random.default_rng(0))
     assert np.std(noisy[:, 0]) == pytest.approx(np.sqrt(3) * CM, rel=0.05)
     assert np.std(noisy[:, 2]) == 0.0

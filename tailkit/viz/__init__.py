@@ -1,0 +1,1 @@
+"""Viewers: matplotlib figures (and, later, meshcat scenes). Only this sub-package imports plotting libraries."""

@@ -1,0 +1,171 @@
+"""Matplotlib figures for the notebooks, the demo and the command line.
+
+Every function draws on a given ``ax`` (or makes a figure when ``ax`` is None) and returns the axes, so
+notebooks can compose them. Coordinates are metres; colours follow the paper's Fig. 7: green for the
+initialization motion u-, purple for the moving motion u, orange for the termination motion u+.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable
+
+import matplotlib.pyplot as plt
+import numpy as np
+from matplotlib.axes import Axes
+from matplotlib.patches import Circle as CirclePatch
+from matplotlib.patches import FancyArrowPatch
+from matplotlib.patches import Polygon as PolygonPatch
+from matplotlib.patches import Rectangle as RectanglePatch
+from numpy.typing import ArrayLike
+
+from tailkit.primitives import PrimitiveMotions
+from tailkit.pulley import DragProfile
+from tailkit.system import TailSystem
+from tailkit.world import Circle, Polygon, Rectangle, World
+
+MOTION_COLOURS = {"init": "tab:green", "move": "tab:purple", "term": "tab:orange"}
+PRIMITIVE_COLOURS = {"U0": "0.45", "U1": "tab:green", "U2": "tab:pink"}
+
+
+def _axes(ax: Axes | None, figsize: tuple[float, float] = (6, 5)) -> Axes:
+    if ax is None:
+        _, ax = plt.subplots(figsize=figsize)
+    return ax
+
+
+def plot_world(world: World, ax: Axes | None = None) -> Axes:
+    """The arena outline and its obstacles (black), equal aspect."""
+    ax = _axes(ax)
+    xmin, ymin, xmax, ymax = world.bounds
+    ax.add_patch(RectanglePatch((xmin, ymin), xmax - xmin, ymax - ymin, fill=False, lw=1.5, ec="k"))
+    for ob in world.obstacles:
+        if isinstance(ob, Circle):
+            ax.add_patch(CirclePatch(tuple(ob.center), ob.radius, color="k"))
+        elif isinstance(ob, (Rectangle, Polygon)):
+            verts = ob.corners if isinstance(ob, Rectangle) else ob.vertices
+            ax.add_patch(PolygonPatch(np.asarray(verts), closed=True, color="k"))
+    ax.set_xlim(xmin - 0.1, xmax + 0.1)
+    ax.set_ylim(ymin - 0.1, ymax + 0.1)
+    ax.set_aspect("equal")
+    ax.set_xlabel("x (m)")
+    ax.set_ylabel("y (m)")
+    return ax
+
+
+def plot_object(pose: ArrayLike, radius: float, ax: Axes | None = None, color: str = "tab:blue", **kw) -> Axes:
+    """The cylinder at pose (x, y, theta) with a red line showing its orientation (as in Fig. 9)."""
+    ax = _axes(ax)
+    x, y, th = np.asarray(pose, dtype=float)
+    ax.add_patch(CirclePatch((x, y), radius, fill=False, ec=color, lw=1.5, **kw))
+    ax.plot([x, x + radius * np.cos(th)], [y, y + radius * np.sin(th)], color="red", lw=1.5)
+    ax.set_aspect("equal")
+    return ax
+
+
+def plot_robot(pose: ArrayLike, ax: Axes | None = None, size: float = 0.12, color: str = "k") -> Axes:
+    """The robot as an arrow of length ``size`` (m) at pose (x, y, theta)."""
+    ax = _axes(ax)
+    x, y, th = np.asarray(pose, dtype=float)
+    ax.add_patch(
+        FancyArrowPatch((x, y), (x + size * np.cos(th), y + size * np.sin(th)), arrowstyle="-|>",
+                        mutation_scale=12, color=color)
+    )
+    return ax
+
+
+def plot_motions(motions: PrimitiveMotions, ax: Axes | None = None, step: float = 0.02, label: bool = True) -> Axes:
+    """A primitive's robot paths u- (green), u (purple) and u+ (orange); reverse motion dashed."""
+    ax = _axes(ax)
+    names = {"init": "u- (init)", "move": "u (move)", "term": "u+ (term)"}
+    for key in ("init", "move", "term"):
+        path = getattr(motions, key)
+        if path is None:
+            continue
+        xy = path.sample(step)
+        style = "--" if np.all(path.lengths <= 0) else "-"
+        ax.plot(xy[:, 0], xy[:, 1], style, color=MOTION_COLOURS[key], lw=2, label=names[key] if label else None)
+    plot_robot(motions.init.start, ax, color="0.3")
+    plot_robot(motions.robot_end, ax, color="k")
+    ax.set_aspect("equal")
+    return ax
+
+
+def plot_samples(
+    samples: ArrayLike, ax: Axes | None = None, color: str = "tab:blue", label: str | None = None,
+    headings: bool = False, **kw,
+) -> Axes:
+    """A cloud of object poses (n, 3) as points, optionally with short heading ticks."""
+    ax = _axes(ax)
+    s = np.asarray(samples, dtype=float)
+    ax.scatter(s[:, 0], s[:, 1], s=kw.pop("s", 4), color=color, alpha=kw.pop("alpha", 0.35), label=label, **kw)
+    if headings:
+        u, v = np.cos(s[:, 2]), np.sin(s[:, 2])
+        ax.quiver(s[:, 0], s[:, 1], u, v, color="red", scale=40, width=0.002, alpha=0.5)
+    ax.set_aspect("equal")
+    return ax
+
+
+def plot_covariance(mean: ArrayLike, cov: ArrayLike, ax: Axes | None = None, nsigma: Iterable[float] = (1, 2, 3),
+                    color: str = "k") -> Axes:
+    """Ellipses of the (x, y) block of a covariance at ``nsigma`` standard deviations around ``mean``."""
+    ax = _axes(ax)
+    m = np.asarray(mean, dtype=float)[:2]
+    w, V = np.linalg.eigh(np.asarray(cov, dtype=float)[:2, :2])
+    t = np.linspace(0, 2 * np.pi, 100)
+    circle = np.stack([np.cos(t), np.sin(t)])
+    for k in nsigma:
+        e = (V * (k * np.sqrt(np.clip(w, 0, None)))) @ circle
+        ax.plot(m[0] + e[0], m[1] + e[1], color=color, lw=1)
+    return ax
+
+
+def plot_drag_profile(profile: DragProfile, system: TailSystem, axes: tuple[Axes, Axes] | None = None):
+    """The two frictional phases: travel and tail lengths (left), tensions and robot force (right)."""
+    if axes is None:
+        _, axes = plt.subplots(1, 2, figsize=(11, 4))
+    a, b = axes
+    s = profile.robot_travel
+    a.plot(s, profile.object_travel, label="object travel")
+    a.plot(s, profile.right_length, label="right side length $L_R$")
+    a.plot(s, profile.left_length, label="left side length $L_L$")
+    a.axhline(profile.slip_length, color="0.5", ls=":", label=f"$L_{{min}}$ = {profile.slip_length:.3f} m")
+    b.plot(s, profile.T_L, label="$T_L$")
+    b.plot(s, profile.T_R, label="$T_R$")
+    b.plot(s, profile.F_r, label="$F_r$ (robot)")
+    for ax in axes:
+        ax.axvspan(0, profile.slip_travel, color="tab:green", alpha=0.08, label="phase 1 (pulley)")
+        ax.axvline(system.max_drag_travel, color="tab:red", ls="--", label="U0 limit $L - L_{min}$")
+        ax.set_xlabel("robot travel (m)")
+        ax.legend(fontsize=8)
+    a.set_ylabel("m")
+    b.set_ylabel("N")
+    return axes
+
+
+def plot_free_body(system: TailSystem, left_length: float, capstan: bool = False, ax: Axes | None = None) -> Axes:
+    """The free-body diagram of Fig. 3 with force arrows scaled by their size (N)."""
+    from tailkit.pulley import tensions
+
+    ax = _axes(ax, (7, 3))
+    t = tensions(system, left_length, capstan=capstan)
+    r = system.r
+    ax.add_patch(CirclePatch((0, 0), r, fill=False, lw=2))
+    ax.add_patch(RectanglePatch((left_length + r, 0.02), 0.12, 0.08, color="0.3"))
+    ax.plot([r * 0.2, left_length + r], [r, 0.06], color="tab:brown", lw=3)  # left side to the robot
+    ax.plot([r * 0.2, 0.3], [-r, -r], color="tab:brown", lw=3)  # right side on the floor
+    scale = 0.25 / max(float(t.F_r), 1e-9)
+
+    def arrow(x, y, f, text, color):
+        ax.annotate("", (x + f * scale, y), (x, y), arrowprops={"arrowstyle": "->", "color": color, "lw": 2})
+        ax.text(x + f * scale, y + 0.015, f"{text} = {f * 1000:.1f} mN", color=color, fontsize=9)
+
+    arrow(r * 0.3, r, float(t.T_L), "$T_L$", "tab:blue")
+    arrow(r * 0.3, -r - 0.03, float(t.T_R), "$T_R$", "tab:orange")
+    arrow(0, 0, -float(t.F_o), "$F_o$", "tab:red")
+    arrow(left_length + r + 0.12, 0.11, float(t.F_r), "$F_r$", "k")
+    ax.set_aspect("equal")
+    ax.set_xlim(-0.35, left_length + r + 0.5)
+    ax.set_ylim(-0.15, 0.2)
+    ax.set_xlabel("x (m), drag direction")
+    ax.set_yticks([])
+    return ax

@@ -1,0 +1,135 @@
+"""Robot paths and the primitives' robot motions <u-, u, u+> (Sec. IV-A, IV-D)."""
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from tailkit import GeometryError, TailkitError, dubins
+from tailkit.angles import wrap_to_pi
+from tailkit.paths import RobotPath
+from tailkit.primitives import Primitive, Primitives
+
+P = Primitives.paper()
+RHO = P.system.turning_radius
+
+
+def _close_pose(a, b, atol=1e-9):
+    a, b = np.asarray(a), np.asarray(b)
+    assert np.allclose(a[..., :2], b[..., :2], atol=atol)
+    assert np.allclose(wrap_to_pi(a[..., 2] - b[..., 2]), 0.0, atol=atol)
+
+
+def test_straight_forward_and_reverse():
+    fwd = RobotPath.straight([0, 0, np.pi / 2], 0.5)
+    _close_pose(fwd.end, [0, 0.5, np.pi / 2])
+    back = RobotPath.straight([0, 0, np.pi / 2], -0.5)
+    _close_pose(back.end, [0, -0.5, np.pi / 2])
+    assert back.length == pytest.approx(0.5)
+
+
+def test_arc_and_sampling():
+    arc = RobotPath.arc([1, 0, np.pi / 2], 1, np.pi, 1.0)  # half circle around the origin
+    _close_pose(arc.end, [-1, 0, -np.pi / 2])
+    assert arc.length == pytest.approx(np.pi)
+    xy = arc.sample(0.01)
+    np.testing.assert_allclose(np.hypot(xy[:, 0], xy[:, 1]), 1.0)
+    steps = np.hypot(*np.diff(xy[:, :2], axis=0).T)
+    assert steps.max() <= 0.01 + 1e-12
+    _close_pose(xy[0], arc.start)
+    _close_pose(xy[-1], arc.end)
+
+
+def test_dubins_conversion_and_joining():
+    d = dubins.shortest_path([0, 0, 0], [1, 1, np.pi], RHO)
+    path = RobotPath.from_dubins(d)
+    assert path.length == pytest.approx(d.length)
+    _close_pose(path.end, d.goal)
+    joined = path.then(RobotPath.straight(path.end, 0.3))
+    assert joined.length == pytest.approx(d.length + 0.3)
+    with pytest.raises(GeometryError, match="do not join"):
+        path.then(RobotPath.straight([5, 5, 0], 0.3))
+
+
+def test_path_bad_input():
+    with pytest.raises(GeometryError, match="turns must be"):
+        RobotPath([0, 0, 0], [2], [1.0], [1.0])
+    with pytest.raises(GeometryError, match="radii"):
+        RobotPath([0, 0, 0], [1], [1.0], [0.0])
+    with pytest.raises(GeometryError, match="step must be"):
+        RobotPath.straight([0, 0, 0], 1.0).sample(0.0)
+    with pytest.raises(GeometryError, match=r"s must be distances in \[0, 1"):
+        RobotPath.straight([0, 0, 0], 1.0).pose_at(1.5)
+
+
+poses = st.tuples(st.floats(-2, 2), st.floats(-2, 2), st.floats(-np.pi, np.pi))
+
+
+@settings(max_examples=30, deadline=None)
+@given(
+    prim=st.sampled_from(list(Primitive)), obj=poses, robot=poses, phi=st.floats(-np.pi, np.pi),
+    direction=st.sampled_from([1, -1]),
+)
+def test_motions_are_continuous_and_consistent(prim, obj, robot, phi, direction):
+    m = P.motions(prim, obj, robot, phi, direction)
+    parts = m.parts
+    _close_pose(parts[0].start, robot, 1e-9)
+    for a, b in zip(parts[:-1], parts[1:], strict=False):
+        _close_pose(a.end, b.start, 1e-6)
+    # The robot ends where the model puts it relative to the predicted object pose.
+    model = P.model(prim)
+    after = np.asarray(obj) + model.displacement_mean(phi, direction)
+    _close_pose(m.robot_end, model.robot_poses(after, phi, None, direction)[0], 1e-6)
+    # Times are lengths over the primitive's speed; the vectorized times agree.
+    speed = 1.5 if prim is Primitive.U2 else 0.4
+    assert m.time == pytest.approx(m.length / speed)
+    vec = P.execution_times(prim, [obj, obj], [robot, robot], [phi, phi], [direction, direction])
+    np.testing.assert_allclose(vec, m.time, rtol=1e-9)
+
+
+def test_u0_pulley_geometry():
+    d = 0.2
+    m = P.motions("U0", [0, 0, 0], [-1, 0, 0], 0.0, 1, d=d)
+    # Hairpin: a half circle of the turning radius around the object, leaving the robot beside it.
+    _close_pose(m.move.start, [0.0, -RHO, 0.0])
+    # The robot drags 2d (the object moves d, Eq. 8) and reverses d to release the tail.
+    assert m.move.length == pytest.approx(2 * d)
+    assert m.term.length == pytest.approx(d)
+    assert np.all(m.term.lengths < 0)
+    _close_pose(m.robot_end, [d, -RHO, 0.0])
+    # Mirror: clockwise wraps the other way.
+    mm = P.motions("U0", [0, 0, 0], [-1, 0, 0], 0.0, -1, d=d)
+    _close_pose(mm.move.start, [0.0, RHO, 0.0])
+
+
+def test_u2_strike_circle_geometry():
+    m = P.motions("U2", [0, 0, 0], [-1, 0, 0], np.pi / 2, 1)
+    # The strike circle has the turning radius and its centre lies rho + reach from the object.
+    xy = m.move.sample(0.01)[:, :2]
+    start = m.move.start
+    c = start[:2] + RHO * np.array([-np.sin(start[2]), np.cos(start[2])])
+    np.testing.assert_allclose(np.hypot(*(xy - c).T), RHO, atol=1e-9)
+    assert np.hypot(*c) == pytest.approx(RHO + P.strike_reach)
+    # Heading at the start is phi: the swept tail moves the object towards phi.
+    assert start[2] == pytest.approx(np.pi / 2)
+    assert m.move.length == pytest.approx(2 * np.pi * 1.125 * RHO)
+
+
+def test_u2_is_faster_per_metre_than_u1():
+    # Fig. 4: object travel per unit time grows from U0 to U2.
+    rate = {}
+    for p in Primitive:
+        t = P.motions(p, [0, 0, 0], [-0.6, 0, 0], 0.0).time
+        rate[p] = np.hypot(*P.model(p).mean[:2]) / t
+    assert rate[Primitive.U0] < rate[Primitive.U1] < rate[Primitive.U2]
+
+
+def test_primitives_bad_input():
+    with pytest.raises(TailkitError, match="unknown primitive"):
+        P.motions("U7", [0, 0, 0], [0, 0, 0], 0.0)
+    with pytest.raises(TailkitError, match="direction must be"):
+        P.motions("U1", [0, 0, 0], [0, 0, 0], 0.0, direction=2)
+    with pytest.raises(TailkitError, match="object poses must be finite"):
+        P.execution_times("U1", [[0, np.nan, 0]], [[0, 0, 0]], 0.0)
+    with pytest.raises(TailkitError, match="drag_speed must be > 0"):
+        Primitives(P.system, P.models, drag_speed=0.0)
