@@ -47,12 +47,16 @@ class GaussianFit:
 def _check_runs(samples: ArrayLike, name: str, min_runs: int) -> FloatArray:
     x = np.asarray(samples, dtype=float)
     if x.ndim != 2 or x.shape[1] != 3:
-        raise ModelDataError(f"{name} must be an (n, 3) array of pose changes (m, m, rad), got shape {x.shape}")
+        raise ModelDataError(
+            f"{name} must be an (n, 3) array of pose changes (m, m, rad), got shape {x.shape}"
+        )
     if not np.all(np.isfinite(x)):
         bad = np.flatnonzero(~np.all(np.isfinite(x), axis=1))
         raise ModelDataError(f"{name} has NaN or infinite values in run(s) {bad.tolist()}")
     if len(x) < min_runs:
-        raise ModelDataError(f"{name}: {len(x)} runs are too few to fit a 3-D Gaussian; need at least {min_runs}")
+        raise ModelDataError(
+            f"{name}: {len(x)} runs are too few to fit a 3-D Gaussian; need at least {min_runs}"
+        )
     return x
 
 
@@ -118,7 +122,11 @@ class RecordedRuns:
         # The robot's heading error may be exactly zero (as in the paper's Sigma2), so only PSD is required.
         rob = fit_gaussian(self.robot_relative, min_runs, definite=False)
         return GaussianMotionModel(
-            obj.mean, obj.cov, rob.mean, rob.cov, name=self.primitive.name,
+            obj.mean,
+            obj.cov,
+            rob.mean,
+            rob.cov,
+            name=self.primitive.name,
             source=f"fitted from {len(self)} recorded runs" + (f" ({self.source})" if self.source else ""),
         )
 
@@ -138,14 +146,14 @@ def _header(primitive: Primitive, source: str) -> str:
         f"# primitive: {primitive.name}\n"
         f"# source: {source.replace(chr(10), ' ')}\n"
         "# frame: model frame (phi = 0, direction +1); robot pose relative to the object's new position\n"
-        "# units: m, m, rad\n"
-        + ",".join(RUN_COLUMNS)
-        + "\n"
+        "# units: m, m, rad\n" + ",".join(RUN_COLUMNS) + "\n"
     )
 
 
 def _row(object_delta: ArrayLike, robot_relative: ArrayLike) -> str:
-    vals = np.concatenate([np.asarray(object_delta, dtype=float).ravel(), np.asarray(robot_relative, dtype=float).ravel()])
+    vals = np.concatenate(
+        [np.asarray(object_delta, dtype=float).ravel(), np.asarray(robot_relative, dtype=float).ravel()]
+    )
     if vals.shape != (6,):
         raise ModelDataError(f"a run needs 3 object and 3 robot values, got {vals.size} values")
     return ",".join(repr(float(v)) for v in vals) + "\n"
@@ -161,7 +169,10 @@ def write_runs(path: str | os.PathLike, runs: RecordedRuns) -> Path:
 
 
 def append_run(
-    path: str | os.PathLike, primitive: Primitive | int | str, object_delta: ArrayLike, robot_relative: ArrayLike,
+    path: str | os.PathLike,
+    primitive: Primitive | int | str,
+    object_delta: ArrayLike,
+    robot_relative: ArrayLike,
     source: str = "",
 ) -> Path:
     """Append one run to a CSV file, writing the header if the file is new; flushed and closed at return."""
@@ -171,7 +182,9 @@ def append_run(
     if path.exists() and path.stat().st_size > 0:
         existing = read_runs(path)
         if existing.primitive is not p:
-            raise ModelDataError(f"{path} records {existing.primitive.name} runs; cannot append a {p.name} run")
+            raise ModelDataError(
+                f"{path} records {existing.primitive.name} runs; cannot append a {p.name} run"
+            )
         text = row
     else:
         path.parent.mkdir(parents=True, exist_ok=True)
@@ -208,4 +221,6 @@ def read_runs(path: str | os.PathLike) -> RecordedRuns:
         values = np.array([[float(v) for v in row] for row in reader], dtype=float).reshape(-1, 6)
     except ValueError as exc:
         raise ModelDataError(f"{path}: a row is not 6 numbers ({exc})") from exc
-    return RecordedRuns(Primitive.parse(meta["primitive"]), values[:, :3], values[:, 3:], meta.get("source", ""))
+    return RecordedRuns(
+        Primitive.parse(meta["primitive"]), values[:, :3], values[:, 3:], meta.get("source", "")
+    )

@@ -279,12 +279,21 @@ class GaussianMotionModel:
         return covariance_to_world(self.cov, phi, direction)
 
     def sample_displacements(
-        self, phi: ArrayLike, n: int, rng: np.random.Generator, direction: ArrayLike = 1
+        self,
+        phi: ArrayLike,
+        n: int,
+        rng: np.random.Generator,
+        direction: ArrayLike = 1,
+        mean: ArrayLike | None = None,
     ) -> FloatArray:
-        """Draw n world-frame pose changes, shape (n, 3); phi and direction may be (n,) arrays (one per draw)."""
+        """Draw n world-frame pose changes, shape (n, 3); phi and direction may be (n,) arrays (one per draw).
+
+        ``mean`` replaces the model-frame mean, e.g. by (n, 3) U0 means for per-draw drag distances.
+        """
         n = _check_count(n)
         z = _normal(rng, n)
-        return frame_to_world(self.mean + z @ self._sqrt.T, phi, direction)
+        centre = self.mean if mean is None else np.asarray(mean, dtype=float)
+        return frame_to_world(centre + z @ self._sqrt.T, phi, direction)
 
     def sample(
         self, state: ArrayLike, phi: ArrayLike, n: int, rng: np.random.Generator, direction: ArrayLike = 1
@@ -296,7 +305,10 @@ class GaussianMotionModel:
         return out
 
     def robot_poses(
-        self, object_states: ArrayLike, phi: ArrayLike, rng: np.random.Generator | None = None,
+        self,
+        object_states: ArrayLike,
+        phi: ArrayLike,
+        rng: np.random.Generator | None = None,
         direction: ArrayLike = 1,
     ) -> FloatArray:
         """Robot poses (n, 3) after the primitive, relative to the object's new states (n, 3).
@@ -327,8 +339,12 @@ class GaussianMotionModel:
     def to_dict(self) -> dict:
         """JSON-ready dict in SI (use with a file whose length_unit is 'm')."""
         return {
-            "kind": "gaussian", "mean": self.mean.tolist(), "cov": self.cov.tolist(),
-            "robot_mean": self.robot_mean.tolist(), "robot_cov": self.robot_cov.tolist(), "note": self.source,
+            "kind": "gaussian",
+            "mean": self.mean.tolist(),
+            "cov": self.cov.tolist(),
+            "robot_mean": self.robot_mean.tolist(),
+            "robot_cov": self.robot_cov.tolist(),
+            "note": self.source,
         }
 
 
@@ -431,13 +447,19 @@ def load_models(path: str | os.PathLike, system: TailSystem | None = None) -> Mo
     try:
         u0 = models["U0"]
         pulley = PulleyDragModel(
-            system, _to_si(u0["noise_cov"], k), _to_si(u0["robot_cov"], k), source=u0.get("note", source),
+            system,
+            _to_si(u0["noise_cov"], k),
+            _to_si(u0["robot_cov"], k),
+            source=u0.get("note", source),
         )
         gauss = {
             name: GaussianMotionModel(
-                np.asarray(m["mean"], dtype=float) * vec, _to_si(m["cov"], k),
-                np.asarray(m["robot_mean"], dtype=float) * vec, _to_si(m["robot_cov"], k),
-                name=name, source=m.get("note", source),
+                np.asarray(m["mean"], dtype=float) * vec,
+                _to_si(m["cov"], k),
+                np.asarray(m["robot_mean"], dtype=float) * vec,
+                _to_si(m["robot_cov"], k),
+                name=name,
+                source=m.get("note", source),
             )
             for name, m in ((n, models[n]) for n in ("U1", "U2"))
         }
@@ -453,12 +475,17 @@ def save_models(path: str | os.PathLike, models: MotionModels, source: str) -> P
     path = Path(path)
     u0 = models.u0
     doc = {
-        "format": MODEL_FORMAT, "source": source, "length_unit": "m", "angle_unit": "rad",
+        "format": MODEL_FORMAT,
+        "source": source,
+        "length_unit": "m",
+        "angle_unit": "rad",
         "frame": "Object pose change for phi = 0 and direction +1; robot mean relative to the object's new "
         "position in the drag frame. Covariances in m^2, m*rad, rad^2.",
         "models": {
             "U0": {
-                "kind": "pulley", "noise_cov": u0.noise_cov.tolist(), "robot_cov": u0.robot_cov.tolist(),
+                "kind": "pulley",
+                "noise_cov": u0.noise_cov.tolist(),
+                "robot_cov": u0.robot_cov.tolist(),
                 "note": u0.source,
             },
             "U1": models.u1.to_dict(),

@@ -62,9 +62,109 @@ def check_step(step: float) -> float:
     return h
 
 
+def _segment_table(
+    starts: FloatArray, turns: FloatArray, lengths: FloatArray, radii: FloatArray
+) -> tuple[FloatArray, FloatArray]:
+    """Start pose of every segment and its cumulative distance: shapes (N, S+1, 3) and (N, S+1)."""
+    n, k = turns.shape
+    poses = np.empty((n, k + 1, 3))
+    poses[:, 0] = starts
+    for i in range(k):  # S segments (a handful), each vectorized over the N paths
+        p = poses[:, i]
+        poses[:, i + 1] = np.stack(advance(p[:, 0], p[:, 1], p[:, 2], turns[:, i], lengths[:, i], radii[:, i]), -1)
+    cum = np.concatenate([np.zeros((n, 1)), np.cumsum(np.abs(lengths), axis=1)], axis=1)
+    return poses, cum
+
+
+@dataclass(frozen=True, eq=False)
+class PathBatch:
+    """N robot paths of S segments each, for vectorized sampling and collision checks.
+
+    Attributes:
+        starts: (N, 3) start poses.
+        turns: (N, S) segment turns, -1, 0 or +1.
+        lengths: (N, S) signed segment lengths (m); zero-length segments pad shorter paths.
+        radii: (N, S) arc radii (m), > 0.
+    """
+
+    starts: FloatArray
+    turns: FloatArray
+    lengths: FloatArray
+    radii: FloatArray
+
+    def __post_init__(self) -> None:
+        starts = np.array(self.starts, dtype=float)
+        if starts.ndim != 2 or starts.shape[1] != 3 or not np.all(np.isfinite(starts)):
+            raise GeometryError(f"starts must be finite poses of shape (N, 3), got shape {starts.shape}")
+        arrays = [np.array(a, dtype=float) for a in (self.turns, self.lengths, self.radii)]
+        try:
+            turns, lengths, radii = (np.broadcast_to(a, arrays[1].shape).copy() for a in arrays)
+        except ValueError:
+            turns = lengths = radii = None
+        if lengths is None or lengths.ndim != 2 or lengths.shape[0] != len(starts):
+            raise GeometryError(
+                f"turns, lengths and radii must have shape (N, S) with N = {len(starts)}, got "
+                f"{[a.shape for a in arrays]}"
+            )
+        if not np.all(np.isin(turns, (-1.0, 0.0, 1.0))):
+            raise GeometryError(f"turns must be -1 (right), 0 (straight) or +1 (left), got {np.unique(turns)}")
+        if not (np.all(np.isfinite(lengths)) and np.all(np.isfinite(radii)) and np.all(radii > 0.0)):
+            raise GeometryError("segment lengths must be finite and radii finite and > 0 (m)")
+        starts[:, 2] = wrap_to_pi(starts[:, 2])
+        for name, arr in (("starts", starts), ("turns", turns), ("lengths", lengths), ("radii", radii)):
+            arr.setflags(write=False)
+            object.__setattr__(self, name, arr)
+        poses, cum = _segment_table(starts, turns, lengths, radii)
+        object.__setattr__(self, "_poses", poses)
+        object.__setattr__(self, "_cum", cum)
+
+    def __len__(self) -> int:
+        return len(self.starts)
+
+    @property
+    def total_lengths(self) -> FloatArray:
+        """Distance driven along each path (m), shape (N,); reverse segments count positive."""
+        return self._cum[:, -1].copy()
+
+    @property
+    def ends(self) -> FloatArray:
+        """End poses (N, 3), headings in [-pi, pi)."""
+        e = self._poses[:, -1].copy()
+        e[:, 2] = wrap_to_pi(e[:, 2])
+        return e
+
+    def poses_at(self, s: ArrayLike) -> FloatArray:
+        """Poses (N, k, 3) at distances s (N, k) driven along each path (clipped to [0, length])."""
+        sa = np.asarray(s, dtype=float)
+        if sa.ndim != 2 or sa.shape[0] != len(self):
+            raise GeometryError(f"s must have shape (N, k) with N = {len(self)}, got shape {sa.shape}")
+        sa = np.clip(sa, 0.0, self._cum[:, -1:])
+        k = self.turns.shape[1]
+        rows = np.arange(len(self))[:, None]
+        if k == 0:
+            return np.repeat(self.ends[:, None], sa.shape[1], axis=1)
+        i = np.minimum((sa[:, :, None] >= self._cum[:, None, 1:]).sum(axis=2), k - 1)
+        # Zero-length padding segments share a cumulative distance; the count above skips past them.
+        u = (sa - self._cum[rows, i]) * np.sign(self.lengths[rows, i])
+        p = self._poses[rows, i]
+        x, y, th = advance(p[..., 0], p[..., 1], p[..., 2], self.turns[rows, i], u, self.radii[rows, i])
+        return np.stack([x, y, wrap_to_pi(th)], axis=-1)
+
+    def sample(self, k: int) -> FloatArray:
+        """k >= 2 poses along each path, evenly spaced in distance from start to end: shape (N, k, 3)."""
+        if isinstance(k, bool) or not isinstance(k, (int, np.integer)) or k < 2:
+            raise GeometryError(f"k (poses a path) must be an integer >= 2, got {k!r}")
+        return self.poses_at(self._cum[:, -1:] * np.linspace(0.0, 1.0, int(k))[None, :])
+
+    def path(self, i: int) -> RobotPath:
+        """Path i as a `RobotPath`, without its zero-length padding."""
+        keep = self.lengths[i] != 0.0
+        return RobotPath(self.starts[i], self.turns[i][keep], self.lengths[i][keep], self.radii[i][keep])
+
+
 @dataclass(frozen=True, eq=False)
 class RobotPath:
-    """A robot path from ``start``: segments of ``turns`` (k,), signed ``lengths`` (k,, m), ``radii`` (k,, m)."""
+    """One robot path from ``start`` (3,): segments of ``turns``, signed ``lengths`` (m) and ``radii`` (m)."""
 
     start: FloatArray
     turns: FloatArray
@@ -74,27 +174,19 @@ class RobotPath:
     def __post_init__(self) -> None:
         start = _pose(self.start, "start")
         arrays = [np.atleast_1d(np.array(a, dtype=float)) for a in (self.turns, self.lengths, self.radii)]
-        turns, lengths, radii = np.broadcast_arrays(*arrays) if arrays[0].size else arrays
-        if turns.ndim != 1 or not (turns.shape == lengths.shape == radii.shape):
+        if any(a.ndim != 1 for a in arrays) or len({a.shape for a in arrays}) != 1:
             raise GeometryError(
-                f"turns, lengths and radii must be 1-D of equal length, got {turns.shape}, {lengths.shape}, "
-                f"{radii.shape}"
+                f"turns, lengths and radii must be 1-D of equal length, got {[a.shape for a in arrays]}"
             )
-        if not np.all(np.isin(turns, (-1.0, 0.0, 1.0))):
-            raise GeometryError(f"turns must be -1 (right), 0 (straight) or +1 (left), got {turns.tolist()}")
-        if not (np.all(np.isfinite(lengths)) and np.all(np.isfinite(radii)) and np.all(radii > 0.0)):
-            raise GeometryError("segment lengths must be finite and radii finite and > 0 (m)")
-        for name, arr in (("start", start), ("turns", turns), ("lengths", lengths), ("radii", radii)):
-            arr = np.array(arr)
-            arr.setflags(write=False)
+        batch = PathBatch(start[None], *(a[None] for a in arrays))
+        object.__setattr__(self, "_batch", batch)
+        for name, arr in (
+            ("start", batch.starts[0]),
+            ("turns", batch.turns[0]),
+            ("lengths", batch.lengths[0]),
+            ("radii", batch.radii[0]),
+        ):
             object.__setattr__(self, name, arr)
-        # Segment start poses and cumulative distance, computed once (k is small).
-        poses = np.empty((len(turns) + 1, 3))
-        poses[0] = start
-        for i in range(len(turns)):
-            poses[i + 1] = advance(*poses[i], turns[i], lengths[i], radii[i])
-        object.__setattr__(self, "_poses", poses)
-        object.__setattr__(self, "_cum", np.concatenate(([0.0], np.cumsum(np.abs(lengths)))))
 
     @classmethod
     def straight(cls, start: ArrayLike, length: float) -> RobotPath:
@@ -115,22 +207,25 @@ class RobotPath:
     @property
     def length(self) -> float:
         """Distance driven (m), reverse segments counted positive."""
-        return float(self._cum[-1])
+        return float(self._batch.total_lengths[0])
 
     @property
     def end(self) -> FloatArray:
         """End pose (3,), heading in [-pi, pi)."""
-        e = self._poses[-1].copy()
-        e[2] = wrap_to_pi(e[2])
-        return e
+        return self._batch.ends[0]
 
     def then(self, other: RobotPath, atol: float = 1e-6) -> RobotPath:
         """This path followed by ``other``, which must start where this one ends (within atol m / rad)."""
         gap = np.abs(np.r_[other.start[:2] - self.end[:2], wrap_to_pi(other.start[2] - self.end[2])])
         if np.any(gap > atol):
-            raise GeometryError(f"paths do not join: this ends at {self.end.tolist()}, next starts at {other.start.tolist()}")
+            raise GeometryError(
+                f"paths do not join: this ends at {self.end.tolist()}, next starts at {other.start.tolist()}"
+            )
         return RobotPath(
-            self.start, np.r_[self.turns, other.turns], np.r_[self.lengths, other.lengths], np.r_[self.radii, other.radii]
+            self.start,
+            np.r_[self.turns, other.turns],
+            np.r_[self.lengths, other.lengths],
+            np.r_[self.radii, other.radii],
         )
 
     def pose_at(self, s: ArrayLike) -> FloatArray:
@@ -139,14 +234,7 @@ class RobotPath:
         slack = 1e-9 * max(1.0, self.length)
         if sa.ndim != 1 or not np.all(np.isfinite(sa)) or np.any(sa < -slack) or np.any(sa > self.length + slack):
             raise GeometryError(f"s must be distances in [0, {self.length:.6g}] m along the path, got {s!r}")
-        if len(self.turns) == 0:
-            return np.repeat(self.end[None], len(sa), axis=0)
-        sa = np.clip(sa, 0.0, self.length)
-        i = np.clip(np.searchsorted(self._cum, sa, side="right") - 1, 0, len(self.turns) - 1)
-        u = (sa - self._cum[i]) * np.sign(self.lengths[i])
-        p = self._poses[i]
-        x, y, th = advance(p[:, 0], p[:, 1], p[:, 2], self.turns[i], u, self.radii[i])
-        return np.stack([x, y, wrap_to_pi(th)], axis=-1)
+        return self._batch.poses_at(sa[None])[0]
 
     def sample(self, step: float) -> FloatArray:
         """Poses (k, 3), k >= 2, every ``step`` m along the path, the first at start and the last at the end."""

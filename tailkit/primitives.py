@@ -12,7 +12,8 @@ direction s (+1 counterclockwise, -1 clockwise) and the robot's turning radius r
 * U2 (Fig. 6). u-: a Dubins path to X_o + s*reach*N heading phi, a point on a circle of radius rho at
   steering lock whose centre lies rho + reach from the object, so the stiffened tail sweeping that circle
   hits the object tangentially, towards phi. u: ``strike_turns`` rounds of that circle (default 1.125: one
-  round to stiffen the tail, then the 45 degrees by which the tail lags the robot, our reading of Fig. 6). u+: a Dubins path to the stand-off X_any of Eq. 10.
+  round to stiffen the tail, then the 45 degrees by which the tail lags the robot, our reading of Fig. 6).
+  u+: a Dubins path to the stand-off X_any of Eq. 10.
 
 Execution times are path lengths over the paper's speeds (Sec. VI-A): 0.4 m/s for every motion of U0 and
 U1, 1.5 m/s for every motion of U2. Lengths in m, times in s, angles in rad.
@@ -26,10 +27,10 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from tailkit import dubins
-from tailkit.angles import wrap_to_pi
 from tailkit.errors import TailkitError
-from tailkit.motion_models import GaussianMotionModel, MotionModels, Primitive, check_direction
-from tailkit.paths import RobotPath, advance
+from tailkit.motion_models import GaussianMotionModel, MotionModels, Primitive, check_direction, frame_to_world
+from tailkit.paths import PathBatch, RobotPath, advance
+from tailkit.pulley import u0_displacement
 from tailkit.system import TailSystem
 
 FloatArray = NDArray[np.float64]
@@ -125,44 +126,17 @@ class Primitives:
         """Robot speed (m/s) of a primitive's motions."""
         return self.strike_speed if Primitive.parse(primitive) is Primitive.U2 else self.drag_speed
 
-    def _waypoints(
-        self, primitive: Primitive, objects: FloatArray, phi: FloatArray, sign: FloatArray, d: float | None,
-        after: FloatArray | None,
-    ) -> dict[str, FloatArray]:
-        """Poses (n, 3) where the fixed manoeuvres start and end; shared by `motions` and `execution_times`.
+    def displacement_means(
+        self, primitive: Primitive | int | str, phi: ArrayLike, direction: ArrayLike = 1, d: ArrayLike | None = None
+    ) -> FloatArray:
+        """World-frame mean object pose change (n, 3) for drag directions phi (n,); U0 takes distances d (n,)."""
+        p = Primitive.parse(primitive)
+        if p is Primitive.U0:
+            dd = self.system.max_drag_distance if d is None else d
+            return frame_to_world(u0_displacement(self.system, dd), phi, direction)
+        return self.model(p).displacement_mean(phi, direction)
 
-        Keys: ``entry`` (end of u-'s Dubins part), ``move_start``, ``move_end`` (end of u for U0 and U2),
-        ``after`` (the robot once the primitive is complete). ``after`` given: the object's pose after the
-        primitive (n, 3); default: the model's mean prediction.
-        """
-        rho = self.system.turning_radius
-        model = self.model(primitive, d)
-        if after is None:
-            after = objects + model.displacement_mean(phi, sign)
-        A = np.stack([np.cos(phi), np.sin(phi)], axis=-1)
-        N = np.stack([-np.sin(phi), np.cos(phi)], axis=-1)
-        xy = objects[:, :2]
-
-        def pose(p: FloatArray, heading: FloatArray) -> FloatArray:
-            return np.column_stack([p, wrap_to_pi(heading)])
-
-        w: dict[str, FloatArray] = {}
-        if primitive is Primitive.U2:
-            w["entry"] = w["move_start"] = pose(xy + (sign * self.strike_reach)[:, None] * N, phi)
-            s = w["entry"]
-            x, y, th = advance(s[:, 0], s[:, 1], s[:, 2], sign, 2 * np.pi * self.strike_turns * rho, rho)
-            w["move_end"] = pose(np.column_stack([x, y]), th)
-        else:
-            w["entry"] = pose(xy + (sign * rho)[:, None] * N, phi + np.pi)
-            w["move_start"] = pose(xy - (sign * rho)[:, None] * N, phi)
-            if primitive is Primitive.U0:
-                w["move_end"] = pose(w["move_start"][:, :2] + 2 * model.mean[0] * A, phi)
-        w["after"] = model.robot_poses(after, phi, None, sign)
-        return w
-
-    def _inputs(
-        self, objects: ArrayLike, phi: ArrayLike, direction: ArrayLike
-    ) -> tuple[FloatArray, FloatArray, FloatArray]:
+    def _inputs(self, objects: ArrayLike, phi: ArrayLike, direction: ArrayLike) -> tuple[FloatArray, ...]:
         obj = np.atleast_2d(np.asarray(objects, dtype=float))
         if obj.ndim != 2 or obj.shape[1] != 3 or not np.all(np.isfinite(obj)):
             raise TailkitError(f"object poses must be finite, shape (3,) or (n, 3), got shape {obj.shape}")
@@ -173,9 +147,80 @@ class Primitives:
         sign = np.broadcast_to(check_direction(direction), (n,)).copy()
         return obj, ph, sign
 
+    def path_batch(
+        self,
+        primitive: Primitive | int | str,
+        objects: ArrayLike,
+        robots: ArrayLike,
+        phi: ArrayLike,
+        direction: ArrayLike = 1,
+        d: ArrayLike | None = None,
+        objects_after: ArrayLike | None = None,
+    ) -> tuple[PathBatch, tuple[slice, slice, slice | None]]:
+        """The robot paths u-, u, u+ of n executions of one primitive, as one vectorized `PathBatch`.
+
+        Args:
+            primitive: U0, U1 or U2.
+            objects: (n, 3) object poses before the primitive; robots: (n, 3) robot poses.
+            phi: (n,) drag directions (rad); direction: (n,) +1 or -1; d: U0 drag distances (n,) in m.
+            objects_after: (n, 3) where the object ends; default the model's mean prediction.
+        Returns:
+            The batch (segments along axis 1) and the segment slices of u-, u and u+ (None when empty).
+        """
+        p = Primitive.parse(primitive)
+        obj, ph, sign = self._inputs(objects, phi, direction)
+        n = len(obj)
+        robots = np.broadcast_to(np.asarray(robots, dtype=float), obj.shape)
+        after = (
+            obj + self.displacement_means(p, ph, sign, d)
+            if objects_after is None
+            else np.asarray(objects_after, dtype=float).reshape(obj.shape)
+        )
+        rho = self.system.turning_radius
+        N = np.stack([-np.sin(ph), np.cos(ph)], axis=-1)
+        robot_after = self.model(p).robot_poses(after, ph, None, sign)
+
+        def dubins_to(q0: FloatArray, q1: FloatArray) -> tuple[FloatArray, FloatArray]:
+            words, seg = dubins.shortest_segments(q0, q1, rho)
+            return _WORD_TURNS[words], seg
+
+        def fixed(turn: ArrayLike, length: ArrayLike) -> tuple[FloatArray, FloatArray]:
+            return np.broadcast_to(turn, (n,))[:, None].astype(float), np.broadcast_to(length, (n,))[:, None]
+
+        if p is Primitive.U2:
+            entry = np.column_stack([obj[:, :2] + (sign * self.strike_reach)[:, None] * N, ph])
+            strike = 2 * np.pi * self.strike_turns * rho
+            x, y, th = advance(entry[:, 0], entry[:, 1], entry[:, 2], sign, strike, rho)
+            pieces = [
+                dubins_to(robots, entry),
+                fixed(sign, strike),
+                dubins_to(np.column_stack([x, y, th]), robot_after),
+            ]
+            parts = (slice(0, 3), slice(3, 4), slice(4, 7))
+        else:
+            entry = np.column_stack([obj[:, :2] + (sign * rho)[:, None] * N, ph + np.pi])
+            grasp = np.column_stack([obj[:, :2] - (sign * rho)[:, None] * N, ph])
+            pieces = [dubins_to(robots, entry), fixed(sign, np.pi * rho)]  # half circle round the object's rear
+            if p is Primitive.U0:
+                drag = 2 * np.hypot(*(after[:, :2] - obj[:, :2]).T)  # the robot drags 2d (Eq. 8) ...
+                pieces += [fixed(0.0, drag), fixed(0.0, -0.5 * drag)]  # ... then reverses d
+                parts = (slice(0, 4), slice(4, 5), slice(5, 6))
+            else:
+                pieces.append(dubins_to(grasp, robot_after))
+                parts = (slice(0, 4), slice(4, 7), None)
+        turns = np.concatenate([t for t, _ in pieces], axis=1)
+        lengths = np.concatenate([seg for _, seg in pieces], axis=1)
+        return PathBatch(robots, turns, lengths, np.full_like(lengths, rho)), parts
+
     def motions(
-        self, primitive: Primitive | int | str, object_pose: ArrayLike, robot_pose: ArrayLike, phi: float,
-        direction: int = 1, d: float | None = None, object_after: ArrayLike | None = None,
+        self,
+        primitive: Primitive | int | str,
+        object_pose: ArrayLike,
+        robot_pose: ArrayLike,
+        phi: float,
+        direction: int = 1,
+        d: float | None = None,
+        object_after: ArrayLike | None = None,
     ) -> PrimitiveMotions:
         """The robot motions <u-, u, u+> of one primitive from the current object and robot poses (3,).
 
@@ -183,42 +228,32 @@ class Primitives:
         U2's termination lead to the robot pose relative to it.
         """
         p = Primitive.parse(primitive)
-        obj, ph, sign = self._inputs(object_pose, phi, direction)
-        after = None if object_after is None else np.atleast_2d(np.asarray(object_after, dtype=float))
-        w = {k: v[0] for k, v in self._waypoints(p, obj, ph, sign, d, after).items()}
-        rho = self.system.turning_radius
-        robot = np.asarray(robot_pose, dtype=float)
-        init = RobotPath.from_dubins(dubins.shortest_path(robot, w["entry"], rho))
-        term = None
-        if p is Primitive.U2:
-            move = RobotPath.arc(w["move_start"], int(sign[0]), 2 * np.pi * self.strike_turns, rho)
-            term = RobotPath.from_dubins(dubins.shortest_path(move.end, w["after"], rho))
-        else:
-            init = init.then(RobotPath.arc(w["entry"], int(sign[0]), np.pi, rho))
-            if p is Primitive.U0:
-                move = RobotPath.straight(w["move_start"], float(np.linalg.norm(w["move_end"][:2] - w["move_start"][:2])))
-                term = RobotPath.straight(move.end, -0.5 * move.length)
-            else:
-                move = RobotPath.from_dubins(dubins.shortest_path(w["move_start"], w["after"], rho))
-        return PrimitiveMotions(p, float(ph[0]), int(sign[0]), self.speed(p), init, move, term)
+        after = None if object_after is None else np.reshape(object_after, (1, 3))
+        batch, parts = self.path_batch(p, object_pose, robot_pose, phi, direction, d, after)
+        poses = batch._poses[0]
+
+        def part(sl: slice | None) -> RobotPath | None:
+            if sl is None:
+                return None
+            return RobotPath(poses[sl.start], batch.turns[0, sl], batch.lengths[0, sl], batch.radii[0, sl])
+
+        init, move, term = (part(sl) for sl in parts)
+        return PrimitiveMotions(p, float(phi), int(direction), self.speed(p), init, move, term)
 
     def execution_times(
-        self, primitive: Primitive | int | str, object_poses: ArrayLike, robot_poses: ArrayLike, phi: ArrayLike,
-        direction: ArrayLike = 1, d: float | None = None, objects_after: ArrayLike | None = None,
+        self,
+        primitive: Primitive | int | str,
+        object_poses: ArrayLike,
+        robot_poses: ArrayLike,
+        phi: ArrayLike,
+        direction: ArrayLike = 1,
+        d: ArrayLike | None = None,
+        objects_after: ArrayLike | None = None,
     ) -> FloatArray:
         """Total execution time (s) of u-, u and u+, vectorized: poses (n, 3), phi and direction (n,)."""
-        p = Primitive.parse(primitive)
-        obj, ph, sign = self._inputs(object_poses, phi, direction)
-        robots = np.broadcast_to(np.asarray(robot_poses, dtype=float), obj.shape)
-        after = None if objects_after is None else np.asarray(objects_after, dtype=float).reshape(obj.shape)
-        w = self._waypoints(p, obj, ph, sign, d, after)
-        rho = self.system.turning_radius
-        length = dubins.path_lengths(robots, w["entry"], rho)
-        if p is Primitive.U2:
-            length = length + 2 * np.pi * self.strike_turns * rho + dubins.path_lengths(w["move_end"], w["after"], rho)
-        elif p is Primitive.U0:
-            # hairpin, drag of 2d, reverse of d
-            length = length + np.pi * rho + 1.5 * np.linalg.norm(w["move_end"][:, :2] - w["move_start"][:, :2], axis=1)
-        else:
-            length = length + np.pi * rho + dubins.path_lengths(w["move_start"], w["after"], rho)
-        return length / self.speed(p)
+        batch, _ = self.path_batch(primitive, object_poses, robot_poses, phi, direction, d, objects_after)
+        return batch.total_lengths / self.speed(primitive)
+
+
+#: Segment turns of each Dubins word, indexed like `tailkit.dubins.WORDS`.
+_WORD_TURNS = np.array([[{"L": 1.0, "S": 0.0, "R": -1.0}[c] for c in w] for w in dubins.WORDS])

@@ -120,7 +120,9 @@ def drag_profile(
     """
     s = np.atleast_1d(np.asarray(robot_travel, dtype=float))
     if s.ndim != 1 or np.any(~np.isfinite(s)) or np.any(s < 0.0):
-        raise ParameterError(f"robot_travel must be a 1-D array of finite values >= 0 m, got {robot_travel!r}")
+        raise ParameterError(
+            f"robot_travel must be a 1-D array of finite values >= 0 m, got {robot_travel!r}"
+        )
     contact = _check_wrap(wrap_angle) * system.r
     if contact >= system.L:
         raise ParameterError(
@@ -143,8 +145,15 @@ def drag_profile(
     T_L = F_o - T_R
     F_r = T_L + system.mu_t * system.M_t * G * left / system.L
     return DragProfile(
-        robot_travel=s, object_travel=obj, left_length=left, right_length=right, T_L=T_L, T_R=T_R,
-        F_r=F_r, phase=np.where(in1, 1, 2).astype(np.int8), slip_travel=float(s_slip),
+        robot_travel=s,
+        object_travel=obj,
+        left_length=left,
+        right_length=right,
+        T_L=T_L,
+        T_R=T_R,
+        F_r=F_r,
+        phase=np.where(in1, 1, 2).astype(np.int8),
+        slip_travel=float(s_slip),
         slip_length=float(L_slip),
     )
 

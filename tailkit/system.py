@@ -64,7 +64,9 @@ class TailSystem:
                 raise ParameterError(f"{name} must be > 0 {unit}, got {getattr(self, name)!r}")
         for name in _FRICTIONS:
             if getattr(self, name) < 0.0:
-                raise ParameterError(f"{name} must be >= 0 (a friction coefficient), got {getattr(self, name)!r}")
+                raise ParameterError(
+                    f"{name} must be >= 0 (a friction coefficient), got {getattr(self, name)!r}"
+                )
         if self.L <= self.L_min:
             raise ParameterError(
                 f"L (tail length) must be greater than L_min; got L={self.L!r} m, L_min={self.L_min!r} m"
@@ -82,8 +84,17 @@ class TailSystem:
         measurement.
         """
         return cls(
-            M_o=0.030, mu_o=0.6655, M_r=0.700, mu_r=0.8, M_t=0.035, mu_t=0.5952, L=0.70, mu_ot=0.27,
-            r=0.075, L_min=0.20, turning_radius=0.30,
+            M_o=0.030,
+            mu_o=0.6655,
+            M_r=0.700,
+            mu_r=0.8,
+            M_t=0.035,
+            mu_t=0.5952,
+            L=0.70,
+            mu_ot=0.27,
+            r=0.075,
+            L_min=0.20,
+            turning_radius=0.30,
         )
 
     def replace(self, **changes: float) -> TailSystem:

@@ -67,7 +67,10 @@ poses = st.tuples(st.floats(-2, 2), st.floats(-2, 2), st.floats(-np.pi, np.pi))
 
 @settings(max_examples=30, deadline=None)
 @given(
-    prim=st.sampled_from(list(Primitive)), obj=poses, robot=poses, phi=st.floats(-np.pi, np.pi),
+    prim=st.sampled_from(list(Primitive)),
+    obj=poses,
+    robot=poses,
+    phi=st.floats(-np.pi, np.pi),
     direction=st.sampled_from([1, -1]),
 )
 def test_motions_are_continuous_and_consistent(prim, obj, robot, phi, direction):

@@ -19,7 +19,7 @@ from matplotlib.patches import Rectangle as RectanglePatch
 from numpy.typing import ArrayLike
 
 from tailkit.primitives import PrimitiveMotions
-from tailkit.pulley import DragProfile
+from tailkit.pulley import DragProfile, tensions
 from tailkit.system import TailSystem
 from tailkit.world import Circle, Polygon, Rectangle, World
 
@@ -52,7 +52,9 @@ def plot_world(world: World, ax: Axes | None = None) -> Axes:
     return ax
 
 
-def plot_object(pose: ArrayLike, radius: float, ax: Axes | None = None, color: str = "tab:blue", **kw) -> Axes:
+def plot_object(
+    pose: ArrayLike, radius: float, ax: Axes | None = None, color: str = "tab:blue", **kw
+) -> Axes:
     """The cylinder at pose (x, y, theta) with a red line showing its orientation (as in Fig. 9)."""
     ax = _axes(ax)
     x, y, th = np.asarray(pose, dtype=float)
@@ -67,13 +69,20 @@ def plot_robot(pose: ArrayLike, ax: Axes | None = None, size: float = 0.12, colo
     ax = _axes(ax)
     x, y, th = np.asarray(pose, dtype=float)
     ax.add_patch(
-        FancyArrowPatch((x, y), (x + size * np.cos(th), y + size * np.sin(th)), arrowstyle="-|>",
-                        mutation_scale=12, color=color)
+        FancyArrowPatch(
+            (x, y),
+            (x + size * np.cos(th), y + size * np.sin(th)),
+            arrowstyle="-|>",
+            mutation_scale=12,
+            color=color,
+        )
     )
     return ax
 
 
-def plot_motions(motions: PrimitiveMotions, ax: Axes | None = None, step: float = 0.02, label: bool = True) -> Axes:
+def plot_motions(
+    motions: PrimitiveMotions, ax: Axes | None = None, step: float = 0.02, label: bool = True
+) -> Axes:
     """A primitive's robot paths u- (green), u (purple) and u+ (orange); reverse motion dashed."""
     ax = _axes(ax)
     names = {"init": "u- (init)", "move": "u (move)", "term": "u+ (term)"}
@@ -82,8 +91,18 @@ def plot_motions(motions: PrimitiveMotions, ax: Axes | None = None, step: float 
         if path is None:
             continue
         xy = path.sample(step)
-        style = "--" if np.all(path.lengths <= 0) else "-"
-        ax.plot(xy[:, 0], xy[:, 1], style, color=MOTION_COLOURS[key], lw=2, label=names[key] if label else None)
+        reverse = bool(np.all(path.lengths <= 0))
+        # u is drawn over u- and a forward u+ (which often retraces U2's strike circle); a reverse u+
+        # runs back along u, so it is drawn dashed on top.
+        ax.plot(
+            xy[:, 0],
+            xy[:, 1],
+            "--" if reverse else "-",
+            color=MOTION_COLOURS[key],
+            lw=2.5 if key == "move" else 1.5,
+            zorder=4 if reverse else 3 if key == "move" else 2,
+            label=names[key] if label else None,
+        )
     plot_robot(motions.init.start, ax, color="0.3")
     plot_robot(motions.robot_end, ax, color="k")
     ax.set_aspect("equal")
@@ -91,13 +110,19 @@ def plot_motions(motions: PrimitiveMotions, ax: Axes | None = None, step: float 
 
 
 def plot_samples(
-    samples: ArrayLike, ax: Axes | None = None, color: str = "tab:blue", label: str | None = None,
-    headings: bool = False, **kw,
+    samples: ArrayLike,
+    ax: Axes | None = None,
+    color: str = "tab:blue",
+    label: str | None = None,
+    headings: bool = False,
+    **kw,
 ) -> Axes:
     """A cloud of object poses (n, 3) as points, optionally with short heading ticks."""
     ax = _axes(ax)
     s = np.asarray(samples, dtype=float)
-    ax.scatter(s[:, 0], s[:, 1], s=kw.pop("s", 4), color=color, alpha=kw.pop("alpha", 0.35), label=label, **kw)
+    ax.scatter(
+        s[:, 0], s[:, 1], s=kw.pop("s", 4), color=color, alpha=kw.pop("alpha", 0.35), label=label, **kw
+    )
     if headings:
         u, v = np.cos(s[:, 2]), np.sin(s[:, 2])
         ax.quiver(s[:, 0], s[:, 1], u, v, color="red", scale=40, width=0.002, alpha=0.5)
@@ -105,8 +130,13 @@ def plot_samples(
     return ax
 
 
-def plot_covariance(mean: ArrayLike, cov: ArrayLike, ax: Axes | None = None, nsigma: Iterable[float] = (1, 2, 3),
-                    color: str = "k") -> Axes:
+def plot_covariance(
+    mean: ArrayLike,
+    cov: ArrayLike,
+    ax: Axes | None = None,
+    nsigma: Iterable[float] = (1, 2, 3),
+    color: str = "k",
+) -> Axes:
     """Ellipses of the (x, y) block of a covariance at ``nsigma`` standard deviations around ``mean``."""
     ax = _axes(ax)
     m = np.asarray(mean, dtype=float)[:2]
@@ -125,7 +155,7 @@ def plot_drag_profile(profile: DragProfile, system: TailSystem, axes: tuple[Axes
         _, axes = plt.subplots(1, 2, figsize=(11, 4))
     a, b = axes
     s = profile.robot_travel
-    a.plot(s, profile.object_travel, label="object travel")
+    a.plot(s, profile.object_travel, lw=4, alpha=0.5, label="object travel")
     a.plot(s, profile.right_length, label="right side length $L_R$")
     a.plot(s, profile.left_length, label="left side length $L_L$")
     a.axhline(profile.slip_length, color="0.5", ls=":", label=f"$L_{{min}}$ = {profile.slip_length:.3f} m")
@@ -142,30 +172,48 @@ def plot_drag_profile(profile: DragProfile, system: TailSystem, axes: tuple[Axes
     return axes
 
 
-def plot_free_body(system: TailSystem, left_length: float, capstan: bool = False, ax: Axes | None = None) -> Axes:
-    """The free-body diagram of Fig. 3 with force arrows scaled by their size (N)."""
-    from tailkit.pulley import tensions
+def plot_free_body(
+    system: TailSystem, left_length: float, capstan: bool = False, ax: Axes | None = None
+) -> Axes:
+    """The free-body diagram of Fig. 3: object, tail sides and robot, forces labelled in mN.
 
-    ax = _axes(ax, (7, 3))
+    Arrow lengths are proportional to the forces; the drag direction is +x.
+    """
+    ax = _axes(ax, (8, 3.2))
     t = tensions(system, left_length, capstan=capstan)
     r = system.r
+    robot_x = r + left_length
     ax.add_patch(CirclePatch((0, 0), r, fill=False, lw=2))
-    ax.add_patch(RectanglePatch((left_length + r, 0.02), 0.12, 0.08, color="0.3"))
-    ax.plot([r * 0.2, left_length + r], [r, 0.06], color="tab:brown", lw=3)  # left side to the robot
-    ax.plot([r * 0.2, 0.3], [-r, -r], color="tab:brown", lw=3)  # right side on the floor
-    scale = 0.25 / max(float(t.F_r), 1e-9)
+    ax.text(0, 0, "object", ha="center", va="center", fontsize=8)
+    ax.add_patch(RectanglePatch((robot_x, r - 0.04), 0.14, 0.08, color="0.35"))
+    ax.text(robot_x + 0.07, r, "robot", ha="center", va="center", color="w", fontsize=8)
+    ax.plot([0, robot_x], [r, r], color="tab:brown", lw=3, solid_capstyle="butt")  # left side
+    ax.plot([0, 0.45], [-r, -r], color="tab:brown", lw=3, solid_capstyle="butt")  # right side, on the floor
+    ax.text(
+        0.45, -r - 0.025, "right side held by the floor", ha="right", va="top", fontsize=8, color="tab:brown"
+    )
+    scale = 0.22 / max(float(t.F_o), 1e-12)
 
-    def arrow(x, y, f, text, color):
-        ax.annotate("", (x + f * scale, y), (x, y), arrowprops={"arrowstyle": "->", "color": color, "lw": 2})
-        ax.text(x + f * scale, y + 0.015, f"{text} = {f * 1000:.1f} mN", color=color, fontsize=9)
+    def arrow(x, y, f, text, color, dy):
+        ax.annotate("", (x + f * scale, y), (x, y), arrowprops={"arrowstyle": "-|>", "color": color, "lw": 2})
+        ax.text(
+            x + 0.5 * f * scale,
+            y + dy,
+            f"{text} = {abs(f) * 1000:.1f} mN",
+            color=color,
+            fontsize=9,
+            ha="center",
+            va="bottom" if dy > 0 else "top",
+        )
 
-    arrow(r * 0.3, r, float(t.T_L), "$T_L$", "tab:blue")
-    arrow(r * 0.3, -r - 0.03, float(t.T_R), "$T_R$", "tab:orange")
-    arrow(0, 0, -float(t.F_o), "$F_o$", "tab:red")
-    arrow(left_length + r + 0.12, 0.11, float(t.F_r), "$F_r$", "k")
+    arrow(0.0, r + 0.005, float(t.T_L), "$T_L$", "tab:blue", 0.012)
+    arrow(0.0, -r - 0.005, float(t.T_R), "$T_R$", "tab:orange", -0.05)
+    arrow(-r, 0.0, -float(t.F_o), "$F_o$", "tab:red", 0.012)
+    arrow(robot_x + 0.14, r, float(t.F_r), "$F_r$", "k", 0.012)
     ax.set_aspect("equal")
-    ax.set_xlim(-0.35, left_length + r + 0.5)
-    ax.set_ylim(-0.15, 0.2)
+    ax.set_xlim(-0.35, robot_x + 0.5)
+    ax.set_ylim(-0.2, 0.2)
     ax.set_xlabel("x (m), drag direction")
     ax.set_yticks([])
+    ax.set_title(f"left side {left_length:.2f} m, " + ("capstan" if capstan else "ideal pulley"), fontsize=10)
     return ax

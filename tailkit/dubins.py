@@ -1,0 +1,533 @@
+"""Exact, vectorized Dubins curves: shortest forward-only paths with a bounded turning radius.
+
+A Dubins car drives forward at unit speed and turns with curvature at most ``1 / radius``. Dubins (1957)
+showed that a shortest path between two poses is one of six *words*: three segments, each a left arc (L,
+counter-clockwise, curvature ``+1/radius``), a right arc (R, clockwise, curvature ``-1/radius``) or a
+straight line (S)::
+
+    WORDS = ("LSL", "RSR", "LSR", "RSL", "RLR", "LRL")
+
+Units and conventions
+---------------------
+* A pose is ``(x, y, theta)`` in m, m, rad; ``theta`` is measured counter-clockwise from +x. Headings may
+  be given in any range; they are wrapped to [-pi, pi) on input and every returned heading is in [-pi, pi).
+* ``radius`` is the minimum turning radius in m; ``DubinsPath.segments`` are ground arc lengths in m (not
+  lengths normalized by the radius, not turning angles).
+* **Coincident start and goal** (positions within ``1e-10 * radius``, headings within 1e-10 rad): the path
+  has length 0, word ``"LSL"`` and segments ``(0, 0, 0)``. More generally, words whose lengths agree to
+  1e-12 (relative) are ties, broken in the order of ``WORDS``.
+* **Tolerance.** Rounding is resolved in favour of the shorter path whenever that path still ends within
+  ``1e-10 * radius`` (position) and 1e-10 rad (heading) of the goal. Lengths agree with an exact-arithmetic
+  solution to about that accuracy too (and far better for generic poses: ~1e-15 relative).
+* **No spurious loops.** An arc whose turning angle lies within 1e-10 rad of a full turn is a rounding
+  artefact (``mod 2*pi`` of a tiny negative angle); it is set to 0. Where an angle is ill-conditioned
+  (a word's first and last circles almost concentric, so the direction between their centres is mostly
+  rounding noise), the variants with a zero first or last arc are tried as well and kept if they reach the
+  goal within the tolerance. So a goal on a turning circle of the start gets the pure arc, not the arc
+  plus ``2*pi*radius``, and a goal straight ahead gets the straight line.
+* **Tangent cases.** When a word is barely feasible (inner tangent LSR/RSL with touching circles:
+  ``D**2 - 4`` within ``4e-10`` of 0; CCC with circles 4 radii apart: ``D - 4`` within 1e-10), the
+  square-root / arc-cosine argument is clamped to the tangent value instead of declaring the word
+  infeasible (or letting ``sqrt`` amplify rounding into the angles). Infeasible words have infinite length.
+* **CCC words** (RLR, LRL) use the long middle arc, ``2*pi - acos(...)`` (between pi and 2*pi): a CCC path
+  whose middle arc is shorter than pi is never optimal.
+
+Method
+------
+Coordinates are divided by ``radius`` (unit turning circles) and taken relative to the start position.
+Each pose has a left and a right turning circle with centres ``(x - sin(theta), y + cos(theta))`` and
+``(x + sin(theta), y - cos(theta))``. With ``v`` the vector between the centres of the first and last circle
+of a word and ``D = |v|``:
+
+* LSL, RSR (outer tangent): straight length ``D``, straight heading ``psi = atan2(v)``.
+* LSR, RSL (inner tangent, needs ``D >= 2``): straight length ``p = sqrt(D**2 - 4)``,
+  ``psi = atan2(v) +- atan2(2, p)``; ``D**2 - 4`` is expanded so that short hops keep their digits.
+* LRL, RLR (needs ``D <= 4``): the middle circle touches both, its centre is at angle ``atan2(v) +- acos(D/4)``
+  from the first centre.
+
+The turning angles follow from the headings at the tangent points. One vectorized core (:func:`_solve`)
+evaluates all six words for N pose pairs at once; :func:`shortest_path`, :func:`all_paths` and
+:func:`path_lengths` all use it.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from tailkit.angles import TWO_PI, mod_2pi, wrap_to_pi
+from tailkit.errors import GeometryError
+
+__all__ = ["WORDS", "DubinsPath", "all_paths", "path_lengths", "shortest_path", "shortest_segments"]
+
+WORDS: tuple[str, ...] = ("LSL", "RSR", "LSR", "RSL", "RLR", "LRL")
+"""The six Dubins words, in the order used by word indices and for breaking ties."""
+
+_TOL = 1e-10
+"""Tolerance in normalized units (length / radius) and rad for loops, tangencies and coincident poses."""
+
+_TIE = 1e-12
+"""Relative length difference below which two words count as tied (the first in ``WORDS`` is taken)."""
+
+_TURN = {"L": 1.0, "R": -1.0, "S": 0.0}
+"""Signed normalized curvature of each segment letter."""
+
+_CHUNK = 1 << 15
+"""Pose pairs per block in :func:`path_lengths` (keeps the working set of the core in cache)."""
+
+
+# --------------------------------------------------------------------------------------------------
+# Input validation
+# --------------------------------------------------------------------------------------------------
+
+
+def _check_radius(radius: float) -> float:
+    """Return ``radius`` (m) as a float, or raise GeometryError if it is not a finite positive number."""
+    try:
+        r = float(radius)
+    except (TypeError, ValueError) as exc:
+        raise GeometryError(f"radius must be a finite number > 0 (m), got {radius!r}") from exc
+    if not np.isfinite(r) or r <= 0.0:
+        raise GeometryError(f"radius must be a finite number > 0 (m), got {r!r}")
+    return r
+
+
+def _as_float_array(value: ArrayLike, name: str) -> NDArray[np.float64]:
+    try:
+        return np.asarray(value, dtype=float)
+    except (TypeError, ValueError) as exc:
+        raise GeometryError(f"{name} must be numeric, got {value!r}") from exc
+
+
+def _check_finite(a: NDArray[np.float64], name: str) -> None:
+    bad = ~np.isfinite(a)
+    if bad.any():
+        if a.ndim == 1:
+            raise GeometryError(f"{name} contains NaN or inf: {a.tolist()}")
+        rows = np.flatnonzero(bad.any(axis=-1))
+        raise GeometryError(
+            f"{name} contains NaN or inf in {rows.size} row(s); first bad row {rows[0]}: {a[rows[0]].tolist()}"
+        )
+
+
+def _as_pose(q: ArrayLike, name: str) -> NDArray[np.float64]:
+    """Validate one pose; returns a (3,) float array with the heading wrapped to [-pi, pi)."""
+    a = _as_float_array(q, name)
+    if a.shape != (3,):
+        raise GeometryError(f"{name} must have shape (3,) = (x, y, theta), got shape {a.shape}")
+    _check_finite(a, name)
+    return np.array([a[0], a[1], float(wrap_to_pi(a[2]))])
+
+
+def _as_pose_array(q: ArrayLike, name: str) -> NDArray[np.float64]:
+    """Validate poses of shape (N, 3) or (3,); returns a float array of the same shape."""
+    a = _as_float_array(q, name)
+    if not (a.shape == (3,) or (a.ndim == 2 and a.shape[1] == 3)):
+        raise GeometryError(f"{name} must have shape (N, 3) or (3,) = (x, y, theta), got shape {a.shape}")
+    _check_finite(a, name)
+    return a
+
+
+# --------------------------------------------------------------------------------------------------
+# Vectorized core
+# --------------------------------------------------------------------------------------------------
+
+
+def _arc(angle: NDArray) -> NDArray[np.float64]:
+    """Turning angle of an arc (rad): ``mod_2pi(angle)``, with values within _TOL of a full turn set to 0
+    (a full turn that is only there through rounding of a tiny negative angle is a spurious loop)."""
+    a = mod_2pi(angle)
+    # (a < 0: mod_2pi returns the smallest negative subnormals unchanged, as x / 2*pi underflows to -0.)
+    return np.where((a > TWO_PI - _TOL) | (a < 0.0), 0.0, a)
+
+
+def _csc(vx, vy, p2, th0, th1, cs0, cs1, turns, first, last):
+    """A CSC word in normalized units; ``v`` joins the centres of its first and last circle.
+
+    ``p2`` is ``|v|**2 - 4`` for LSR/RSL (None for LSL/RSR); ``first``/``last`` are the turns (+1 L, -1 R)
+    of the two arcs; ``cs0 = (cos th0, sin th0)``, ``cs1`` likewise; ``turns[+1]`` and ``turns[-1]`` are
+    the left and right turning angles from th0 to th1. Returns (t, p, q), each shaped like ``vx``, with
+    ``inf`` where the word is infeasible.
+
+    With ``u`` the direction ``psi`` of the straight and ``n`` its left normal, ``v = p*u + k*n`` where
+    ``k = last - first`` (0 for LSL/RSR, -2 for LSR, +2 for RSL).
+    """
+    k = last - first
+    if p2 is None:
+        p = np.sqrt(vx * vx + vy * vy)
+        psi = np.arctan2(vy, vx)
+    else:
+        # Touching circles: p2 ~ 0 up to rounding, possibly slightly negative. Taking p = 0 there moves the
+        # end point by |D - 2| <= _TOL (the length changes by O(p**3)) and keeps sqrt from amplifying
+        # rounding errors into the angles.
+        p = np.sqrt(np.where(np.abs(p2) <= 4.0 * _TOL, 0.0, p2))  # NaN where infeasible
+        # psi = atan2(v) + first * atan2(2, p), as one atan2 of v rotated by that angle.
+        psi = np.arctan2(vy * p + (2.0 * first) * vx, vx * p - (2.0 * first) * vy)
+    t = _arc(first * (psi - th0))
+    q = _arc(last * (th1 - psi))
+
+    # psi is ill-conditioned when the circles (nearly) coincide, and psi rounded to just below th0 (or
+    # past th1) turns a zero arc into a full loop. So also try a straight that starts at once (psi = th0,
+    # t = 0) or ends the path (psi = th1, q = 0), and take it where it still reaches the goal within _TOL
+    # (the residual is the offset between the circle it ends on and the true last circle) and saves a loop.
+    for (c, s), at_start in ((cs0, True), (cs1, False)):
+        along = vx * c + vy * s
+        hit = np.flatnonzero((np.abs(vy * c - vx * s - k) + np.maximum(-along, 0.0)) <= _TOL)
+        if hit.size:
+            p_c = np.maximum(along[hit], 0.0)
+            turn = turns[last if at_start else first][hit]
+            keep = ~(turn + p_c >= t[hit] + p[hit] + q[hit] - np.pi)  # a NaN (infeasible) nominal loses
+            take = hit[keep]
+            p[take] = p_c[keep]
+            t[take], q[take] = (0.0, turn[keep]) if at_start else (turn[keep], 0.0)
+
+    if p2 is not None:
+        bad = np.isnan(p)
+        t[bad] = p[bad] = q[bad] = np.inf
+    return t, p, q
+
+
+def _ccc(vx, vy, th0, th1, cs0, cs1, turn):
+    """LRL (turn=+1) or RLR (turn=-1) with the long middle arc; ``v`` joins the outer circles' centres.
+
+    ``cs0 = (cos th0, sin th0)``, ``cs1`` likewise. Returns (t, p, q) in normalized units, ``inf`` where
+    infeasible (circles more than 4 apart).
+    """
+    t, p, q = (np.full(np.shape(vx), np.inf) for _ in range(3))
+    d = np.sqrt(vx * vx + vy * vy)
+    ok = np.flatnonzero(d <= 4.0 + _TOL)  # most pairs far apart: work on the feasible ones only
+    if ok.size == 0:
+        return t, p, q
+    d, vx, vy, th0, th1 = d[ok], vx[ok], vy[ok], th0[ok], th1[ok]
+    (c0, s0), (c1, s1) = (cs0[0][ok], cs0[1][ok]), (cs1[0][ok], cs1[1][ok])
+    # Circles 4 apart (middle arc exactly pi): acos would amplify rounding near 1, and d may exceed 4 by
+    # rounding. Taking acos(1) moves the end point by |d - 4| <= _TOL.
+    delta = turn * np.arccos(np.where(d >= 4.0 - _TOL, 1.0, 0.25 * d))
+    gamma = np.arctan2(vy, vx)
+    half_pi = turn * (0.5 * np.pi)
+    head_a = gamma + delta + half_pi  # heading at the first tangent point
+    head_b = gamma + np.pi - delta + half_pi  # heading at the second tangent point
+    tt = _arc(turn * (head_a - th0))
+    pp = _arc(turn * (head_a - head_b))
+    qq = _arc(turn * (th1 - head_b))
+
+    # gamma is ill-conditioned when the outer circles nearly coincide (middle arc ~ 2*pi), and a first or
+    # last arc of ~0 can then come out as a full loop. Also try the middle circle that touches the start
+    # (t = 0: the start's other turning circle) or the goal (q = 0), as for CSC words.
+    for at_start in (True, False):
+        if at_start:  # w = (middle centre) - (last centre)
+            wx, wy = 2.0 * turn * s0 - vx, -2.0 * turn * c0 - vy
+        else:  # w = (middle centre) - (first centre)
+            wx, wy = vx + 2.0 * turn * s1, vy - 2.0 * turn * c1
+        hit = np.flatnonzero(np.abs(np.sqrt(wx * wx + wy * wy) - 2.0) <= _TOL)
+        if hit.size == 0:
+            continue
+        head = np.arctan2(wy[hit], wx[hit]) + half_pi
+        if at_start:
+            t_c, p_c, q_c = 0.0, _arc(turn * (th0[hit] - head)), _arc(turn * (th1[hit] - head))
+        else:
+            t_c, p_c, q_c = _arc(turn * (head - th0[hit])), _arc(turn * (head - th1[hit])), 0.0
+        keep = (t_c + p_c + q_c < tt[hit] + pp[hit] + qq[hit] - np.pi) & ((p_c >= np.pi - 1e-6) | (p_c == 0.0))
+        take = hit[keep]
+        tt[take] = t_c if at_start else t_c[keep]
+        pp[take] = p_c[keep]
+        qq[take] = q_c[keep] if at_start else q_c
+
+    feasible = ~np.isnan(tt)
+    t[ok[feasible]], p[ok[feasible]], q[ok[feasible]] = tt[feasible], pp[feasible], qq[feasible]
+    return t, p, q
+
+
+def _solve(dx: NDArray, dy: NDArray, th0: NDArray, th1: NDArray) -> NDArray[np.float64]:
+    """All six words for n pose pairs in normalized units.
+
+    Parameters: ``dx, dy`` goal position minus start position divided by the radius, shape (n,);
+    ``th0, th1`` start and goal headings in rad, shape (n,).
+
+    Returns an array of shape (6, 3, n): for each word of ``WORDS`` its three segment lengths divided by
+    the radius (turning angles in rad for arcs). Infeasible words hold ``inf`` in all three segments.
+    """
+    s0, c0 = np.sin(th0), np.cos(th0)
+    s1, c1 = np.sin(th1), np.cos(th1)
+    # Vectors between turning-circle centres (left: (x - sin, y + cos), right: (x + sin, y - cos)), with the
+    # heading terms grouped so that short hops do not lose digits to cancellation.
+    ds, dc, ss, sc = s1 - s0, c1 - c0, s1 + s0, c1 + c0
+    ll = (dx - ds, dy + dc)  # left circle at the start -> left circle at the goal
+    rr = (dx + ds, dy - dc)
+    lr = (dx + ss, dy - sc)
+    rl = (dx - ss, dy + sc)
+    # |v|**2 - 4 for LSR (+) and RSL (-), expanded likewise: d**2 +- 2 (dx ss - dy sc) - (ds**2 + dc**2).
+    base = dx * dx + dy * dy - (ds * ds + dc * dc)
+    cross = 2.0 * (dx * ss - dy * sc)
+    turns = {1.0: _arc(th1 - th0), -1.0: _arc(th0 - th1)}
+    common = (th0, th1, (c0, s0), (c1, s1), turns)
+
+    segs = np.empty((6, 3) + np.shape(dx))
+    with np.errstate(invalid="ignore", divide="ignore"):
+        segs[0] = _csc(*ll, None, *common, 1.0, 1.0)  # LSL
+        segs[1] = _csc(*rr, None, *common, -1.0, -1.0)  # RSR
+        segs[2] = _csc(*lr, base + cross, *common, 1.0, -1.0)  # LSR
+        segs[3] = _csc(*rl, base - cross, *common, -1.0, 1.0)  # RSL
+        segs[4] = _ccc(*rr, th0, th1, (c0, s0), (c1, s1), -1.0)  # RLR
+        segs[5] = _ccc(*ll, th0, th1, (c0, s0), (c1, s1), 1.0)  # LRL
+
+    # Coincident poses: length 0, word LSL (wins every tie as WORDS[0]).
+    coincident = (np.abs(dx) < _TOL) & (np.abs(dy) < _TOL) & (np.abs(wrap_to_pi(th1 - th0)) < _TOL)
+    if coincident.any():
+        segs[0][:, coincident] = 0.0
+    return segs
+
+
+def _pick(totals: NDArray[np.float64]) -> NDArray[np.intp]:
+    """Index of the shortest word per column of ``totals`` (6, n), ties within 1e-12 relative going to the
+    first word of ``WORDS`` (so rounding does not make a straight line come out as "RSL")."""
+    best = totals.min(axis=0)
+    return np.argmax(totals <= best + _TIE * (1.0 + best), axis=0)
+
+
+def _solve_poses(q0: NDArray, q1: NDArray, radius: float) -> NDArray[np.float64]:
+    """Validated poses of shape (n, 3) -> normalized segments (6, 3, n) (see :func:`_solve`)."""
+    inv_r = 1.0 / radius
+    return _solve(
+        (q1[:, 0] - q0[:, 0]) * inv_r,
+        (q1[:, 1] - q0[:, 1]) * inv_r,
+        wrap_to_pi(q0[:, 2]),
+        wrap_to_pi(q1[:, 2]),
+    )
+
+
+# --------------------------------------------------------------------------------------------------
+# Paths
+# --------------------------------------------------------------------------------------------------
+
+
+def _advance(x, y, th, turn, u, radius):
+    """Drive ``u`` metres from pose (x, y, th) along a segment of normalized curvature ``turn`` in {-1, 0, 1}.
+
+    All arguments broadcast against each other; returns (x, y, theta) with theta *not* wrapped.
+    """
+    turn = np.asarray(turn, dtype=float)
+    th_end = th + turn * (u / radius)
+    arc = turn != 0.0
+    # For arcs 1/curvature = turn * radius since turn = +-1.
+    x_end = np.where(arc, x + turn * radius * (np.sin(th_end) - np.sin(th)), x + u * np.cos(th))
+    y_end = np.where(arc, y - turn * radius * (np.cos(th_end) - np.cos(th)), y + u * np.sin(th))
+    return x_end, y_end, th_end
+
+
+@dataclass(frozen=True, eq=False)
+class DubinsPath:
+    """One Dubins path: three segments of the word ``word`` driven from ``start``.
+
+    Attributes:
+        start: start pose (x, y, theta) in m, m, rad, shape (3,); theta in [-pi, pi).
+        goal: goal pose in m, m, rad, shape (3,); theta in [-pi, pi).
+        radius: turning radius of the arcs, m.
+        word: one of ``WORDS``, e.g. ``"LSR"``.
+        segments: ground length of each of the three segments, m, shape (3,).
+
+    The arrays are stored as read-only copies. The path is built to end at ``goal``; :meth:`pose_at`
+    evaluates the segments in closed form, so ``pose_at(length)`` reproduces ``goal`` up to rounding.
+    """
+
+    start: NDArray[np.float64]
+    goal: NDArray[np.float64]
+    radius: float
+    word: str
+    segments: NDArray[np.float64]
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "radius", _check_radius(self.radius))
+        if self.word not in WORDS:
+            raise GeometryError(f"word must be one of {WORDS}, got {self.word!r}")
+        object.__setattr__(self, "start", _as_pose(self.start, "start"))
+        object.__setattr__(self, "goal", _as_pose(self.goal, "goal"))
+        seg = _as_float_array(self.segments, "segments").copy()
+        if seg.shape != (3,):
+            raise GeometryError(f"segments must have shape (3,), got shape {seg.shape}")
+        if not np.all(np.isfinite(seg)) or np.any(seg < 0.0):
+            raise GeometryError(f"segments must be finite and >= 0 (m), got {seg.tolist()}")
+        for name, arr in (("start", self.start), ("goal", self.goal)):
+            arr.setflags(write=False)
+            object.__setattr__(self, name, arr)
+        seg.setflags(write=False)
+        object.__setattr__(self, "segments", seg)
+
+    @property
+    def length(self) -> float:
+        """Total path length, m."""
+        return float(self.segments.sum())
+
+    @property
+    def word_index(self) -> int:
+        """Index of ``word`` in ``WORDS``."""
+        return WORDS.index(self.word)
+
+    def _segment_starts(self) -> tuple[NDArray, NDArray, NDArray]:
+        """Poses at the start of each segment (shape (3, 3)), cumulative start lengths (3,), turns (3,)."""
+        turns = np.array([_TURN[c] for c in self.word])
+        starts = np.empty((3, 3))
+        pose = tuple(self.start)
+        for i in range(3):  # three segments, not one iteration per sample
+            starts[i] = pose
+            pose = _advance(*pose, turns[i], self.segments[i], self.radius)
+        cum = np.concatenate(([0.0], np.cumsum(self.segments)[:2]))
+        return starts, cum, turns
+
+    def pose_at(self, s: ArrayLike) -> NDArray[np.float64]:
+        """Poses at arc lengths ``s`` (m, scalar or shape (m,)) from the start; returns shape (m, 3).
+
+        ``s`` must lie in [0, length] (values outside by at most 1e-9 m relative are clipped). Headings
+        are wrapped to [-pi, pi).
+        """
+        sa = np.atleast_1d(_as_float_array(s, "s"))
+        if sa.ndim != 1:
+            raise GeometryError(f"s must be a scalar or have shape (m,), got shape {sa.shape}")
+        length = self.length
+        slack = 1e-9 * max(1.0, length)
+        if not np.all(np.isfinite(sa)) or np.any(sa < -slack) or np.any(sa > length + slack):
+            bad = sa[~(np.isfinite(sa) & (sa >= -slack) & (sa <= length + slack))]
+            raise GeometryError(f"s must lie in [0, {length!r}] m (the path length), got {bad[:5].tolist()}")
+        sa = np.clip(sa, 0.0, length)
+        starts, cum, turns = self._segment_starts()
+        idx = np.searchsorted(cum[1:], sa, side="right")
+        x, y, th = _advance(starts[idx, 0], starts[idx, 1], starts[idx, 2], turns[idx], sa - cum[idx], self.radius)
+        return np.stack([x, y, wrap_to_pi(th)], axis=-1)
+
+    def sample(self, step: float) -> NDArray[np.float64]:
+        """Poses every ``step`` metres along the path, shape (k, 3) with k >= 2.
+
+        Rows are at arc lengths 0, step, 2*step, ... and a final row at the path length (the last gap is
+        at most ``step``; a final gap shorter than 1e-9 * step is merged). The first row is exactly
+        ``start`` and the last exactly ``goal``; headings are in [-pi, pi).
+        """
+        try:
+            h = float(step)
+        except (TypeError, ValueError) as exc:
+            raise GeometryError(f"step must be a finite number > 0 (m), got {step!r}") from exc
+        if not np.isfinite(h) or h <= 0.0:
+            raise GeometryError(f"step must be a finite number > 0 (m), got {h!r}")
+        length = self.length
+        s = h * np.arange(int(np.floor(length / h)) + 1)
+        s = s[s <= length]
+        if s.size > 1 and length - s[-1] <= 1e-9 * h:
+            s[-1] = length
+        else:
+            s = np.append(s, length)
+        poses = self.pose_at(s)
+        poses[0] = self.start
+        poses[-1] = self.goal
+        return poses
+
+
+def _path_from_segments(q0: NDArray, q1: NDArray, radius: float, k: int, seg: NDArray) -> DubinsPath:
+    return DubinsPath(start=q0, goal=q1, radius=radius, word=WORDS[k], segments=seg * radius)
+
+
+def shortest_path(q0: ArrayLike, q1: ArrayLike, radius: float) -> DubinsPath:
+    """Shortest Dubins path from pose ``q0`` to pose ``q1``.
+
+    Args:
+        q0: start pose (x, y, theta) in m, m, rad, shape (3,).
+        q1: goal pose, shape (3,).
+        radius: minimum turning radius, m (> 0).
+
+    Returns:
+        The shortest of the six words (ties broken in ``WORDS`` order).
+
+    Raises:
+        GeometryError: on a non-positive or non-finite radius, a pose of the wrong shape, or NaN/inf.
+    """
+    r = _check_radius(radius)
+    a, b = _as_pose(q0, "q0"), _as_pose(q1, "q1")
+    segs = _solve_poses(a[None], b[None], r)[:, :, 0]
+    k = int(_pick(segs.sum(axis=1)[:, None])[0])
+    return _path_from_segments(a, b, r, k, segs[k])
+
+
+def all_paths(q0: ArrayLike, q1: ArrayLike, radius: float) -> dict[str, DubinsPath]:
+    """Every feasible word's path from ``q0`` to ``q1`` (shapes (3,), m and rad; radius in m).
+
+    Returns a dict keyed by word in ``WORDS`` order; infeasible words (LSR/RSL with intersecting, LRL/RLR
+    with distant turning circles) are left out. LSL and RSR are always present.
+    """
+    r = _check_radius(radius)
+    a, b = _as_pose(q0, "q0"), _as_pose(q1, "q1")
+    segs = _solve_poses(a[None], b[None], r)[:, :, 0]
+    return {WORDS[k]: _path_from_segments(a, b, r, k, segs[k]) for k in range(len(WORDS)) if np.isfinite(segs[k, 0])}
+
+
+def _pose_pairs(Q0: ArrayLike, Q1: ArrayLike) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """Validate and broadcast start and goal poses to two (N, 3) arrays."""
+    a, b = _as_pose_array(Q0, "Q0"), _as_pose_array(Q1, "Q1")
+    if a.ndim == 1:
+        a = np.broadcast_to(a, b.shape if b.ndim == 2 else (1, 3))
+    if b.ndim == 1:
+        b = np.broadcast_to(b, a.shape)
+    if a.shape != b.shape:
+        raise GeometryError(f"Q0 and Q1 must hold the same number of poses N: got shapes {a.shape} and {b.shape}")
+    return a, b
+
+
+def shortest_segments(
+    Q0: ArrayLike, Q1: ArrayLike, radius: float
+) -> tuple[NDArray[np.intp], NDArray[np.float64]]:
+    """Shortest Dubins word and its segment lengths for N pose pairs, fully vectorized.
+
+    Args:
+        Q0: start poses (x, y, theta) in m, m, rad, shape (N, 3), or one pose of shape (3,) used for all.
+        Q1: goal poses, shape (N, 3) or (3,).
+        radius: minimum turning radius, m (> 0).
+
+    Returns:
+        Word indices into ``WORDS``, shape (N,), and segment ground lengths in m, shape (N, 3).
+
+    Raises:
+        GeometryError: on a bad radius, bad shapes, mismatched N, or NaN/inf in the poses.
+    """
+    r = _check_radius(radius)
+    a, b = _pose_pairs(Q0, Q1)
+    n = a.shape[0]
+    segments = np.empty((n, 3))
+    words = np.empty(n, dtype=np.intp)
+    for lo in range(0, n, _CHUNK):
+        hi = min(lo + _CHUNK, n)
+        segs = _solve_poses(a[lo:hi], b[lo:hi], r)  # (6, 3, m)
+        k = _pick(segs.sum(axis=1))
+        words[lo:hi] = k
+        segments[lo:hi] = segs[k, :, np.arange(hi - lo)] * r
+    return words, segments
+
+
+def path_lengths(
+    Q0: ArrayLike, Q1: ArrayLike, radius: float, return_words: bool = False
+) -> NDArray[np.float64] | tuple[NDArray[np.float64], NDArray[np.intp]]:
+    """Shortest Dubins path lengths for N pose pairs, fully vectorized.
+
+    Args:
+        Q0: start poses (x, y, theta) in m, m, rad, shape (N, 3), or one pose of shape (3,) used for all.
+        Q1: goal poses, shape (N, 3) or (3,).
+        radius: minimum turning radius, m (> 0).
+        return_words: also return the index into ``WORDS`` of each shortest word.
+
+    Returns:
+        Lengths in m, shape (N,) (N = 1 if both inputs have shape (3,)); with ``return_words`` also an int
+        array of shape (N,).
+
+    Raises:
+        GeometryError: on a bad radius, bad shapes, mismatched N, or NaN/inf in the poses.
+    """
+    r = _check_radius(radius)
+    a, b = _pose_pairs(Q0, Q1)
+    n = a.shape[0]
+    lengths = np.empty(n)
+    words = np.empty(n, dtype=np.intp)
+    for lo in range(0, n, _CHUNK):
+        hi = min(lo + _CHUNK, n)
+        totals = _solve_poses(a[lo:hi], b[lo:hi], r).sum(axis=1)  # (6, m)
+        k = _pick(totals)
+        words[lo:hi] = k
+        lengths[lo:hi] = totals[k, np.arange(hi - lo)] * r
+    return (lengths, words) if return_words else lengths
