@@ -16,7 +16,9 @@ def mod_2pi(angle: ArrayLike) -> NDArray[np.float64]:
     """Map angles (rad, any shape) into [0, 2*pi)."""
     a = np.asarray(angle, dtype=float)
     out = a - TWO_PI * np.floor(a / TWO_PI)
-    # Floating point can return exactly 2*pi for tiny negative inputs; fold it back to 0.
+    # Rounding at the edges: a tiny negative input whose quotient underflows to -0 stays negative, and
+    # one that rounds up gives exactly 2*pi; fold both into [0, 2*pi).
+    out = np.where(out < 0.0, out + TWO_PI, out)
     return np.where(out >= TWO_PI, out - TWO_PI, out)
 
 

@@ -1,13 +1,17 @@
 """The command line: ``python -m tailkit`` or ``tailkit``.
 
-``demo`` (the README's main job): the three primitives' predicted object motion from the paper's start
-pose, as a printed table and a figure of sample clouds and robot paths. Bad arguments exit with code 2
-and a one-line message, never a traceback.
+* ``demo`` (the README's main job): the three primitives' predicted object motion, then a particle RRT
+  for the paper's scenario (Sec. VI-C: start (-1, 1, 0), goal (1, -1, pi), clockwise rotation) searched
+  for the four preferences of Fig. 8; figures and a table.
+* ``plan``: one plan for a start, a goal and preferences alpha; writes a PNG and a JSON plan.
+
+Bad arguments exit with code 2 and a one-line message, never a traceback.
 """
 
 from __future__ import annotations
 
 import argparse
+import json
 import sys
 from collections.abc import Sequence
 from pathlib import Path
@@ -16,10 +20,18 @@ import numpy as np
 
 from tailkit.errors import TailkitError
 from tailkit.motion_models import Primitive
+from tailkit.planning.rrt import MODES, PlannerConfig, check_pose_free, grow_tree
+from tailkit.planning.search import Plan, Search, check_alpha
+from tailkit.planning.tree import Tree
 from tailkit.primitives import Primitives
+from tailkit.world import SCENARIOS, World, scenario
 
-#: The paper's start pose (Sec. VI-C), m, m, rad.
+#: The paper's start and goal (Sec. VI-C), m, m, rad.
 PAPER_START = (-1.0, 1.0, 0.0)
+PAPER_GOAL = (1.0, -1.0, float(np.pi))
+#: The four preferences of Fig. 8 (alpha1; alpha2 = 1 - alpha1, alpha3 = 0) and the paper's plans.
+FIG8_ALPHA1 = (0.00001, 0.0001, 0.0002, 0.0003)
+FIG8_PAPER = ("20 U0", "12 U1", "3 U2 + 3 U1", "4 U2")
 
 
 def _positive_int(text: str) -> int:
@@ -42,9 +54,14 @@ def _angle(text: str) -> float:
     return value
 
 
-def demo_table(
-    primitives: Primitives, phi: float, direction: int, n: int, rng: np.random.Generator
-) -> list[dict]:
+def _primitives(text: str) -> tuple[Primitive, ...]:
+    try:
+        return tuple(Primitive.parse(t) for t in text.split(","))
+    except TailkitError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
+
+
+def demo_table(primitives: Primitives, phi: float, direction: int, n: int, rng: np.random.Generator) -> list[dict]:
     """One row a primitive: mean and spread of the predicted object motion (from samples) and the time."""
     start = np.asarray(PAPER_START)
     robot = start - np.array([0.6 * np.cos(phi), 0.6 * np.sin(phi), 0.0])
@@ -69,13 +86,70 @@ def demo_table(
     return rows
 
 
-def _print_table(rows: list[dict]) -> None:
+def _print_primitives(rows: list[dict]) -> None:
     print(f"{'primitive':<10}{'travel (m)':>12}{'sd (m)':>9}{'rotation (rad)':>16}{'time (s)':>10}{'m/s':>8}")
     for r in rows:
         print(
             f"{r['primitive']:<10}{r['travel_m']:>12.3f}{r['travel_sd_m']:>9.3f}{r['rotation_rad']:>16.3f}"
             f"{r['time_s']:>10.2f}{r['m_per_s']:>8.3f}"
         )
+
+
+def _print_plans(plans: Sequence[Plan], notes: Sequence[str] = ()) -> None:
+    print(
+        f"{'alpha1':>9}{'alpha2':>8}{'alpha3':>8}{'U0':>5}{'U1':>5}{'U2':>5}{'time (s)':>10}{'J1':>10}"
+        f"{'J2':>8}{'J3':>7}{'final spread (m)':>18}  {'paper' if notes else ''}"
+    )
+    for i, p in enumerate(plans):
+        c = p.counts
+        print(
+            f"{p.alpha[0]:>9.5f}{p.alpha[1]:>8.4f}{p.alpha[2]:>8.3f}{c['U0']:>5}{c['U1']:>5}{c['U2']:>5}"
+            f"{p.time:>10.1f}{p.costs['J1']:>10.0f}{p.costs['J2']:>8.3f}{p.costs['J3']:>7.3f}"
+            f"{p.spread[-1]:>18.3f}  {notes[i] if i < len(notes) else ''}"
+        )
+
+
+def _tree(args: argparse.Namespace, world: World, primitives: Primitives, start: np.ndarray) -> Tree:
+    """Load ``--tree`` if it exists and was grown with the same settings, else grow (and save) one."""
+    config = PlannerConfig(
+        n_nodes=args.nodes,
+        n_particles=args.particles,
+        mode=args.mode,
+        primitives=args.primitives,
+        directions=tuple(args.directions),
+    )
+    path = Path(args.tree) if args.tree else None
+    want = {"config": config.to_dict(), "start": start.tolist(), "seed": args.seed, "scenario": args.scenario}
+    if path is not None and path.exists():
+        tree = Tree.load(path)
+        if all(tree.meta.get(k) == v for k, v in want.items()):
+            print(f"loaded tree {path} ({len(tree)} vertices)")
+            return tree
+        print(f"{path} was grown with other settings; growing a new tree")
+    tree = grow_tree(start, world, primitives, config, np.random.default_rng(args.seed))
+    tree.meta.update({"seed": args.seed, "scenario": args.scenario})
+    if path is not None:
+        tree.save(path)
+        print(f"tree saved to {path}")
+    return tree
+
+
+def _figure_plans(plans, titles, primitives, world, goal, path: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from tailkit.viz import plots
+
+    fig, axes = plt.subplots(1, len(plans), figsize=(6 * len(plans), 5.5), squeeze=False)
+    for ax, plan, title in zip(axes[0], plans, titles, strict=True):
+        plots.plot_plan(plan, primitives, world, ax, goal=goal)
+        ax.set_title(title, fontsize=10)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=100, bbox_inches="tight")
+    plt.close(fig)
+    print(f"figure written to {path}")
 
 
 def _demo(args: argparse.Namespace) -> int:
@@ -85,18 +159,17 @@ def _demo(args: argparse.Namespace) -> int:
     import matplotlib.pyplot as plt
 
     from tailkit.viz import plots
-    from tailkit.world import World
 
+    out = Path(args.out)
     primitives = Primitives.paper()
-    rows = demo_table(primitives, args.phi, args.direction, args.samples, np.random.default_rng(args.seed))
-    print(
-        f"Predicted object motion of one primitive from {PAPER_START}, phi = {args.phi:.3f} rad, "
-        f"direction {args.direction:+d} ({args.samples} samples, seed {args.seed})"
-    )
-    _print_table(rows)
+    world = scenario(args.scenario)
+    rng = np.random.default_rng(args.seed)
+    rows = demo_table(primitives, 0.0, -1, 500, rng)
+    print(f"Predicted object motion of one primitive from {PAPER_START}, phi = 0, clockwise (500 samples)")
+    _print_primitives(rows)
     fig, axes = plt.subplots(1, 3, figsize=(15, 5), sharex=True, sharey=True)
     for ax, r in zip(axes, rows, strict=True):
-        plots.plot_world(World.paper(), ax)
+        plots.plot_world(world, ax)
         plots.plot_motions(r["motions"], ax)
         plots.plot_samples(r["samples"], ax, color=plots.PRIMITIVE_COLOURS[r["primitive"]])
         plots.plot_object(PAPER_START, primitives.system.r, ax)
@@ -104,32 +177,107 @@ def _demo(args: argparse.Namespace) -> int:
         ax.set_xlim(-2.0, 1.0)
         ax.set_ylim(-0.2, 2.2)
     axes[0].legend(loc="lower left", fontsize=8)
-    out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
-    path = out / "primitives.png"
-    fig.savefig(path, dpi=110, bbox_inches="tight")
+    fig.savefig(out / "primitives.png", dpi=110, bbox_inches="tight")
     plt.close(fig)
-    print(f"figure written to {path}")
+    print(f"figure written to {out / 'primitives.png'}\n")
+
+    start, goal = np.asarray(PAPER_START), np.asarray(PAPER_GOAL)
+    tree = _tree(args, world, primitives, start)
+    search = Search(tree, goal)
+    plans = [search.plan([a1, 1.0 - a1, 0.0]) for a1 in FIG8_ALPHA1]
+    print(f"\nFig. 8: plans from {PAPER_START} to (1, -1, pi) in a tree of {len(tree)} vertices")
+    _print_plans(plans, FIG8_PAPER)
+    titles = [f"alpha1 = {a}: {p.counts} in {p.time:.0f} s" for a, p in zip(FIG8_ALPHA1, plans, strict=True)]
+    _figure_plans(plans, titles, primitives, world, goal, out / "fig8_plans.png")
+    (out / "fig8_plans.json").write_text(json.dumps([p.to_dict() for p in plans], indent=1))
     return 0
+
+
+def _plan(args: argparse.Namespace) -> int:
+    primitives = Primitives.paper()
+    world = scenario(args.scenario)
+    alpha = check_alpha(args.alpha)
+    start = check_pose_free(world, args.start, primitives.system.r, "start")
+    goal = check_pose_free(world, args.goal, primitives.system.r, "goal")
+    tree = _tree(args, world, primitives, start)
+    plan = Search(tree, goal).plan(alpha)
+    _print_plans([plan])
+    print(
+        f"{'step':>4} {'primitive':>9} {'phi (rad)':>10} {'dir':>4} {'time (s)':>9} {'spread (m)':>11}  predicted state"
+    )
+    for i, p in enumerate(plan.primitives):
+        print(
+            f"{i + 1:>4} {p.name:>9} {plan.phis[i]:>10.3f} {plan.directions[i]:>4} {plan.times[i]:>9.2f} "
+            f"{plan.spread[i + 1]:>11.3f}  {np.round(plan.states[i + 1], 3).tolist()}"
+        )
+    out = Path(args.out)
+    _figure_plans(
+        [plan], [f"alpha = {np.round(alpha, 5).tolist()}: {plan.counts}"], primitives, world, goal, out / "plan.png"
+    )
+    (out / "plan.json").write_text(json.dumps(plan.to_dict(), indent=1))
+    print(f"plan written to {out / 'plan.json'}")
+    return 0
+
+
+def _tree_options(p: argparse.ArgumentParser, nodes: int) -> None:
+    p.add_argument("--scenario", choices=SCENARIOS, default="open", help="world: open arena or Fig. 12 obstacle")
+    p.add_argument("--nodes", type=_positive_int, default=nodes, help=f"tree vertices (default {nodes})")
+    p.add_argument("--particles", type=_positive_int, default=64, help="particles a vertex (default 64)")
+    p.add_argument("--mode", choices=MODES, default="adjustable", help="particle propagation (default adjustable)")
+    p.add_argument(
+        "--primitives",
+        type=_primitives,
+        default=tuple(Primitive),
+        help="comma-separated primitives the tree may use (default U0,U1,U2)",
+    )
+    p.add_argument(
+        "--directions",
+        type=int,
+        nargs="+",
+        choices=(1, -1),
+        default=[-1],
+        help="rotation directions: -1 clockwise (the paper's), 1 counterclockwise (default -1)",
+    )
+    p.add_argument("--seed", type=int, default=0, help="seed of the random generator (default 0)")
+    p.add_argument("--tree", default=None, help="npz file: load the tree from it if it matches, else save it there")
+    p.add_argument("--out", default="out", help="folder for figures and JSON (default ./out)")
 
 
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of ``python -m tailkit``."""
     parser = argparse.ArgumentParser(prog="tailkit", description=__doc__.splitlines()[0])
     sub = parser.add_subparsers(dest="command", required=True)
-    demo = sub.add_parser("demo", help="print and plot the three primitives' predicted object motion")
-    demo.add_argument("--phi", type=_angle, default=0.0, help="drag direction (rad), default 0")
-    demo.add_argument(
-        "--direction",
-        type=int,
-        choices=(1, -1),
-        default=1,
-        help="object rotation: 1 counterclockwise, -1 clockwise",
-    )
-    demo.add_argument("--samples", type=_positive_int, default=500, help="samples a primitive (default 500)")
-    demo.add_argument("--seed", type=int, default=0, help="seed of the random generator (default 0)")
-    demo.add_argument("--out", default="out", help="folder for the figure (default ./out)")
+    demo = sub.add_parser("demo", help="primitives and the Fig. 8 plans for the paper's scenario")
+    _tree_options(demo, 250_000)
     demo.set_defaults(func=_demo)
+    plan = sub.add_parser("plan", help="plan a sequence of primitives from a start to a goal")
+    plan.add_argument(
+        "--start",
+        type=_angle,
+        nargs=3,
+        default=list(PAPER_START),
+        metavar=("X", "Y", "THETA"),
+        help="object start pose (m, m, rad); default the paper's (-1, 1, 0)",
+    )
+    plan.add_argument(
+        "--goal",
+        type=_angle,
+        nargs=3,
+        default=list(PAPER_GOAL),
+        metavar=("X", "Y", "THETA"),
+        help="object goal pose (m, m, rad); default the paper's (1, -1, pi)",
+    )
+    plan.add_argument(
+        "--alpha",
+        type=float,
+        nargs="+",
+        default=[0.0001, 0.9999],
+        metavar="A",
+        help="preferences alpha1 alpha2 [alpha3] (time, accuracy, safety); alpha3 = 1 - alpha1 - alpha2",
+    )
+    _tree_options(plan, 50_000)
+    plan.set_defaults(func=_plan)
     return parser
 
 

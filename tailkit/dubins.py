@@ -143,13 +143,13 @@ def _arc(angle: NDArray) -> NDArray[np.float64]:
     return np.where((a > TWO_PI - _TOL) | (a < 0.0), 0.0, a)
 
 
-def _csc(vx, vy, p2, th0, th1, cs0, cs1, turns, first, last):
+def _csc(vx, vy, p2, th0, th1, cs0, cs1, turns, first: float, last: float) -> tuple[NDArray, ...]:
     """A CSC word in normalized units; ``v`` joins the centres of its first and last circle.
 
     ``p2`` is ``|v|**2 - 4`` for LSR/RSL (None for LSL/RSR); ``first``/``last`` are the turns (+1 L, -1 R)
     of the two arcs; ``cs0 = (cos th0, sin th0)``, ``cs1`` likewise; ``turns[+1]`` and ``turns[-1]`` are
-    the left and right turning angles from th0 to th1. Returns (t, p, q), each shaped like ``vx``, with
-    ``inf`` where the word is infeasible.
+    the left and right turning angles from th0 to th1. Returns (t, p, q, t + p + q), each shaped like
+    ``vx``, with ``inf`` where the word is infeasible.
 
     With ``u`` the direction ``psi`` of the straight and ``n`` its left normal, ``v = p*u + k*n`` where
     ``k = last - first`` (0 for LSL/RSR, -2 for LSR, +2 for RSL).
@@ -172,34 +172,40 @@ def _csc(vx, vy, p2, th0, th1, cs0, cs1, turns, first, last):
     # past th1) turns a zero arc into a full loop. So also try a straight that starts at once (psi = th0,
     # t = 0) or ends the path (psi = th1, q = 0), and take it where it still reaches the goal within _TOL
     # (the residual is the offset between the circle it ends on and the true last circle) and saves a loop.
+    total = t + p + q
     for (c, s), at_start in ((cs0, True), (cs1, False)):
-        along = vx * c + vy * s
-        hit = np.flatnonzero((np.abs(vy * c - vx * s - k) + np.maximum(-along, 0.0)) <= _TOL)
-        if hit.size:
-            p_c = np.maximum(along[hit], 0.0)
-            turn = turns[last if at_start else first][hit]
-            keep = ~(turn + p_c >= t[hit] + p[hit] + q[hit] - np.pi)  # a NaN (infeasible) nominal loses
-            take = hit[keep]
-            p[take] = p_c[keep]
-            t[take], q[take] = (0.0, turn[keep]) if at_start else (turn[keep], 0.0)
+        normal = vy * c - vx * s - k
+        hit = np.flatnonzero(np.abs(normal) <= _TOL)  # cheap pre-filter; hits are rare
+        if hit.size == 0:
+            continue
+        along = vx[hit] * c[hit] + vy[hit] * s[hit]
+        hit_ok = np.abs(normal[hit]) + np.maximum(-along, 0.0) <= _TOL
+        hit, along = hit[hit_ok], along[hit_ok]
+        p_c = np.maximum(along, 0.0)
+        turn = turns[last if at_start else first][hit]
+        keep = ~(turn + p_c >= total[hit] - np.pi)  # saves a loop; a NaN (infeasible) nominal loses too
+        take = hit[keep]
+        p[take] = p_c[keep]
+        t[take], q[take] = (0.0, turn[keep]) if at_start else (turn[keep], 0.0)
+        total[take] = turn[keep] + p_c[keep]
 
     if p2 is not None:
-        bad = np.isnan(p)
-        t[bad] = p[bad] = q[bad] = np.inf
-    return t, p, q
+        bad = np.isnan(total)
+        t[bad] = p[bad] = q[bad] = total[bad] = np.inf
+    return t, p, q, total
 
 
-def _ccc(vx, vy, th0, th1, cs0, cs1, turn):
+def _ccc(vx, vy, th0, th1, cs0, cs1, turn: float) -> tuple[NDArray, ...]:
     """LRL (turn=+1) or RLR (turn=-1) with the long middle arc; ``v`` joins the outer circles' centres.
 
-    ``cs0 = (cos th0, sin th0)``, ``cs1`` likewise. Returns (t, p, q) in normalized units, ``inf`` where
-    infeasible (circles more than 4 apart).
+    ``cs0 = (cos th0, sin th0)``, ``cs1`` likewise. Returns (t, p, q, t + p + q) in normalized units,
+    ``inf`` where infeasible (circles more than 4 apart).
     """
-    t, p, q = (np.full(np.shape(vx), np.inf) for _ in range(3))
+    t, p, q, total = (np.full(np.shape(vx), np.inf) for _ in range(4))
     d = np.sqrt(vx * vx + vy * vy)
     ok = np.flatnonzero(d <= 4.0 + _TOL)  # most pairs far apart: work on the feasible ones only
     if ok.size == 0:
-        return t, p, q
+        return t, p, q, total
     d, vx, vy, th0, th1 = d[ok], vx[ok], vy[ok], th0[ok], th1[ok]
     (c0, s0), (c1, s1) = (cs0[0][ok], cs0[1][ok]), (cs1[0][ok], cs1[1][ok])
     # Circles 4 apart (middle arc exactly pi): acos would amplify rounding near 1, and d may exceed 4 by
@@ -235,9 +241,9 @@ def _ccc(vx, vy, th0, th1, cs0, cs1, turn):
         pp[take] = p_c[keep]
         qq[take] = q_c[keep] if at_start else q_c
 
-    feasible = ~np.isnan(tt)
-    t[ok[feasible]], p[ok[feasible]], q[ok[feasible]] = tt[feasible], pp[feasible], qq[feasible]
-    return t, p, q
+    t[ok], p[ok], q[ok] = tt, pp, qq
+    total[ok] = tt + pp + qq
+    return t, p, q, total
 
 
 def _solve(dx: NDArray, dy: NDArray, th0: NDArray, th1: NDArray) -> NDArray[np.float64]:
@@ -246,8 +252,9 @@ def _solve(dx: NDArray, dy: NDArray, th0: NDArray, th1: NDArray) -> NDArray[np.f
     Parameters: ``dx, dy`` goal position minus start position divided by the radius, shape (n,);
     ``th0, th1`` start and goal headings in rad, shape (n,).
 
-    Returns an array of shape (6, 3, n): for each word of ``WORDS`` its three segment lengths divided by
-    the radius (turning angles in rad for arcs). Infeasible words hold ``inf`` in all three segments.
+    Returns ``segs`` of shape (6, 3, n): for each word of ``WORDS`` its three segment lengths divided by
+    the radius (turning angles in rad for arcs), and ``totals`` (6, n), their sums. Infeasible words hold
+    ``inf``.
     """
     s0, c0 = np.sin(th0), np.cos(th0)
     s1, c1 = np.sin(th1), np.cos(th1)
@@ -265,30 +272,40 @@ def _solve(dx: NDArray, dy: NDArray, th0: NDArray, th1: NDArray) -> NDArray[np.f
     common = (th0, th1, (c0, s0), (c1, s1), turns)
 
     segs = np.empty((6, 3) + np.shape(dx))
+    totals = np.empty((6,) + np.shape(dx))
     with np.errstate(invalid="ignore", divide="ignore"):
-        segs[0] = _csc(*ll, None, *common, 1.0, 1.0)  # LSL
-        segs[1] = _csc(*rr, None, *common, -1.0, -1.0)  # RSR
-        segs[2] = _csc(*lr, base + cross, *common, 1.0, -1.0)  # LSR
-        segs[3] = _csc(*rl, base - cross, *common, -1.0, 1.0)  # RSL
-        segs[4] = _ccc(*rr, th0, th1, (c0, s0), (c1, s1), -1.0)  # RLR
-        segs[5] = _ccc(*ll, th0, th1, (c0, s0), (c1, s1), 1.0)  # LRL
+        words = (
+            _csc(*ll, None, *common, 1.0, 1.0),  # LSL
+            _csc(*rr, None, *common, -1.0, -1.0),  # RSR
+            _csc(*lr, base + cross, *common, 1.0, -1.0),  # LSR
+            _csc(*rl, base - cross, *common, -1.0, 1.0),  # RSL
+            _ccc(*rr, th0, th1, (c0, s0), (c1, s1), -1.0),  # RLR
+            _ccc(*ll, th0, th1, (c0, s0), (c1, s1), 1.0),  # LRL
+        )
+    for i, (t, p, q, total) in enumerate(words):
+        segs[i, 0], segs[i, 1], segs[i, 2], totals[i] = t, p, q, total
 
     # Coincident poses: length 0, word LSL (wins every tie as WORDS[0]).
     coincident = (np.abs(dx) < _TOL) & (np.abs(dy) < _TOL) & (np.abs(wrap_to_pi(th1 - th0)) < _TOL)
     if coincident.any():
         segs[0][:, coincident] = 0.0
-    return segs
+        totals[0][coincident] = 0.0
+    return segs, totals
 
 
 def _pick(totals: NDArray[np.float64]) -> NDArray[np.intp]:
     """Index of the shortest word per column of ``totals`` (6, n), ties within 1e-12 relative going to the
     first word of ``WORDS`` (so rounding does not make a straight line come out as "RSL")."""
-    best = totals.min(axis=0)
-    return np.argmax(totals <= best + _TIE * (1.0 + best), axis=0)
+    best = np.minimum.reduce(totals)
+    limit = best + _TIE * (1.0 + best)
+    k = np.full(totals.shape[1:], len(WORDS) - 1, dtype=np.intp)
+    for i in range(len(WORDS) - 2, -1, -1):
+        np.copyto(k, i, where=totals[i] <= limit)
+    return k
 
 
-def _solve_poses(q0: NDArray, q1: NDArray, radius: float) -> NDArray[np.float64]:
-    """Validated poses of shape (n, 3) -> normalized segments (6, 3, n) (see :func:`_solve`)."""
+def _solve_poses(q0: NDArray, q1: NDArray, radius: float) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """Validated poses of shape (n, 3) -> normalized segments (6, 3, n) and totals (6, n); see :func:`_solve`."""
     inv_r = 1.0 / radius
     return _solve(
         (q1[:, 0] - q0[:, 0]) * inv_r,
@@ -379,8 +396,8 @@ class DubinsPath:
     def pose_at(self, s: ArrayLike) -> NDArray[np.float64]:
         """Poses at arc lengths ``s`` (m, scalar or shape (m,)) from the start; returns shape (m, 3).
 
-        ``s`` must lie in [0, length] (values outside by at most 1e-9 m relative are clipped). Headings
-        are wrapped to [-pi, pi).
+        ``s`` must lie in [0, length]; values outside by at most ``1e-9 * max(1, length)`` m are clipped.
+        Headings are wrapped to [-pi, pi). Vectorized: no Python loop over the samples.
         """
         sa = np.atleast_1d(_as_float_array(s, "s"))
         if sa.ndim != 1:
@@ -399,9 +416,10 @@ class DubinsPath:
     def sample(self, step: float) -> NDArray[np.float64]:
         """Poses every ``step`` metres along the path, shape (k, 3) with k >= 2.
 
-        Rows are at arc lengths 0, step, 2*step, ... and a final row at the path length (the last gap is
-        at most ``step``; a final gap shorter than 1e-9 * step is merged). The first row is exactly
-        ``start`` and the last exactly ``goal``; headings are in [-pi, pi).
+        Rows are at arc lengths 0, step, 2*step, ... and a final row at the path length, so every gap is at
+        most ``step`` (a final remainder shorter than 1e-9 * step is absorbed into the previous gap rather
+        than giving a near-duplicate row). The first row is exactly ``start`` and the last exactly
+        ``goal``; headings are in [-pi, pi). A path of length 0 gives two rows.
         """
         try:
             h = float(step)
@@ -442,8 +460,9 @@ def shortest_path(q0: ArrayLike, q1: ArrayLike, radius: float) -> DubinsPath:
     """
     r = _check_radius(radius)
     a, b = _as_pose(q0, "q0"), _as_pose(q1, "q1")
-    segs = _solve_poses(a[None], b[None], r)[:, :, 0]
-    k = int(_pick(segs.sum(axis=1)[:, None])[0])
+    segs, totals = _solve_poses(a[None], b[None], r)
+    k = int(_pick(totals)[0])
+    segs = segs[:, :, 0]
     return _path_from_segments(a, b, r, k, segs[k])
 
 
@@ -455,7 +474,7 @@ def all_paths(q0: ArrayLike, q1: ArrayLike, radius: float) -> dict[str, DubinsPa
     """
     r = _check_radius(radius)
     a, b = _as_pose(q0, "q0"), _as_pose(q1, "q1")
-    segs = _solve_poses(a[None], b[None], r)[:, :, 0]
+    segs = _solve_poses(a[None], b[None], r)[0][:, :, 0]
     return {WORDS[k]: _path_from_segments(a, b, r, k, segs[k]) for k in range(len(WORDS)) if np.isfinite(segs[k, 0])}
 
 
@@ -471,9 +490,7 @@ def _pose_pairs(Q0: ArrayLike, Q1: ArrayLike) -> tuple[NDArray[np.float64], NDAr
     return a, b
 
 
-def shortest_segments(
-    Q0: ArrayLike, Q1: ArrayLike, radius: float
-) -> tuple[NDArray[np.intp], NDArray[np.float64]]:
+def shortest_segments(Q0: ArrayLike, Q1: ArrayLike, radius: float) -> tuple[NDArray[np.intp], NDArray[np.float64]]:
     """Shortest Dubins word and its segment lengths for N pose pairs, fully vectorized.
 
     Args:
@@ -494,8 +511,8 @@ def shortest_segments(
     words = np.empty(n, dtype=np.intp)
     for lo in range(0, n, _CHUNK):
         hi = min(lo + _CHUNK, n)
-        segs = _solve_poses(a[lo:hi], b[lo:hi], r)  # (6, 3, m)
-        k = _pick(segs.sum(axis=1))
+        segs, totals = _solve_poses(a[lo:hi], b[lo:hi], r)  # (6, 3, m), (6, m)
+        k = _pick(totals)
         words[lo:hi] = k
         segments[lo:hi] = segs[k, :, np.arange(hi - lo)] * r
     return words, segments
@@ -526,7 +543,7 @@ def path_lengths(
     words = np.empty(n, dtype=np.intp)
     for lo in range(0, n, _CHUNK):
         hi = min(lo + _CHUNK, n)
-        totals = _solve_poses(a[lo:hi], b[lo:hi], r).sum(axis=1)  # (6, m)
+        totals = _solve_poses(a[lo:hi], b[lo:hi], r)[1]  # (6, m)
         k = _pick(totals)
         words[lo:hi] = k
         lengths[lo:hi] = totals[k, np.arange(hi - lo)] * r

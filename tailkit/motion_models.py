@@ -72,7 +72,7 @@ def data_dir() -> Path:
 def check_direction(direction: ArrayLike) -> FloatArray:
     """Validate rotation directions (+1 counterclockwise, -1 clockwise); returns them as floats."""
     d = np.asarray(direction)
-    if d.dtype == bool or not np.all(np.isin(d, (1, -1))):
+    if d.dtype == bool or not np.all((d == 1) | (d == -1)):
         raise TailkitError(f"direction must be +1 (counterclockwise) or -1 (clockwise), got {direction!r}")
     return d.astype(float)
 
@@ -104,10 +104,13 @@ def frame_to_world(local: ArrayLike, phi: ArrayLike, direction: ArrayLike = 1) -
         (..., 3) world-frame changes.
     """
     v = np.asarray(local, dtype=float)
-    sign = check_direction(direction)
-    p = _as_phi(phi)
-    c, s = np.cos(p), np.sin(p)
-    dx, dy, dth = v[..., 0], sign * v[..., 1], sign * v[..., 2]
+    return _to_world(v[..., 0], v[..., 1], v[..., 2], _as_phi(phi), check_direction(direction))
+
+
+def _to_world(dx: FloatArray, dy: FloatArray, dth: FloatArray, phi: FloatArray, sign: FloatArray) -> FloatArray:
+    """`frame_to_world` on component arrays (validated), stacked to (..., 3)."""
+    c, s = np.cos(phi), np.sin(phi)
+    dy, dth = sign * dy, sign * dth
     return np.stack(np.broadcast_arrays(c * dx - s * dy, s * dx + c * dy, dth), axis=-1)
 
 
@@ -291,9 +294,12 @@ class GaussianMotionModel:
         ``mean`` replaces the model-frame mean, e.g. by (n, 3) U0 means for per-draw drag distances.
         """
         n = _check_count(n)
-        z = _normal(rng, n)
+        z = _normal(rng, (3, n))
         centre = self.mean if mean is None else np.asarray(mean, dtype=float)
-        return frame_to_world(centre + z @ self._sqrt.T, phi, direction)
+        S = self._sqrt
+        # Component by component on contiguous (n,) arrays: several times faster than an (n, 3) @ (3, 3).
+        local = [centre[..., i] + S[i, 0] * z[0] + S[i, 1] * z[1] + S[i, 2] * z[2] for i in range(3)]
+        return _to_world(*local, _as_phi(phi), check_direction(direction))
 
     def sample(
         self, state: ArrayLike, phi: ArrayLike, n: int, rng: np.random.Generator, direction: ArrayLike = 1
@@ -319,7 +325,7 @@ class GaussianMotionModel:
         obj = np.atleast_2d(_as_pose(object_states, "object_states"))
         rel = np.broadcast_to(self.robot_mean, obj.shape).copy()
         if rng is not None:
-            rel += _normal(rng, len(obj)) @ self._robot_sqrt.T
+            rel += np.dot(_normal(rng, (len(obj), 3)), self._robot_sqrt.T)
         phi_arr = np.broadcast_to(_as_phi(phi), obj.shape[:1])
         world = frame_to_world(rel, phi_arr, direction)
         out = np.empty_like(obj)
@@ -503,7 +509,7 @@ def _check_count(n: int) -> int:
     return int(n)
 
 
-def _normal(rng: np.random.Generator, n: int) -> FloatArray:
+def _normal(rng: np.random.Generator, shape: tuple[int, int]) -> FloatArray:
     if not isinstance(rng, np.random.Generator):
         raise TailkitError(f"rng must be a numpy.random.Generator (np.random.default_rng(seed)), got {type(rng)}")
-    return rng.standard_normal((n, 3))
+    return rng.standard_normal(shape)

@@ -11,7 +11,7 @@ from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
 from tailkit.angles import wrap_to_pi
-from tailkit.dubins import WORDS, DubinsPath, all_paths, path_lengths, shortest_path
+from tailkit.dubins import WORDS, DubinsPath, all_paths, path_lengths, shortest_path, shortest_segments
 from tailkit.errors import GeometryError
 
 TWO_PI = 2.0 * math.pi
@@ -293,6 +293,13 @@ def test_path_lengths_vectorized_and_broadcast():
     np.testing.assert_allclose(path_lengths(q0[0], q1, radius), path_lengths(np.repeat(q0[:1], 500, 0), q1, radius))
     np.testing.assert_allclose(path_lengths(q0, q1[3], radius), path_lengths(q0, np.repeat(q1[3:4], 500, 0), radius))
     assert path_lengths(np.empty((0, 3)), np.empty((0, 3)), radius).shape == (0,)
+    # shortest_segments: same words, segments (m) of the per-pair shortest path.
+    seg_words, segments = shortest_segments(q0, q1, radius)
+    assert seg_words.shape == (500,) and segments.shape == (500, 3)
+    np.testing.assert_array_equal(seg_words, words)
+    np.testing.assert_allclose(segments.sum(axis=1), lengths, rtol=1e-14, atol=1e-15)
+    for i in range(0, 500, 50):
+        np.testing.assert_allclose(segments[i], shortest_path(q0[i], q1[i], radius).segments, atol=1e-15)
     # Chunk boundaries (blocks of 2**15 pairs) change nothing.
     big0, big1 = random_poses(rng, 70_000), random_poses(rng, 70_000)
     big = path_lengths(big0, big1, radius)
@@ -430,6 +437,23 @@ def test_long_middle_arc_of_ccc():
     assert path.segments[1] / radius > math.pi
     dpos, dth = pose_error(drive([0, 0, 0], path.word, path.segments / radius, radius), [0.5, 0.0, math.pi])
     assert dpos < 1e-12 and dth < 1e-12
+
+
+def test_regressions_found_by_hypothesis():
+    # Subnormal heading: mod_2pi(-5e-324) is -5e-324 (x / 2*pi underflows); segments must stay >= 0.
+    path = shortest_path([0.0, 0.0, 5e-324], [1.0, 5e-324, 5e-324], 1.0)
+    assert path.length == pytest.approx(1.0, rel=1e-12) and np.all(path.segments >= 0.0)
+    # Nearly concentric outer circles (middle arc 2*pi - 1e-6): gamma is mostly rounding, no loop for t = 0.
+    q0 = np.array([0.0, 0.0, 0.0])
+    goal = drive(q0, "RLR", [0.0, TWO_PI - 1e-6, 1.5], 1.875)
+    assert all_paths(q0, goal, 1.875)["RLR"].length == pytest.approx((TWO_PI - 1e-6 + 1.5) * 1.875, rel=1e-9)
+    # The tolerance is not a licence to skip real loops: a 1e-9 m sidestep (2e-8 radii) needs ~2*pi*r.
+    path = shortest_path([0.0, 0.0, 0.0], [0.0, 1e-9, 0.0], 0.05)
+    assert path.length > 6.0 * 0.05
+    # Short hop straight ahead from y = 1 (rounding leaves a lateral offset): no spurious digits lost.
+    q0 = np.array([0.0, 1.0, 1.0])
+    goal = q0 + [1e-5 * math.cos(1.0), 1e-5 * math.sin(1.0), 0.0]
+    assert shortest_path(q0, goal, 0.25).length == pytest.approx(1e-5, rel=1e-9)
 
 
 def test_scaling_property_random():

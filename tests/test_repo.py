@@ -1,6 +1,7 @@
 """Repository hygiene that CI checks on every run: lint, clean notebooks, the command line."""
 
 import json
+import re
 import shutil
 import subprocess
 import sys
@@ -44,11 +45,14 @@ def test_notebook_metadata(path):
     assert max(len("".join(c["source"]).splitlines()) for c in cells) <= 40
 
 
-def test_demo_writes_figure(tmp_path, capsys):
-    assert main(["demo", "--samples", "50", "--out", str(tmp_path)]) == 0
+def test_demo_writes_figures(tmp_path, capsys):
+    assert main(["demo", "--nodes", "6000", "--particles", "16", "--out", str(tmp_path)]) == 0
     assert (tmp_path / "primitives.png").stat().st_size > 10_000
+    assert (tmp_path / "fig8_plans.png").stat().st_size > 10_000
+    plans = json.loads((tmp_path / "fig8_plans.json").read_text())
+    assert [p["alpha"][0] for p in plans] == [0.00001, 0.0001, 0.0002, 0.0003]
     text = capsys.readouterr().out
-    assert "U0" in text and "U2" in text
+    assert "U0" in text and "Fig. 8" in text
 
 
 @pytest.mark.parametrize(
@@ -59,3 +63,35 @@ def test_cli_bad_arguments_exit_2(argv, capsys):
         main(argv)
     assert exc.value.code == 2
     assert "error" in capsys.readouterr().err
+
+
+def test_plan_command_writes_plan(tmp_path, capsys):
+    out = tmp_path / "o"
+    argv = ["plan", "--nodes", "4000", "--particles", "16", "--alpha", "0.0003", "0.9997", "--out", str(out)]
+    assert main(argv) == 0
+    plan = json.loads((out / "plan.json").read_text())
+    assert plan["primitives"] and plan["time_s"] > 0
+    assert (out / "plan.png").stat().st_size > 10_000
+    assert "predicted state" in capsys.readouterr().out
+
+
+@pytest.mark.parametrize(
+    ("argv", "message"),
+    [
+        (["plan", "--start", "9", "9", "0"], "outside the arena"),
+        (["plan", "--goal", "0", "0", "0", "--scenario", "obstacle"], "obstacle"),
+        (["plan", "--alpha", "0.6", "0.6"], "sum to 1"),
+        (["plan", "--alpha", "1.5", "0", "-0.5"], r"lie in \[0, 1\]"),
+    ],
+)
+def test_plan_bad_input_exit_2(argv, message, capsys):
+    assert main([*argv, "--nodes", "10"]) == 2
+    err = capsys.readouterr().err
+    assert "tailkit: error:" in err and re.search(message, err)
+
+
+def test_plan_unknown_primitive_exit_2(capsys):
+    with pytest.raises(SystemExit) as exc:
+        main(["plan", "--primitives", "U0,U7"])
+    assert exc.value.code == 2
+    assert "unknown primitive 'U7'" in capsys.readouterr().err

@@ -12,13 +12,17 @@ from collections.abc import Iterable
 import matplotlib.pyplot as plt
 import numpy as np
 from matplotlib.axes import Axes
+from matplotlib.collections import LineCollection
 from matplotlib.patches import Circle as CirclePatch
 from matplotlib.patches import FancyArrowPatch
 from matplotlib.patches import Polygon as PolygonPatch
 from matplotlib.patches import Rectangle as RectanglePatch
 from numpy.typing import ArrayLike
 
-from tailkit.primitives import PrimitiveMotions
+from tailkit.motion_models import Primitive
+from tailkit.planning.search import Plan
+from tailkit.planning.tree import Tree
+from tailkit.primitives import PrimitiveMotions, Primitives
 from tailkit.pulley import DragProfile, tensions
 from tailkit.system import TailSystem
 from tailkit.world import Circle, Polygon, Rectangle, World
@@ -52,9 +56,7 @@ def plot_world(world: World, ax: Axes | None = None) -> Axes:
     return ax
 
 
-def plot_object(
-    pose: ArrayLike, radius: float, ax: Axes | None = None, color: str = "tab:blue", **kw
-) -> Axes:
+def plot_object(pose: ArrayLike, radius: float, ax: Axes | None = None, color: str = "tab:blue", **kw) -> Axes:
     """The cylinder at pose (x, y, theta) with a red line showing its orientation (as in Fig. 9)."""
     ax = _axes(ax)
     x, y, th = np.asarray(pose, dtype=float)
@@ -80,9 +82,7 @@ def plot_robot(pose: ArrayLike, ax: Axes | None = None, size: float = 0.12, colo
     return ax
 
 
-def plot_motions(
-    motions: PrimitiveMotions, ax: Axes | None = None, step: float = 0.02, label: bool = True
-) -> Axes:
+def plot_motions(motions: PrimitiveMotions, ax: Axes | None = None, step: float = 0.02, label: bool = True) -> Axes:
     """A primitive's robot paths u- (green), u (purple) and u+ (orange); reverse motion dashed."""
     ax = _axes(ax)
     names = {"init": "u- (init)", "move": "u (move)", "term": "u+ (term)"}
@@ -120,9 +120,7 @@ def plot_samples(
     """A cloud of object poses (n, 3) as points, optionally with short heading ticks."""
     ax = _axes(ax)
     s = np.asarray(samples, dtype=float)
-    ax.scatter(
-        s[:, 0], s[:, 1], s=kw.pop("s", 4), color=color, alpha=kw.pop("alpha", 0.35), label=label, **kw
-    )
+    ax.scatter(s[:, 0], s[:, 1], s=kw.pop("s", 4), color=color, alpha=kw.pop("alpha", 0.35), label=label, **kw)
     if headings:
         u, v = np.cos(s[:, 2]), np.sin(s[:, 2])
         ax.quiver(s[:, 0], s[:, 1], u, v, color="red", scale=40, width=0.002, alpha=0.5)
@@ -172,9 +170,7 @@ def plot_drag_profile(profile: DragProfile, system: TailSystem, axes: tuple[Axes
     return axes
 
 
-def plot_free_body(
-    system: TailSystem, left_length: float, capstan: bool = False, ax: Axes | None = None
-) -> Axes:
+def plot_free_body(system: TailSystem, left_length: float, capstan: bool = False, ax: Axes | None = None) -> Axes:
     """The free-body diagram of Fig. 3: object, tail sides and robot, forces labelled in mN.
 
     Arrow lengths are proportional to the forces; the drag direction is +x.
@@ -189,9 +185,7 @@ def plot_free_body(
     ax.text(robot_x + 0.07, r, "robot", ha="center", va="center", color="w", fontsize=8)
     ax.plot([0, robot_x], [r, r], color="tab:brown", lw=3, solid_capstyle="butt")  # left side
     ax.plot([0, 0.45], [-r, -r], color="tab:brown", lw=3, solid_capstyle="butt")  # right side, on the floor
-    ax.text(
-        0.45, -r - 0.025, "right side held by the floor", ha="right", va="top", fontsize=8, color="tab:brown"
-    )
+    ax.text(0.45, -r - 0.025, "right side held by the floor", ha="right", va="top", fontsize=8, color="tab:brown")
     scale = 0.22 / max(float(t.F_o), 1e-12)
 
     def arrow(x, y, f, text, color, dy):
@@ -216,4 +210,68 @@ def plot_free_body(
     ax.set_xlabel("x (m), drag direction")
     ax.set_yticks([])
     ax.set_title(f"left side {left_length:.2f} m, " + ("capstan" if capstan else "ideal pulley"), fontsize=10)
+    return ax
+
+
+def plot_tree(
+    tree: Tree, ax: Axes | None = None, max_edges: int = 60_000, rng: np.random.Generator | None = None
+) -> Axes:
+    """The tree's edges (object transitions) coloured by primitive; at most ``max_edges`` drawn (a random subset)."""
+    ax = _axes(ax)
+    idx = np.arange(1, len(tree))
+    if len(idx) > max_edges:
+        idx = np.sort((rng or np.random.default_rng(0)).choice(idx, max_edges, replace=False))
+    for p in Primitive:
+        m = idx[tree.primitives[idx] == p]
+        if m.size == 0:
+            continue
+        seg = np.stack([tree.states[tree.parents[m], :2], tree.states[m, :2]], axis=1)
+        ax.add_collection(
+            LineCollection(
+                seg,
+                colors=PRIMITIVE_COLOURS[p.name],
+                linewidths=0.3,
+                alpha=0.35,
+                label=f"{p.name} edges",
+                rasterized=True,
+            )
+        )
+    ax.set_aspect("equal")
+    ax.autoscale_view()
+    return ax
+
+
+def plot_plan(
+    plan: Plan,
+    primitives: Primitives,
+    world: World | None = None,
+    ax: Axes | None = None,
+    goal: ArrayLike | None = None,
+    robot_paths: bool = True,
+    label: str | None = None,
+) -> Axes:
+    """A plan: object states joined in the primitives' colours, particle clouds, and the robot's paths."""
+    ax = _axes(ax)
+    if world is not None:
+        plot_world(world, ax)
+    if robot_paths:
+        for m in plan.robot_motions(primitives):
+            plot_motions(m, ax, label=False)
+    for i, p in enumerate(plan.primitives):
+        a, b = plan.states[i], plan.states[i + 1]
+        ax.plot(
+            [a[0], b[0]],
+            [a[1], b[1]],
+            "-",
+            color=PRIMITIVE_COLOURS[p.name],
+            lw=3,
+            zorder=5,
+            label=(label or "plan") if i == 0 else None,
+        )
+        plot_samples(plan.particles[i + 1], ax, color=PRIMITIVE_COLOURS[p.name], s=2, alpha=0.3)
+    for state in plan.states:
+        plot_object(state, primitives.system.r, ax, color="k")
+    if goal is not None:
+        g = np.asarray(goal, dtype=float)
+        ax.plot(g[0], g[1], "*", color="gold", ms=14, mec="k", zorder=6, label="goal")
     return ax

@@ -1,0 +1,355 @@
+"""Tree building of the particle RRT (Kim & Shell, Alg. 2 and 3), vectorized over batches of vertices.
+
+One pass of the loop below is Alg. 2's lines 4-9 for a batch of samples at once:
+
+* SAMPLE: an object state uniform in the free space, phi uniform in [0, 2*pi), a primitive and a
+  rotation direction uniform over the allowed ones (and, for U0, a drag distance d).
+* NEAREST(X_rand, U(phi)): the vertex whose predicted successor under U(phi) lies nearest X_rand. The
+  models translate the object by the same mean for any start, so this is a k-d-tree query at
+  X_rand - mean; poses are embedded as (x, y, w cos theta, w sin theta) with w = ``theta_weight`` m/rad.
+  NEAREST also depends on the primitive (as Alg. 2 writes it): with probability 1 - ``switch_probability``
+  it only considers the vertices whose whole path from the root used that same primitive (and the
+  root). Without this, a tree whose edges mix the primitives uniformly holds almost no pure U0 or pure
+  U1 path of 10-20 steps (about 3**-depth of its vertices), and the paper's single-primitive plans of
+  Fig. 8 could not exist in it; with it, every primitive grows a pure sub-tree, and the remaining
+  samples extend the nearest vertex of the whole tree and so mix the primitives.
+* NEW_STATE: the predicted state X_near + mean, kept only if the object's disc stays free along its
+  (straight) transition and the robot's u-, u, u+ keep ``robot_radius`` from walls and obstacles.
+* PROPAGATE (Alg. 3): every particle of X_near advances by a draw from the primitive's model. In
+  ``simple`` mode every particle uses the edge's fixed phi, so the spread grows along a path; in
+  ``adjustable`` mode phi is re-aimed from each particle's own pose at the predicted state (Alg. 2,
+  line 7; Sec. VI-B).
+* UPDATE_WEIGHT: a particle whose object disc ends in collision loses its weight; the rest are
+  renormalized. UPDATE_COST: the edge's execution time and its collision likelihood: the object's
+  particles lost, or the robot's path, shifted with the object by a particle's offset, reaching an
+  obstacle (tested at the path's tightest point, along the direction towards the obstacle). The accuracy term
+  depends only on the stored particles, so the search computes it for the tolerance it is given.
+
+Batches: NEAREST sees the tree as it stood at the start of its batch, and a batch adds at most
+``batch_fraction`` of the tree, so the Voronoi bias of RRT is kept while numpy works on thousands of
+vertices at a time.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+from scipy.spatial import cKDTree
+from tqdm.auto import tqdm
+
+from tailkit.angles import TWO_PI, wrap_to_pi
+from tailkit.errors import TailkitError
+from tailkit.motion_models import Primitive, frame_to_world
+from tailkit.planning.tree import Tree
+from tailkit.primitives import Primitives
+from tailkit.pulley import u0_displacement
+from tailkit.world import World
+
+FloatArray = NDArray[np.float64]
+
+MODES = ("simple", "adjustable")
+_MIXED = 3
+
+
+@dataclass(frozen=True)
+class PlannerConfig:
+    """Settings of tree growth (SI units).
+
+    Attributes:
+        n_nodes: vertices of the tree, the root included (the paper: 250,000).
+        n_particles: particles a vertex (P).
+        mode: "simple" (fixed phi) or "adjustable" (phi re-aimed a particle).
+        primitives: which primitives the tree may use.
+        directions: which rotation directions it may use (+1 counterclockwise, -1 clockwise; the
+            paper's experiments fix clockwise).
+        u0_min_distance: smallest U0 drag distance d (m); the largest is (L - L_min) / 2.
+        theta_weight: metres a radian of heading counts in NEAREST.
+        robot_radius: radius of the disc the robot occupies (m), for its path's collision check.
+        path_samples: poses a robot path is checked at.
+        batch_fraction: largest batch as a fraction of the current tree.
+        max_batch: largest batch (vertices).
+        switch_probability: chance that NEAREST looks at the whole tree rather than only at the vertices
+            reached by the sampled primitive (see the module docstring).
+    """
+
+    n_nodes: int = 250_000
+    n_particles: int = 64
+    mode: str = "adjustable"
+    primitives: tuple[Primitive, ...] = (Primitive.U0, Primitive.U1, Primitive.U2)
+    directions: tuple[int, ...] = (1, -1)
+    u0_min_distance: float = 0.05
+    theta_weight: float = 0.1
+    robot_radius: float = 0.12
+    path_samples: int = 40
+    batch_fraction: float = 0.125
+    max_batch: int = 8192
+    switch_probability: float = 0.3
+
+    def __post_init__(self) -> None:
+        for name, low in (("n_nodes", 2), ("n_particles", 1), ("path_samples", 2), ("max_batch", 1)):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < low:
+                raise TailkitError(f"{name} must be an integer >= {low}, got {v!r}")
+        if self.mode not in MODES:
+            raise TailkitError(f"mode must be one of {MODES}, got {self.mode!r}")
+        prims = tuple(Primitive.parse(p) for p in self.primitives)
+        if not prims or len(set(prims)) != len(prims):
+            raise TailkitError(f"primitives must name at least one of U0, U1, U2, each once; got {self.primitives!r}")
+        object.__setattr__(self, "primitives", prims)
+        dirs = tuple(int(d) for d in self.directions)
+        if not dirs or not set(dirs) <= {1, -1} or len(set(dirs)) != len(dirs):
+            raise TailkitError(f"directions must be (1,), (-1,) or (1, -1); got {self.directions!r}")
+        object.__setattr__(self, "directions", dirs)
+        for name in ("u0_min_distance", "theta_weight", "robot_radius"):
+            v = getattr(self, name)
+            if not np.isfinite(v) or v < 0 or (name == "u0_min_distance" and v <= 0):
+                raise TailkitError(f"{name} must be a finite value > 0, got {v!r}")
+        if not 0.0 <= self.switch_probability <= 1.0:
+            raise TailkitError(f"switch_probability must lie in [0, 1], got {self.switch_probability!r}")
+        if not 0.0 < self.batch_fraction <= 1.0:
+            raise TailkitError(f"batch_fraction must lie in (0, 1], got {self.batch_fraction!r}")
+
+    def to_dict(self) -> dict:
+        """JSON-ready settings."""
+        d = {k: getattr(self, k) for k in self.__dataclass_fields__}
+        d["primitives"] = [p.name for p in self.primitives]
+        d["directions"] = list(self.directions)
+        return d
+
+
+def _embed(states: FloatArray, w: float) -> FloatArray:
+    return np.column_stack([states[:, 0], states[:, 1], w * np.cos(states[:, 2]), w * np.sin(states[:, 2])])
+
+
+def check_pose_free(world: World, pose: ArrayLike, radius: float, name: str) -> FloatArray:
+    """Validate a pose (3,) whose disc of ``radius`` (m) must lie free in the world."""
+    q = np.asarray(pose, dtype=float)
+    if q.shape != (3,) or not np.all(np.isfinite(q)):
+        raise TailkitError(f"{name} must be a finite pose (x, y, theta), got {pose!r}")
+    if not world.discs_free(q[:2], radius):
+        xmin, ymin, xmax, ymax = world.bounds
+        raise TailkitError(
+            f"{name} {q[:2].tolist()} is outside the arena x in [{xmin}, {xmax}], y in [{ymin}, {ymax}] m "
+            f"or within {radius} m of a wall or obstacle"
+        )
+    return q
+
+
+@dataclass
+class _Batch:
+    """Candidate edges of one batch (arrays over the candidates)."""
+
+    near: NDArray[np.intp]
+    parent: FloatArray  # predicted state of each candidate's parent (n, 3)
+    prim: NDArray[np.int8]
+    phi: FloatArray
+    sign: FloatArray
+    d: FloatArray
+    local: FloatArray  # model-frame mean displacement (n, 3)
+    new: FloatArray
+    ok: NDArray[np.bool_]
+    time: FloatArray
+    robot: FloatArray
+    clear: FloatArray  # the robot path's clearance beyond robot_radius (m)
+    away: FloatArray  # (n, 2) unit direction away from the nearest wall or obstacle at the tightest point
+    # Filled by _propagate:
+    particles: NDArray[np.float32] | None = None
+    weights: NDArray[np.float32] | None = None
+    collision: FloatArray | None = None
+
+
+def grow_tree(
+    start: ArrayLike,
+    world: World,
+    primitives: Primitives,
+    config: PlannerConfig | None = None,
+    rng: np.random.Generator | None = None,
+    robot_start: ArrayLike | None = None,
+    progress: bool = True,
+) -> Tree:
+    """Grow a particle RRT from the object pose ``start`` (3,) (Alg. 2).
+
+    Args:
+        start: object start pose (m, m, rad), its disc free in ``world``.
+        world: arena and obstacles.
+        primitives: motion models and robot motions.
+        config: growth settings (default `PlannerConfig()`, the paper's 250,000 vertices).
+        rng: the random generator every draw goes through (default: seed 0).
+        robot_start: the robot's pose (3,); default 0.6 m behind the object along its heading.
+        progress: show a progress bar (tqdm).
+    Returns:
+        The tree, with ``config``, start and robot start in its metadata.
+    """
+    cfg = config or PlannerConfig()
+    rng = np.random.default_rng(0) if rng is None else rng
+    if not isinstance(rng, np.random.Generator):
+        raise TailkitError(f"rng must be a numpy.random.Generator, got {type(rng)}")
+    r = primitives.system.r
+    q0 = check_pose_free(world, start, r, "start")
+    if robot_start is None:
+        robot_start = q0 - np.array([0.6 * np.cos(q0[2]), 0.6 * np.sin(q0[2]), 0.0])
+    robot0 = check_pose_free(world, robot_start, cfg.robot_radius, "robot start")
+
+    N, P = cfg.n_nodes, cfg.n_particles
+    states, robots = np.empty((N, 3)), np.empty((N, 3))
+    parents = np.full(N, -1, np.int32)
+    prims = np.full(N, -1, np.int8)
+    phis, dirs, dists = np.zeros(N), np.zeros(N, np.int8), np.zeros(N, np.float32)
+    particles, weights = np.empty((N, P, 3), np.float32), np.empty((N, P), np.float32)
+    e_time, e_coll = np.zeros(N), np.zeros(N)
+    lineage = np.full(N, -1, np.int8)  # the one primitive a vertex's path used, _MIXED, or -1 (root)
+    states[0], robots[0] = q0, robot0
+    particles[0], weights[0] = q0, 1.0 / P
+
+    n = 1
+    with tqdm(total=N, initial=1, disable=not progress, unit="node", desc="growing tree") as bar:
+        while n < N:
+            size = int(min(cfg.max_batch, max(16, np.ceil(cfg.batch_fraction * n))))
+            b = _extend(states[:n], robots[:n], lineage[:n], world, primitives, cfg, rng, size)
+            b.ok &= _propagate(b, particles, weights, world, primitives, cfg, rng)
+            idx = np.flatnonzero(b.ok)[: N - n]
+            k = len(idx)
+            sl = slice(n, n + k)
+            states[sl], robots[sl], parents[sl] = b.new[idx], b.robot[idx], b.near[idx]
+            prims[sl], phis[sl], dirs[sl], dists[sl] = b.prim[idx], b.phi[idx], b.sign[idx], b.d[idx]
+            particles[sl], weights[sl] = b.particles[idx], b.weights[idx]
+            e_time[sl], e_coll[sl] = b.time[idx], b.collision[idx]
+            up = lineage[b.near[idx]]
+            lineage[sl] = np.where((up < 0) | (up == b.prim[idx]), b.prim[idx], _MIXED)
+            n += k
+            bar.update(k)
+    meta = {
+        "config": cfg.to_dict(),
+        "start": q0.tolist(),
+        "robot_start": robot0.tolist(),
+        "world": {"width": world.width, "height": world.height, "obstacles": len(world.obstacles)},
+    }
+    return Tree(states, robots, parents, prims, phis, dirs, dists, particles, weights, e_time, e_coll, meta)
+
+
+def _local_means(primitives: Primitives, prim: NDArray[np.int8], d: FloatArray) -> FloatArray:
+    """Model-frame mean pose change (n, 3) of each candidate (direction +1)."""
+    out = np.empty((len(prim), 3))
+    for p in Primitive:
+        m = prim == p
+        if m.any():
+            out[m] = u0_displacement(primitives.system, d[m]) if p is Primitive.U0 else primitives.model(p).mean
+    return out
+
+
+def _extend(
+    states: FloatArray,
+    robots: FloatArray,
+    lineage: NDArray[np.int8],
+    world: World,
+    primitives: Primitives,
+    cfg: PlannerConfig,
+    rng: np.random.Generator,
+    size: int,
+) -> _Batch:
+    """SAMPLE, NEAREST and NEW_STATE for a batch of ``size`` candidates."""
+    r = primitives.system.r
+    target = np.column_stack([world.sample_free(size, rng, clearance=r), rng.uniform(-np.pi, np.pi, size)])
+    prim = rng.choice(np.array([int(p) for p in cfg.primitives], np.int8), size)
+    sign = rng.choice(np.array(cfg.directions, float), size)
+    phi = rng.uniform(0.0, TWO_PI, size)
+    d = np.where(prim == Primitive.U0, rng.uniform(cfg.u0_min_distance, primitives.system.max_drag_distance, size), 0.0)
+    local = _local_means(primitives, prim, d)
+    delta = frame_to_world(local, phi, sign)
+    query = _embed(target - delta, cfg.theta_weight)
+    points = _embed(states, cfg.theta_weight)
+    near = cKDTree(points).query(query)[1]
+    # Primitive affinity: most samples extend a vertex reached by the same primitive (or the root).
+    stay = rng.random(size) >= cfg.switch_probability
+    for p in cfg.primitives:
+        m = np.flatnonzero(stay & (prim == p))
+        pool = np.flatnonzero((lineage == p) | (lineage < 0))
+        if m.size and pool.size:
+            near[m] = pool[cKDTree(points[pool]).query(query[m])[1]]
+    new = states[near] + delta
+    new[:, 2] = wrap_to_pi(new[:, 2])
+    ok = world.discs_free(new[:, :2], r) & world.segments_free(states[near, :2], new[:, :2], clearance=r)
+    time, robot, clear = np.zeros(size), np.zeros((size, 3)), np.full(size, -np.inf)
+    away = np.zeros((size, 2))
+    for p in cfg.primitives:
+        m = np.flatnonzero((prim == p) & ok)
+        if m.size == 0:
+            continue
+        batch, _ = primitives.path_batch(p, states[near[m]], robots[near[m]], phi[m], sign[m], d[m], new[m])
+        xy = batch.sample(cfg.path_samples)[..., :2]
+        c = world.clearance(xy.reshape(-1, 2)).reshape(len(m), -1)
+        k = np.argmin(c, axis=1)
+        clear[m] = c[np.arange(len(m)), k] - cfg.robot_radius
+        # Which way is free at the tightest point: the clearance gradient, by finite differences.
+        tight = xy[np.arange(len(m)), k]
+        h = 1e-4
+        grad = np.column_stack(
+            [
+                world.clearance(tight + [h, 0.0]) - world.clearance(tight - [h, 0.0]),
+                world.clearance(tight + [0.0, h]) - world.clearance(tight - [0.0, h]),
+            ]
+        )
+        away[m] = grad / np.maximum(np.linalg.norm(grad, axis=1, keepdims=True), 1e-12)
+        time[m] = batch.total_lengths / primitives.speed(p)
+        robot[m] = batch.ends
+    ok &= clear >= 0.0
+    return _Batch(near, states[near], prim, phi, sign, d, local, new, ok, time, robot, clear, away)
+
+
+def _propagate(
+    b: _Batch,
+    particles: NDArray[np.float32],
+    weights: NDArray[np.float32],
+    world: World,
+    primitives: Primitives,
+    cfg: PlannerConfig,
+    rng: np.random.Generator,
+) -> NDArray[np.bool_]:
+    """PROPAGATE, UPDATE_WEIGHT and UPDATE_COST (Alg. 3) for the valid candidates; returns who survived."""
+    n, P = len(b.near), particles.shape[1]
+    b.particles = np.zeros((n, P, 3), np.float32)
+    b.weights = np.zeros((n, P), np.float32)
+    b.collision = np.ones(n)
+    rows = np.flatnonzero(b.ok)
+    if rows.size == 0:
+        return b.ok
+    old = particles[b.near[rows]].astype(float)  # (m, P, 3)
+    w_old = weights[b.near[rows]].astype(float)
+    if cfg.mode == "simple":
+        phi_p = np.repeat(b.phi[rows, None], P, axis=1)
+    else:
+        # Aim each particle's drag at the predicted state, allowing for the model's lateral drift.
+        drift = np.arctan2(b.sign[rows] * b.local[rows, 1], b.local[rows, 0])
+        to = b.new[rows, None, :2] - old[..., :2]
+        phi_p = np.arctan2(to[..., 1], to[..., 0]) - drift[:, None]
+    sign_p = np.repeat(b.sign[rows, None], P, axis=1)
+    disp = np.empty_like(old)
+    for p in cfg.primitives:
+        m = b.prim[rows] == p
+        if not m.any():
+            continue
+        model = primitives.model(p)
+        mean = np.repeat(b.local[rows[m]], P, axis=0)
+        cnt = int(m.sum()) * P
+        disp[m] = model.sample_displacements(phi_p[m].ravel(), cnt, rng, sign_p[m].ravel(), mean=mean).reshape(-1, P, 3)
+    new = old + disp
+    new[..., 2] = wrap_to_pi(new[..., 2])
+    r = primitives.system.r
+    alive = world.discs_free(new[..., :2].reshape(-1, 2), r).reshape(-1, P)
+    lost = (w_old * ~alive).sum(axis=1)
+    w_new = w_old * alive
+    total = w_new.sum(axis=1)
+    good = total > 0.0
+    w_new[good] /= total[good, None]
+    # The robot's path was planned for the predicted state and moves with the object: a particle whose
+    # offset from the prediction points towards the obstacle by more than the clearance would hit.
+    offset = old[..., :2] - b.parent[rows, None, :2]
+    towards = -(offset * b.away[rows, None, :]).sum(axis=-1)
+    risk = (w_old * (towards > b.clear[rows, None])).sum(axis=1)
+    b.particles[rows], b.weights[rows] = new, w_new
+    b.collision[rows] = np.clip(1.0 - (1.0 - lost) * (1.0 - risk), 0.0, 1.0)  # float32 weights round
+    out = b.ok.copy()
+    out[rows] = good
+    return out

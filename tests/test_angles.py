@@ -1,0 +1,22 @@
+"""The shared angle helpers."""
+
+import numpy as np
+from hypothesis import given
+from hypothesis import strategies as st
+
+from tailkit.angles import TWO_PI, mod_2pi, wrap_to_pi
+
+angles = st.floats(-1e6, 1e6, allow_nan=False) | st.sampled_from([-5e-324, -1e-17, 0.0, np.pi, -np.pi, TWO_PI])
+
+
+@given(angles)
+def test_ranges_and_equivalence(a):
+    m, w = float(mod_2pi(a)), float(wrap_to_pi(a))
+    assert 0.0 <= m < TWO_PI
+    assert -np.pi <= w < np.pi
+    assert abs(np.sin(m) - np.sin(a)) < 1e-9 and abs(np.cos(w) - np.cos(a)) < 1e-9
+
+
+def test_edges():
+    np.testing.assert_array_equal(mod_2pi([-5e-324, 0.0, TWO_PI]), [0.0, 0.0, 0.0])
+    assert wrap_to_pi(np.pi) == -np.pi

@@ -1,0 +1,258 @@
+"""The particle RRT (Alg. 2-3), the search phase (Eqs. 2-4) and the Plan: invariants with numbers."""
+
+import numpy as np
+import pytest
+from scipy.sparse import csr_matrix
+from scipy.sparse.csgraph import dijkstra
+
+from tailkit import TailkitError
+from tailkit.calibration import to_model_frame
+from tailkit.cli import FIG8_ALPHA1, PAPER_GOAL, PAPER_START
+from tailkit.motion_models import Primitive, ToleranceRegion
+from tailkit.planning.rrt import PlannerConfig, grow_tree
+from tailkit.planning.search import GOAL_REGION, TOLERANCE, PlanningError, Search, check_alpha
+from tailkit.planning.tree import Tree, accumulate
+from tailkit.primitives import Primitives
+from tailkit.world import Rectangle, World
+
+PRIMS = Primitives.paper()
+OPEN = World.paper()
+OBSTACLE = World.fig12()
+R = PRIMS.system.r
+
+
+def _grow(n=3000, world=OPEN, seed=1, **kw):
+    cfg = PlannerConfig(n_nodes=n, n_particles=kw.pop("n_particles", 24), directions=kw.pop("directions", (-1,)), **kw)
+    return grow_tree(PAPER_START, world, PRIMS, cfg, np.random.default_rng(seed), progress=False)
+
+
+@pytest.fixture(scope="module")
+def simple_tree():
+    return _grow(3000, mode="simple")
+
+
+@pytest.fixture(scope="module")
+def obstacle_tree():
+    return _grow(6000, world=OBSTACLE, directions=(1, -1))
+
+
+@pytest.fixture(scope="module")
+def fig8_tree():
+    # Large enough that every Fig. 8 preference finds its own kind of plan; about 4 s.
+    return _grow(40_000, n_particles=32, seed=0)
+
+
+def test_tree_arrays(simple_tree):
+    t = simple_tree
+    assert len(t) == 3000 and t.particles.shape == (3000, 24, 3)
+    np.testing.assert_allclose(t.states[0], PAPER_START)
+    assert t.parents[0] == -1 and np.all(t.parents[1:] < np.arange(1, len(t))) and np.all(t.parents[1:] >= 0)
+    np.testing.assert_allclose(t.weights.sum(axis=1), 1.0, rtol=1e-5)
+    # Primitives equally distributed (Sec. VI-C), up to the rejection of U2's wide strike near walls.
+    share = np.bincount(t.primitives[1:], minlength=3) / (len(t) - 1)
+    assert np.all(share > 0.2), share
+    assert set(np.unique(t.directions[1:])) == {-1}
+
+
+def test_predicted_states_follow_the_mean(simple_tree):
+    t = simple_tree
+    for p in Primitive:
+        m = np.flatnonzero(t.primitives == p)
+        d = t.distances[m].astype(float) if p is Primitive.U0 else None
+        mean = PRIMS.displacement_means(p, t.phis[m], t.directions[m], d)
+        got = t.states[m] - t.states[t.parents[m]]
+        np.testing.assert_allclose(got[:, :2], mean[:, :2], atol=1e-6)
+        np.testing.assert_allclose(np.cos(got[:, 2] - mean[:, 2]), 1.0, atol=1e-6)
+
+
+@pytest.mark.parametrize("p", [Primitive.U1, Primitive.U2])
+def test_edge_particles_follow_the_model(simple_tree, p):
+    """In simple mode every particle of an edge moves by a draw of the edge's model at the edge's phi."""
+    t = simple_tree
+    m = np.flatnonzero(t.primitives == p)
+    P = t.n_particles
+    step = (t.particles[m] - t.particles[t.parents[m]]).astype(float).reshape(-1, 3)
+    local = to_model_frame(step, np.repeat(t.phis[m], P), np.repeat(t.directions[m], P))
+    model = PRIMS.model(p)
+    local[:, 2] = model.mean[2] + np.angle(np.exp(1j * (local[:, 2] - model.mean[2])))
+    n = len(local)
+    sd = np.sqrt(np.diag(model.cov))
+    assert np.all(np.abs(local.mean(axis=0) - model.mean) < 5 * sd / np.sqrt(n) + 1e-5)
+    assert np.all(np.abs(np.cov(local.T) - model.cov) < 6 * np.outer(sd, sd) / np.sqrt(n) + 1e-6)
+
+
+def test_u0_particles_move_by_eq8(simple_tree):
+    t = simple_tree
+    m = np.flatnonzero(t.primitives == Primitive.U0)
+    P = t.n_particles
+    step = (t.particles[m] - t.particles[t.parents[m]]).astype(float).reshape(-1, 3)
+    local = to_model_frame(step, np.repeat(t.phis[m], P), np.repeat(t.directions[m], P))
+    d = np.repeat(t.distances[m], P).astype(float)
+    assert np.all((d >= 0.05 - 1e-6) & (d <= PRIMS.system.max_drag_distance + 1e-6))
+    # x: the drag distance, with the 0.5 cm noise of the U0 model (float32 storage adds ~1e-7).
+    assert abs(np.std(local[:, 0] - d) - 0.005) < 0.0005
+    assert abs(np.mean(local[:, 0] - d)) < 0.0005
+
+
+def test_adjustable_keeps_particles_closer_than_simple(simple_tree):
+    adj = _grow(3000, mode="adjustable")
+    np.testing.assert_array_equal(adj.parents, simple_tree.parents)  # same seed, same tree
+    deep = np.argsort(adj.depths())[-200:]
+
+    def spread(t):
+        return np.linalg.norm(t.particles[deep, :, :2] - t.states[deep, None, :2], axis=-1).mean()
+
+    assert spread(adj) < 0.5 * spread(simple_tree)
+
+
+def test_same_seed_same_tree():
+    a, b, c = _grow(800, seed=5), _grow(800, seed=5), _grow(800, seed=6)
+    np.testing.assert_array_equal(a.states, b.states)
+    np.testing.assert_array_equal(a.particles, b.particles)
+    assert not np.array_equal(a.states, c.states)
+
+
+def test_no_robot_path_or_object_crosses_the_obstacle(obstacle_tree):
+    t = obstacle_tree
+    assert OBSTACLE.discs_free(t.states[:, :2], R).all()
+    assert OBSTACLE.segments_free(t.states[t.parents[1:], :2], t.states[1:, :2], clearance=R).all()
+    rng = np.random.default_rng(0)
+    for j in rng.choice(np.arange(1, len(t)), 60, replace=False):
+        i = t.parents[j]
+        p = Primitive(int(t.primitives[j]))
+        m = PRIMS.motions(
+            p,
+            t.states[i],
+            t.robots[i],
+            t.phis[j],
+            int(t.directions[j]),
+            d=float(t.distances[j]) if p is Primitive.U0 else None,
+            object_after=t.states[j],
+        )
+        assert OBSTACLE.path_free(m.sample(0.02), clearance=PlannerConfig().robot_radius - 0.01)
+        assert m.time == pytest.approx(t.edge_time[j], rel=1e-9)
+        np.testing.assert_allclose(m.robot_end, t.robots[j], atol=1e-9)
+
+
+def test_particles_that_hit_the_obstacle_lose_their_weight():
+    world = World.paper().with_obstacles(Rectangle((0.0, 0.0), (0.8, 0.8)))
+    t = _grow(3000, world=world, mode="simple")
+    dead = t.weights == 0
+    assert dead.any()
+    hit = ~world.discs_free(t.particles[..., :2].reshape(-1, 2).astype(float), R).reshape(dead.shape)
+    assert np.all(dead[hit])
+    assert np.all(t.edge_collision[1:] >= 0) and np.all(t.edge_collision <= 1)
+
+
+def test_dijkstra_on_the_tree_is_accumulation(simple_tree):
+    t = simple_tree
+    edge = t.edge_time
+    n = len(t)
+    graph = csr_matrix((edge[1:] + 1e-12, (t.parents[1:], np.arange(1, n))), shape=(n, n))
+    reference = dijkstra(graph, indices=0)
+    np.testing.assert_allclose(accumulate(t.parents, edge), reference, rtol=1e-9)
+
+
+def test_plans_start_at_start_end_in_goal_and_costs_recompute(fig8_tree):
+    t = fig8_tree
+    search = Search(t, PAPER_GOAL)
+    for a1 in FIG8_ALPHA1:
+        plan = search.plan([a1, 1 - a1, 0.0])
+        np.testing.assert_allclose(plan.states[0], PAPER_START)
+        assert GOAL_REGION.contains(plan.states[-1], PAPER_GOAL)
+        # Recompute every objective from the plan's own paths and particles.
+        motions = plan.robot_motions(PRIMS)
+        J1 = sum(m.time for m in motions) / search.time_unit
+        rel = TOLERANCE.fraction(plan.particles[1:], plan.states[1:], plan.weights[1:])
+        J2 = float(np.sum(1 - rel)) + 1 - float(GOAL_REGION.fraction(plan.particles[-1], PAPER_GOAL, plan.weights[-1]))
+        J3 = float(t.edge_collision[plan.nodes[1:]].sum())
+        assert plan.costs["J1"] == pytest.approx(J1, rel=1e-9)
+        assert plan.costs["J2"] == pytest.approx(J2, rel=1e-5)
+        assert plan.costs["J3"] == pytest.approx(J3, rel=1e-9)
+        assert plan.costs["J"] == pytest.approx(np.dot([J1, J2, J3], plan.alpha), rel=1e-5)
+        # It is the cheapest candidate.
+        assert plan.costs["J"] == pytest.approx(search.costs(plan.alpha).min(), rel=1e-9)
+
+
+def test_fig8_ordering(fig8_tree):
+    """Fig. 8: as alpha1 grows, plans get faster and less accurate, from U0 only to U2."""
+    search = Search(fig8_tree, PAPER_GOAL)
+    plans = [search.plan([a1, 1 - a1, 0.0]) for a1 in FIG8_ALPHA1]
+    times = [p.time for p in plans]
+    assert all(a >= b for a, b in zip(times, times[1:], strict=False))
+    assert plans[0].counts["U2"] == 0 and plans[0].counts["U0"] >= 15
+    assert plans[-1].counts["U2"] >= 3 and len(plans[-1]) <= 6
+    share = [p.counts["U2"] / len(p) for p in plans]
+    assert all(a <= b for a, b in zip(share, share[1:], strict=False))
+    assert plans[0].costs["J2"] <= plans[-1].costs["J2"]
+    # The U1-only regime of alpha1 = 0.0001 needs the long pure-U1 paths of a 250,000-vertex tree; the
+    # demo and benchmarks/bench_planner.py check it at that scale.
+
+
+def test_re_search_does_not_touch_the_tree(fig8_tree):
+    before = fig8_tree.states.copy()
+    search = Search(fig8_tree, PAPER_GOAL)
+    a, b = search.plan([1e-5, 1 - 1e-5]), search.plan([3e-4, 1 - 3e-4])
+    assert len(a) != len(b)
+    np.testing.assert_array_equal(fig8_tree.states, before)
+
+
+def test_safety_preference_avoids_risk(obstacle_tree):
+    goal = (1.0, -1.0, np.pi)
+    search = Search(obstacle_tree, goal, goal_region=ToleranceRegion(0.2))
+    fast = search.plan([3e-4, 1 - 3e-4, 0.0])
+    safe = search.plan([3e-4, 0.5 - 3e-4, 0.5])
+    # Weight moved from accuracy to safety: the optimum's J3 - J2 cannot grow (weighted-sum optimality).
+    assert safe.costs["J3"] - safe.costs["J2"] <= fast.costs["J3"] - fast.costs["J2"] + 1e-9
+    assert 0.0 <= safe.collision_likelihood <= 1.0
+    assert safe.collision_likelihood == pytest.approx(1 - np.prod(1 - obstacle_tree.edge_collision[safe.nodes[1:]]))
+
+
+def test_tree_save_load_round_trip(simple_tree, tmp_path):
+    path = simple_tree.save(tmp_path / "tree.npz")
+    back = Tree.load(path)
+    for name in ("states", "robots", "parents", "particles", "weights", "edge_time", "edge_collision"):
+        np.testing.assert_array_equal(getattr(back, name), getattr(simple_tree, name))
+    assert back.meta == simple_tree.meta
+    (tmp_path / "bad.npz").write_bytes(b"not a tree")
+    with pytest.raises(TailkitError, match="cannot read tree"):
+        Tree.load(tmp_path / "bad.npz")
+
+
+def test_no_candidate_is_a_clear_error(simple_tree):
+    with pytest.raises(PlanningError, match="no vertex of the tree"):
+        Search(simple_tree, PAPER_GOAL, goal_region=ToleranceRegion(1e-4)).plan([1e-4, 1 - 1e-4])
+
+
+@pytest.mark.parametrize(
+    ("alpha", "match"),
+    [
+        ([0.5, 0.7], "sum to 1"),
+        ([-0.1, 1.1, 0.0], r"lie in \[0, 1\]"),
+        ([0.1], "alpha must be"),
+        ([np.nan, 1], "alpha"),
+    ],
+)
+def test_bad_alpha(alpha, match):
+    with pytest.raises(TailkitError, match=match):
+        check_alpha(alpha)
+
+
+def test_bad_planner_inputs():
+    with pytest.raises(TailkitError, match="start .* is outside the arena"):
+        grow_tree((9.0, 0.0, 0.0), OPEN, PRIMS, PlannerConfig(n_nodes=10), progress=False)
+    with pytest.raises(TailkitError, match="start .* obstacle"):
+        grow_tree((0.0, 0.0, 0.0), OBSTACLE, PRIMS, PlannerConfig(n_nodes=10), progress=False)
+    with pytest.raises(TailkitError, match="mode must be one of"):
+        PlannerConfig(mode="clever")
+    with pytest.raises(TailkitError, match="unknown primitive"):
+        PlannerConfig(primitives=("U0", "U5"))
+    with pytest.raises(TailkitError, match="directions must be"):
+        PlannerConfig(directions=(2,))
+    with pytest.raises(TailkitError, match="n_nodes must be an integer >= 2"):
+        PlannerConfig(n_nodes=1)
+
+
+def test_only_the_chosen_primitives():
+    t = _grow(500, primitives=("U1",))
+    assert set(np.unique(t.primitives[1:])) == {int(Primitive.U1)}
