@@ -31,7 +31,7 @@ PAPER_START = (-1.0, 1.0, 0.0)
 PAPER_GOAL = (1.0, -1.0, float(np.pi))
 #: The four preferences of Fig. 8 (alpha1; alpha2 = 1 - alpha1, alpha3 = 0) and the paper's plans.
 FIG8_ALPHA1 = (0.00001, 0.0001, 0.0002, 0.0003)
-FIG8_PAPER = ("20 U0", "12 U1", "3 U2 + 3 U1", "4 U2")
+FIG8_PAPER = ("20 U0", "12 U1", "1 U1 + 3 U2 + 2 U1", "4 U2")
 
 
 def _positive_int(text: str) -> int:

@@ -78,7 +78,10 @@ def check_direction(direction: ArrayLike) -> FloatArray:
 
 
 def _as_pose(state: ArrayLike, name: str) -> FloatArray:
-    s = np.asarray(state, dtype=float)
+    s = np.asarray(state)
+    # float32 particle arrays stay float32: converting a tree's particles would copy hundreds of MB.
+    if s.dtype.kind != "f":
+        s = s.astype(float)
     if s.shape[-1:] != (3,):
         raise TailkitError(f"{name} must be a pose (x, y, theta) or an array of shape (n, 3), got shape {s.shape}")
     if not np.all(np.isfinite(s)):
@@ -180,8 +183,9 @@ class ToleranceRegion:
     def contains(self, states: ArrayLike, target: ArrayLike) -> NDArray[np.bool_]:
         """Which poses (..., 3) lie in the region around target(s) (3,) or (..., 3)."""
         s = _as_pose(states, "states")
-        t = _as_pose(target, "target")
-        close = np.hypot(s[..., 0] - t[..., 0], s[..., 1] - t[..., 1]) <= self.radius
+        t = _as_pose(target, "target").astype(s.dtype, copy=False)
+        dx, dy = s[..., 0] - t[..., 0], s[..., 1] - t[..., 1]
+        close = dx * dx + dy * dy <= self.radius**2
         if self.angle >= np.pi:
             return close
         return close & (np.abs(wrap_to_pi(s[..., 2] - t[..., 2])) <= self.angle)

@@ -123,6 +123,43 @@ def _embed(states: FloatArray, w: float) -> FloatArray:
     return np.column_stack([states[:, 0], states[:, 1], w * np.cos(states[:, 2]), w * np.sin(states[:, 2])])
 
 
+class _NearestIndex:
+    """Nearest vertex among a growing set: a k-d tree of most points plus a small one of the newest.
+
+    Rebuilding one k-d tree of 250,000 points every batch would dominate growth; the large tree is rebuilt
+    only once the new points reach a quarter of it.
+    """
+
+    def __init__(self) -> None:
+        self.ids = np.zeros(0, np.intp)
+        self.main_ids = np.zeros(0, np.intp)
+        self.main: cKDTree | None = None
+        self.recent: cKDTree | None = None
+        self.points = np.zeros((0, 4))
+
+    def add(self, ids: NDArray[np.intp], points: FloatArray) -> None:
+        self.ids = np.concatenate([self.ids, ids])
+        self.points = np.concatenate([self.points, points])
+        if len(self.ids) - len(self.main_ids) > 0.25 * max(len(self.main_ids), 64):
+            self.main_ids = self.ids
+            self.main = cKDTree(self.points, balanced_tree=False, compact_nodes=False)
+        k = len(self.main_ids)
+        self.recent = cKDTree(self.points[k:]) if len(self.ids) > k else None
+
+    def __len__(self) -> int:
+        return len(self.ids)
+
+    def query(self, q: FloatArray) -> NDArray[np.intp]:
+        """Vertex ids (m,) nearest to the query points (m, 4)."""
+        best_d, best = np.full(len(q), np.inf), np.zeros(len(q), np.intp)
+        for tree, offset in ((self.main, 0), (self.recent, len(self.main_ids))):
+            if tree is not None:
+                d, i = tree.query(q)
+                better = d < best_d
+                best_d[better], best[better] = d[better], self.ids[offset + i[better]]
+        return best
+
+
 def check_pose_free(world: World, pose: ArrayLike, radius: float, name: str) -> FloatArray:
     """Validate a pose (3,) whose disc of ``radius`` (m) must lie free in the world."""
     q = np.asarray(pose, dtype=float)
@@ -203,11 +240,15 @@ def grow_tree(
     states[0], robots[0] = q0, robot0
     particles[0], weights[0] = q0, 1.0 / P
 
+    # NEAREST's indexes: the whole tree, and for each primitive the vertices of pure lineage (and the root).
+    index = {key: _NearestIndex() for key in ("all", *cfg.primitives)}
+    for key in index:
+        index[key].add(np.zeros(1, np.intp), _embed(states[:1], cfg.theta_weight))
     n = 1
     with tqdm(total=N, initial=1, disable=not progress, unit="node", desc="growing tree") as bar:
         while n < N:
             size = int(min(cfg.max_batch, max(16, np.ceil(cfg.batch_fraction * n))))
-            b = _extend(states[:n], robots[:n], lineage[:n], world, primitives, cfg, rng, size)
+            b = _extend(states[:n], robots[:n], index, world, primitives, cfg, rng, size)
             b.ok &= _propagate(b, particles, weights, world, primitives, cfg, rng)
             idx = np.flatnonzero(b.ok)[: N - n]
             k = len(idx)
@@ -218,6 +259,7 @@ def grow_tree(
             e_time[sl], e_coll[sl] = b.time[idx], b.collision[idx]
             up = lineage[b.near[idx]]
             lineage[sl] = np.where((up < 0) | (up == b.prim[idx]), b.prim[idx], _MIXED)
+            _index_add(index, np.arange(n, n + k), states[sl], lineage[sl], cfg.theta_weight)
             n += k
             bar.update(k)
     meta = {
@@ -227,6 +269,15 @@ def grow_tree(
         "world": {"width": world.width, "height": world.height, "obstacles": len(world.obstacles)},
     }
     return Tree(states, robots, parents, prims, phis, dirs, dists, particles, weights, e_time, e_coll, meta)
+
+
+def _index_add(index: dict, ids: NDArray[np.intp], states: FloatArray, lineage: NDArray[np.int8], w: float) -> None:
+    points = _embed(states, w)
+    index["all"].add(ids, points)
+    for key, idx in index.items():
+        if key != "all":
+            m = lineage == key
+            idx.add(ids[m], points[m])
 
 
 def _local_means(primitives: Primitives, prim: NDArray[np.int8], d: FloatArray) -> FloatArray:
@@ -242,7 +293,7 @@ def _local_means(primitives: Primitives, prim: NDArray[np.int8], d: FloatArray) 
 def _extend(
     states: FloatArray,
     robots: FloatArray,
-    lineage: NDArray[np.int8],
+    index: dict,
     world: World,
     primitives: Primitives,
     cfg: PlannerConfig,
@@ -259,15 +310,13 @@ def _extend(
     local = _local_means(primitives, prim, d)
     delta = frame_to_world(local, phi, sign)
     query = _embed(target - delta, cfg.theta_weight)
-    points = _embed(states, cfg.theta_weight)
-    near = cKDTree(points).query(query)[1]
+    near = index["all"].query(query)
     # Primitive affinity: most samples extend a vertex reached by the same primitive (or the root).
     stay = rng.random(size) >= cfg.switch_probability
     for p in cfg.primitives:
         m = np.flatnonzero(stay & (prim == p))
-        pool = np.flatnonzero((lineage == p) | (lineage < 0))
-        if m.size and pool.size:
-            near[m] = pool[cKDTree(points[pool]).query(query[m])[1]]
+        if m.size:
+            near[m] = index[p].query(query[m])
     new = states[near] + delta
     new[:, 2] = wrap_to_pi(new[:, 2])
     ok = world.discs_free(new[:, :2], r) & world.segments_free(states[near, :2], new[:, :2], clearance=r)
