@@ -58,7 +58,8 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from tailkit.angles import TWO_PI, mod_2pi, wrap_to_pi
-from tailkit.errors import GeometryError
+from tailkit.errors import GeometryError, positive_number
+from tailkit.paths import advance
 
 __all__ = ["WORDS", "DubinsPath", "all_paths", "path_lengths", "shortest_path", "shortest_segments"]
 
@@ -85,14 +86,7 @@ _CHUNK = 1 << 15
 
 def _check_radius(radius: float) -> float:
     """Return ``radius`` (m) as a float, or raise GeometryError if it is not a finite positive number."""
-    try:
-        r = float(radius)
-    except (TypeError, ValueError) as exc:
-        raise GeometryError(f"radius must be a finite number > 0 (m), got {radius!r}") from exc
-    if not np.isfinite(r) or r <= 0.0:
-        raise GeometryError(f"radius must be a finite number > 0 (m), got {r!r}")
-    return r
-
+    return positive_number(radius, "radius")
 
 def _as_float_array(value: ArrayLike, name: str) -> NDArray[np.float64]:
     try:
@@ -320,20 +314,6 @@ def _solve_poses(q0: NDArray, q1: NDArray, radius: float) -> tuple[NDArray[np.fl
 # --------------------------------------------------------------------------------------------------
 
 
-def _advance(x, y, th, turn, u, radius):
-    """Drive ``u`` metres from pose (x, y, th) along a segment of normalized curvature ``turn`` in {-1, 0, 1}.
-
-    All arguments broadcast against each other; returns (x, y, theta) with theta *not* wrapped.
-    """
-    turn = np.asarray(turn, dtype=float)
-    th_end = th + turn * (u / radius)
-    arc = turn != 0.0
-    # For arcs 1/curvature = turn * radius since turn = +-1.
-    x_end = np.where(arc, x + turn * radius * (np.sin(th_end) - np.sin(th)), x + u * np.cos(th))
-    y_end = np.where(arc, y - turn * radius * (np.cos(th_end) - np.cos(th)), y + u * np.sin(th))
-    return x_end, y_end, th_end
-
-
 @dataclass(frozen=True, eq=False)
 class DubinsPath:
     """One Dubins path: three segments of the word ``word`` driven from ``start``.
@@ -389,7 +369,7 @@ class DubinsPath:
         pose = tuple(self.start)
         for i in range(3):  # three segments, not one iteration per sample
             starts[i] = pose
-            pose = _advance(*pose, turns[i], self.segments[i], self.radius)
+            pose = advance(*pose, turns[i], self.segments[i], self.radius)
         cum = np.concatenate(([0.0], np.cumsum(self.segments)[:2]))
         return starts, cum, turns
 
@@ -410,7 +390,7 @@ class DubinsPath:
         sa = np.clip(sa, 0.0, length)
         starts, cum, turns = self._segment_starts()
         idx = np.searchsorted(cum[1:], sa, side="right")
-        x, y, th = _advance(starts[idx, 0], starts[idx, 1], starts[idx, 2], turns[idx], sa - cum[idx], self.radius)
+        x, y, th = advance(starts[idx, 0], starts[idx, 1], starts[idx, 2], turns[idx], sa - cum[idx], self.radius)
         return np.stack([x, y, wrap_to_pi(th)], axis=-1)
 
     def sample(self, step: float) -> NDArray[np.float64]:
@@ -421,12 +401,7 @@ class DubinsPath:
         than giving a near-duplicate row). The first row is exactly ``start`` and the last exactly
         ``goal``; headings are in [-pi, pi). A path of length 0 gives two rows.
         """
-        try:
-            h = float(step)
-        except (TypeError, ValueError) as exc:
-            raise GeometryError(f"step must be a finite number > 0 (m), got {step!r}") from exc
-        if not np.isfinite(h) or h <= 0.0:
-            raise GeometryError(f"step must be a finite number > 0 (m), got {h!r}")
+        h = positive_number(step, "step")
         length = self.length
         s = h * np.arange(int(np.floor(length / h)) + 1)
         s = s[s <= length]

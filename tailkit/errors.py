@@ -1,9 +1,11 @@
-"""Exceptions raised by tailkit.
+"""Exceptions raised by tailkit, and the one check of a positive number that several modules share.
 
 Every error is also a ``ValueError`` so that callers who only know the standard library can catch it.
 """
 
 from __future__ import annotations
+
+import math
 
 
 class TailkitError(ValueError):
@@ -20,3 +22,14 @@ class ModelDataError(TailkitError):
 
 class GeometryError(TailkitError):
     """A pose, radius, obstacle or path query is malformed (wrong shape, NaN, non-positive size)."""
+
+
+def positive_number(value: object, name: str, unit: str = "m", error: type[TailkitError] | None = None) -> float:
+    """``value`` as a float if it is a finite number > 0, else raise ``error`` (default GeometryError)."""
+    try:
+        x = float(value)  # type: ignore[arg-type]
+    except (TypeError, ValueError):
+        x = math.nan
+    if not math.isfinite(x) or x <= 0.0:
+        raise (error or GeometryError)(f"{name} must be a finite number > 0 ({unit}), got {value!r}")
+    return x

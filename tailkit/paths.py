@@ -17,7 +17,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from tailkit.angles import wrap_to_pi
-from tailkit.errors import GeometryError
+from tailkit.errors import GeometryError, positive_number
 
 if TYPE_CHECKING:
     from tailkit.dubins import DubinsPath
@@ -53,14 +53,7 @@ def _pose(q: ArrayLike, name: str) -> FloatArray:
 
 def check_step(step: float) -> float:
     """Validate a sampling step (m): a finite number > 0."""
-    try:
-        h = float(step)
-    except (TypeError, ValueError) as exc:
-        raise GeometryError(f"step must be a finite number > 0 (m), got {step!r}") from exc
-    if not np.isfinite(h) or h <= 0.0:
-        raise GeometryError(f"step must be a finite number > 0 (m), got {step!r}")
-    return h
-
+    return positive_number(step, "step")
 
 def _segment_table(
     starts: FloatArray, turns: FloatArray, lengths: FloatArray, radii: FloatArray

@@ -27,7 +27,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from tailkit import dubins
-from tailkit.errors import TailkitError
+from tailkit.errors import TailkitError, positive_number
 from tailkit.motion_models import GaussianMotionModel, MotionModels, Primitive, check_direction, frame_to_world
 from tailkit.paths import PathBatch, RobotPath, advance
 from tailkit.pulley import u0_displacement
@@ -103,10 +103,8 @@ class Primitives:
     strike_reach: float | None = None
 
     def __post_init__(self) -> None:
-        for name in ("drag_speed", "strike_speed", "strike_turns"):
-            v = getattr(self, name)
-            if not np.isfinite(v) or v <= 0:
-                raise TailkitError(f"{name} must be > 0, got {v!r}")
+        for name, unit in (("drag_speed", "m/s"), ("strike_speed", "m/s"), ("strike_turns", "rounds")):
+            object.__setattr__(self, name, positive_number(getattr(self, name), name, unit, TailkitError))
         reach = 0.5 * self.system.L if self.strike_reach is None else float(self.strike_reach)
         if not 0.0 < reach <= self.system.L:
             raise TailkitError(f"strike_reach must lie in (0, L = {self.system.L}] m, got {reach!r}")

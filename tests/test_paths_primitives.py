@@ -134,5 +134,5 @@ def test_primitives_bad_input():
         P.motions("U1", [0, 0, 0], [0, 0, 0], 0.0, direction=2)
     with pytest.raises(TailkitError, match="object poses must be finite"):
         P.execution_times("U1", [[0, np.nan, 0]], [[0, 0, 0]], 0.0)
-    with pytest.raises(TailkitError, match="drag_speed must be > 0"):
+    with pytest.raises(TailkitError, match="drag_speed must be a finite number > 0"):
         Primitives(P.system, P.models, drag_speed=0.0)
