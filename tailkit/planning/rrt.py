@@ -14,7 +14,8 @@ One pass of the loop below is Alg. 2's lines 4-9 for a batch of samples at once:
   Fig. 8 could not exist in it; with it, every primitive grows a pure sub-tree, and the remaining
   samples extend the nearest vertex of the whole tree and so mix the primitives.
 * NEW_STATE: the predicted state X_near + mean, kept only if the object's disc stays free along its
-  (straight) transition and the robot's u-, u, u+ keep ``robot_radius`` from walls and obstacles.
+  (straight) transition and the robot's u-, u, u+ keep ``robot_radius`` from walls and obstacles (checked
+  at ``path_samples`` poses with half their spacing as margin, which bounds the path between them).
 * PROPAGATE (Alg. 3): every particle of X_near advances by a draw from the primitive's model. In
   ``simple`` mode every particle uses the edge's fixed phi, so the spread grows along a path; in
   ``adjustable`` mode phi is re-aimed from each particle's own pose at the predicted state (Alg. 2,
@@ -32,6 +33,8 @@ vertices at a time.
 
 from __future__ import annotations
 
+import os
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 
 import numpy as np
@@ -67,9 +70,12 @@ class PlannerConfig:
         u0_min_distance: smallest U0 drag distance d (m); the largest is (L - L_min) / 2.
         theta_weight: metres a radian of heading counts in NEAREST.
         robot_radius: radius of the disc the robot occupies (m), for its path's collision check.
-        path_samples: poses a robot path is checked at.
+        path_samples: poses a robot path is checked at; the check keeps half their spacing as a margin, so
+            it holds for the whole continuous path.
         batch_fraction: largest batch as a fraction of the current tree.
         max_batch: largest batch (vertices).
+        chunks: parts a batch is split into, computed in parallel threads (the result depends on this
+            number, not on the machine's cores).
         switch_probability: chance that NEAREST looks at the whole tree rather than only at the vertices
             reached by the sampled primitive (see the module docstring).
     """
@@ -85,10 +91,11 @@ class PlannerConfig:
     path_samples: int = 40
     batch_fraction: float = 0.125
     max_batch: int = 8192
+    chunks: int = 2
     switch_probability: float = 0.3
 
     def __post_init__(self) -> None:
-        for name, low in (("n_nodes", 2), ("n_particles", 1), ("path_samples", 2), ("max_batch", 1)):
+        for name, low in (("n_nodes", 2), ("n_particles", 1), ("path_samples", 2), ("max_batch", 1), ("chunks", 1)):
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < low:
                 raise TailkitError(f"{name} must be an integer >= {low}, got {v!r}")
@@ -244,24 +251,42 @@ def grow_tree(
     index = {key: _NearestIndex() for key in ("all", *cfg.primitives)}
     for key in index:
         index[key].add(np.zeros(1, np.intp), _embed(states[:1], cfg.theta_weight))
+
+    def candidates(size: int, chunk_rng: np.random.Generator, n: int) -> _Batch:
+        b = _extend(states[:n], robots[:n], index, world, primitives, cfg, chunk_rng, size)
+        b.ok &= _propagate(b, particles, weights, world, primitives, cfg, chunk_rng)
+        return b
+
     n = 1
-    with tqdm(total=N, initial=1, disable=not progress, unit="node", desc="growing tree") as bar:
+    # A batch is split into `chunks` parts, each with its own child generator, computed by threads (numpy
+    # and scipy release the GIL in their loops). The split, not the thread count, fixes the result.
+    with (
+        tqdm(total=N, initial=1, disable=not progress, unit="node", desc="growing tree") as bar,
+        ThreadPoolExecutor(max_workers=min(cfg.chunks, os.cpu_count() or 1)) as pool,
+    ):
         while n < N:
             size = int(min(cfg.max_batch, max(16, np.ceil(cfg.batch_fraction * n))))
-            b = _extend(states[:n], robots[:n], index, world, primitives, cfg, rng, size)
-            b.ok &= _propagate(b, particles, weights, world, primitives, cfg, rng)
-            idx = np.flatnonzero(b.ok)[: N - n]
-            k = len(idx)
-            sl = slice(n, n + k)
-            states[sl], robots[sl], parents[sl] = b.new[idx], b.robot[idx], b.near[idx]
-            prims[sl], phis[sl], dirs[sl], dists[sl] = b.prim[idx], b.phi[idx], b.sign[idx], b.d[idx]
-            particles[sl], weights[sl] = b.particles[idx], b.weights[idx]
-            e_time[sl], e_coll[sl] = b.time[idx], b.collision[idx]
-            up = lineage[b.near[idx]]
-            lineage[sl] = np.where((up < 0) | (up == b.prim[idx]), b.prim[idx], _MIXED)
-            _index_add(index, np.arange(n, n + k), states[sl], lineage[sl], cfg.theta_weight)
-            n += k
-            bar.update(k)
+            parts = max(1, min(cfg.chunks, size // 512))
+            sizes = [size // parts + (i < size % parts) for i in range(parts)]
+            for b in list(pool.map(candidates, sizes, rng.spawn(parts), [n] * parts)):
+                idx = np.flatnonzero(b.ok)[: N - n]
+                k = len(idx)
+                sl = slice(n, n + k)
+                states[sl], robots[sl], parents[sl] = b.new[idx], b.robot[idx], b.near[idx]
+                prims[sl], phis[sl], dirs[sl], dists[sl] = b.prim[idx], b.phi[idx], b.sign[idx], b.d[idx]
+                particles[sl], weights[sl] = b.particles[idx], b.weights[idx]
+                e_time[sl], e_coll[sl] = b.time[idx], b.collision[idx]
+                up = lineage[b.near[idx]]
+                lineage[sl] = np.where((up < 0) | (up == b.prim[idx]), b.prim[idx], _MIXED)
+                n += k
+                bar.update(k)
+            _index_add(
+                index,
+                np.arange(len(index["all"]), n),
+                states[len(index["all"]) : n],
+                lineage[len(index["all"]) : n],
+                cfg.theta_weight,
+            )
     meta = {
         "config": cfg.to_dict(),
         "start": q0.tolist(),
@@ -329,8 +354,12 @@ def _extend(
         batch, _ = primitives.path_batch(p, states[near[m]], robots[near[m]], phi[m], sign[m], d[m], new[m])
         xy = batch.sample(cfg.path_samples)[..., :2]
         c = world.clearance(xy.reshape(-1, 2)).reshape(len(m), -1)
-        k = np.argmin(c, axis=1)
-        clear[m] = c[np.arange(len(m)), k] - cfg.robot_radius
+        # Clearance is 1-Lipschitz along the path: between samples i and i+1, spacing h apart, it is at
+        # least (c_i + c_i+1 - h) / 2, so the check holds for the continuous path, not only its samples.
+        spacing = batch.total_lengths / (cfg.path_samples - 1)
+        between = 0.5 * (c[:, :-1] + c[:, 1:] - spacing[:, None])
+        k = np.argmin(between, axis=1)
+        clear[m] = between[np.arange(len(m)), k] - cfg.robot_radius
         # Which way is free at the tightest point: the clearance gradient, by finite differences.
         tight = xy[np.arange(len(m)), k]
         h = 1e-4
