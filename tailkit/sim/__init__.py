@@ -1,0 +1,1 @@
+"""Physics simulation (pymunk) of the robot, its chain tail and the object."""

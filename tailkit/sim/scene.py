@@ -1,0 +1,276 @@
+"""A top-down pymunk scene of the robot, its chain tail and the object (Kim & Shell, Sec. III and VI-A).
+
+* The robot is a kinematic body: it follows its commanded path exactly at the commanded speed, as the
+  paper assumes a robot "powerful enough to drag the tail along with the load of the object".
+* The tail is a chain of ``n_links`` rigid segments joined by pivots, the first pinned to the robot's
+  rear; robot and links share a collision group, so they do not collide with each other.
+* The object is a dynamic body: the paper's cylinder, or a square, triangle or star of comparable
+  perimeter (Sec. VI-D).
+* Floor friction, top-down: every dynamic body is tied to the static body by a PivotJoint whose force is
+  capped at mu m g and a GearJoint whose torque is capped at the body's friction torque, both with
+  ``max_bias = 0`` so they only resist motion (the idiom of pymunk's ``examples/tank.py``).
+* Contact friction between chain and object is mu_ot (pymunk multiplies the two shapes' frictions, so
+  links carry 1 and the object mu_ot).
+
+The scene steps at a fixed ``dt`` split into ``substeps`` and involves no randomness: the same inputs give
+the same run. Units: m, kg, s, rad.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import pymunk
+from numpy.typing import ArrayLike, NDArray
+
+from tailkit.angles import wrap_to_pi
+from tailkit.errors import GeometryError, TailkitError
+from tailkit.paths import RobotPath
+from tailkit.system import G, TailSystem
+from tailkit.world import Circle, Polygon, Rectangle, World
+
+FloatArray = NDArray[np.float64]
+
+OBJECT_SHAPES = ("cylinder", "square", "triangle", "star")
+
+
+def object_outline(shape: str, radius: float) -> FloatArray | None:
+    """Vertices (k, 2) of a non-circular object whose perimeter equals the cylinder's (2 pi r); None for it."""
+    if shape not in OBJECT_SHAPES:
+        raise TailkitError(f"unknown object shape {shape!r}; allowed: {', '.join(OBJECT_SHAPES)}")
+    if shape == "cylinder":
+        return None
+    perimeter = 2 * np.pi * radius
+    if shape == "star":
+        k = np.arange(10)
+        rho = np.where(k % 2 == 0, 1.0, 0.5)
+        pts = np.column_stack([rho * np.cos(k * np.pi / 5 + np.pi / 2), rho * np.sin(k * np.pi / 5 + np.pi / 2)])
+    else:
+        n = 4 if shape == "square" else 3
+        a = np.arange(n) * 2 * np.pi / n + np.pi / n
+        pts = np.column_stack([np.cos(a), np.sin(a)])
+    edges = np.linalg.norm(np.roll(pts, -1, axis=0) - pts, axis=1).sum()
+    return pts * (perimeter / edges)
+
+
+@dataclass(frozen=True)
+class SimConfig:
+    """Numerical and geometric settings of the scene.
+
+    Attributes:
+        n_links: chain links of the tail.
+        dt: control and recording step (s).
+        substeps: physics steps a control step.
+        iterations: constraint solver iterations.
+        link_radius: half thickness of a link (m).
+        robot_size: robot body length and width (m).
+        object_shape: one of OBJECT_SHAPES.
+    """
+
+    n_links: int = 20
+    dt: float = 1 / 120
+    substeps: int = 4
+    iterations: int = 30
+    link_radius: float = 0.006
+    robot_size: tuple[float, float] = (0.25, 0.15)
+    object_shape: str = "cylinder"
+
+    def __post_init__(self) -> None:
+        for name in ("n_links", "substeps", "iterations"):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < 1:
+                raise TailkitError(f"{name} must be a positive integer, got {v!r}")
+        if not (np.isfinite(self.dt) and 0 < self.dt <= 0.05):
+            raise TailkitError(f"dt must lie in (0, 0.05] s, got {self.dt!r}")
+        if self.object_shape not in OBJECT_SHAPES:
+            raise TailkitError(f"unknown object shape {self.object_shape!r}; allowed: {', '.join(OBJECT_SHAPES)}")
+
+
+def _pose(q: ArrayLike, name: str) -> FloatArray:
+    a = np.asarray(q, dtype=float)
+    if a.shape != (3,) or not np.all(np.isfinite(a)):
+        raise GeometryError(f"{name} must be a finite pose (x, y, theta), got {q!r}")
+    return a
+
+
+def _floor_friction(space: pymunk.Space, body: pymunk.Body, mu: float, mass: float, torque: float) -> None:
+    pivot = pymunk.PivotJoint(space.static_body, body, (0, 0), (0, 0))
+    pivot.max_bias, pivot.max_force = 0.0, mu * mass * G
+    gear = pymunk.GearJoint(space.static_body, body, 0.0, 1.0)
+    gear.max_bias, gear.max_force = 0.0, torque
+    space.add(pivot, gear)
+
+
+class Scene:
+    """Robot, chain tail and object in the world's arena.
+
+    Args:
+        system: physical parameters (masses, frictions, tail length, object radius).
+        world: arena and static obstacles (walls and obstacles are static shapes).
+        object_pose: object pose (3,).
+        robot_pose: robot pose (3,).
+        tail: (n_links + 1, 2) joint positions of the chain from the robot's rear outwards; default a
+            straight chain behind the robot.
+        config: numerical settings.
+    """
+
+    def __init__(
+        self,
+        system: TailSystem,
+        world: World,
+        object_pose: ArrayLike,
+        robot_pose: ArrayLike,
+        tail: ArrayLike | None = None,
+        config: SimConfig | None = None,
+    ) -> None:
+        self.system, self.world, self.config = system, world, config or SimConfig()
+        cfg = self.config
+        obj, robot = _pose(object_pose, "object_pose"), _pose(robot_pose, "robot_pose")
+        space = pymunk.Space()
+        space.gravity = (0.0, 0.0)
+        space.iterations = cfg.iterations
+        space.collision_slop = 1e-4  # the default 0.1 is 10 cm in metres
+        self.space, self.time = space, 0.0
+        self._add_world(world)
+
+        length, width = cfg.robot_size
+        self.robot = pymunk.Body(body_type=pymunk.Body.KINEMATIC)
+        self.robot.position, self.robot.angle = tuple(robot[:2]), float(robot[2])
+        hull = pymunk.Poly.create_box(self.robot, (length, width))
+        group = pymunk.ShapeFilter(group=1)
+        hull.filter = group
+        space.add(self.robot, hull)
+        self._rear = (-0.5 * length, 0.0)
+
+        joints = self._tail_points(robot, tail)
+        m_link = system.M_t / cfg.n_links
+        self.links: list[pymunk.Body] = []
+        previous, anchor = self.robot, self._rear
+        for a, b in zip(joints[:-1], joints[1:], strict=True):
+            mid, half = 0.5 * (a + b), 0.5 * (b - a)
+            body = pymunk.Body(m_link, pymunk.moment_for_segment(m_link, tuple(-half), tuple(half), cfg.link_radius))
+            body.position = tuple(mid)
+            seg = pymunk.Segment(body, tuple(-half), tuple(half), cfg.link_radius)
+            seg.friction, seg.filter = 1.0, group
+            space.add(body, seg)
+            pin = pymunk.PivotJoint(previous, body, tuple(a))
+            pin.collide_bodies = False
+            space.add(pin)
+            link_len = float(np.linalg.norm(b - a))
+            _floor_friction(space, body, system.mu_t, m_link, system.mu_t * m_link * G * link_len / 4)
+            self.links.append(body)
+            previous, anchor = body, None
+        del anchor
+
+        outline = object_outline(cfg.object_shape, system.r)
+        if outline is None:
+            moment = pymunk.moment_for_circle(system.M_o, 0, system.r)
+        else:
+            moment = pymunk.moment_for_poly(system.M_o, [tuple(p) for p in outline])
+        self.object = pymunk.Body(system.M_o, moment)
+        self.object.position, self.object.angle = tuple(obj[:2]), float(obj[2])
+        shape = (
+            pymunk.Circle(self.object, system.r)
+            if outline is None
+            else pymunk.Poly(self.object, [tuple(p) for p in outline])
+        )
+        shape.friction = system.mu_ot
+        space.add(self.object, shape)
+        _floor_friction(space, self.object, system.mu_o, system.M_o, 2 / 3 * system.mu_o * system.M_o * G * system.r)
+
+    def _add_world(self, world: World) -> None:
+        xmin, ymin, xmax, ymax = world.bounds
+        corners = [(xmin, ymin), (xmax, ymin), (xmax, ymax), (xmin, ymax)]
+        static = self.space.static_body
+        shapes: list[pymunk.Shape] = [pymunk.Segment(static, corners[i], corners[(i + 1) % 4], 0.01) for i in range(4)]
+        for ob in world.obstacles:
+            if isinstance(ob, Circle):
+                shapes.append(pymunk.Circle(static, ob.radius, tuple(ob.center)))
+            elif isinstance(ob, Rectangle):
+                shapes.append(pymunk.Poly(static, [tuple(p) for p in ob.corners]))
+            elif isinstance(ob, Polygon):
+                # pymunk polygons are convex: a non-convex obstacle becomes its edges as thin segments.
+                v = np.asarray(ob.vertices)
+                shapes += [
+                    pymunk.Segment(static, tuple(v[i]), tuple(v[(i + 1) % len(v)]), 0.005) for i in range(len(v))
+                ]
+        for s in shapes:
+            s.friction = 0.5
+        self.space.add(*shapes)
+
+    def _tail_points(self, robot: FloatArray, tail: ArrayLike | None) -> FloatArray:
+        n = self.config.n_links
+        rear = robot[:2] + self._rear[0] * np.array([np.cos(robot[2]), np.sin(robot[2])])
+        if tail is None:
+            back = -np.array([np.cos(robot[2]), np.sin(robot[2])])
+            return rear + np.outer(np.linspace(0, self.system.L, n + 1), back)
+        pts = np.asarray(tail, dtype=float)
+        if pts.shape != (n + 1, 2) or not np.all(np.isfinite(pts)):
+            raise GeometryError(f"tail must be {n + 1} finite joint positions of shape ({n + 1}, 2), got {pts.shape}")
+        lengths = np.linalg.norm(np.diff(pts, axis=0), axis=1)
+        if not np.allclose(lengths, self.system.L / n, rtol=0.02) or not np.allclose(pts[0], rear, atol=1e-3):
+            raise GeometryError(
+                f"tail joints must start at the robot's rear {rear.round(4).tolist()} and be L/n = "
+                f"{self.system.L / n:.4f} m apart"
+            )
+        return pts
+
+    # -- state ---------------------------------------------------------------------------------------
+    @property
+    def robot_pose(self) -> FloatArray:
+        """Robot pose (3,)."""
+        return np.array([*self.robot.position, wrap_to_pi(self.robot.angle)], dtype=float)
+
+    @property
+    def object_pose(self) -> FloatArray:
+        """Object pose (3,); theta is the total rotation, not wrapped (rad)."""
+        return np.array([*self.object.position, self.object.angle], dtype=float)
+
+    @property
+    def link_poses(self) -> FloatArray:
+        """Centre poses (n_links, 3) of the chain links."""
+        return np.array([[*b.position, b.angle] for b in self.links], dtype=float)
+
+    @property
+    def tail_points(self) -> FloatArray:
+        """Joint positions (n_links + 1, 2) from the robot's rear to the free end."""
+        pts = [np.array(self.robot.local_to_world(self._rear))]
+        for b, s in zip(self.links, (next(iter(b.shapes)) for b in self.links), strict=True):
+            pts.append(np.array(b.local_to_world(s.b)))
+        return np.array(pts)
+
+    # -- stepping ------------------------------------------------------------------------------------
+    def step(self) -> None:
+        """Advance one control step ``dt`` (``substeps`` physics steps)."""
+        h = self.config.dt / self.config.substeps
+        for _ in range(self.config.substeps):
+            self.space.step(h)
+        self.time += self.config.dt
+
+    def drive(self, path: RobotPath, speed: float, on_step=None) -> None:
+        """Drive the robot along ``path`` at ``speed`` (m/s), then stop; ``on_step(scene)`` after each step.
+
+        The kinematic robot's velocity is set every step to reach the path's next pose, so it tracks the
+        path exactly (reverse segments are driven backwards).
+        """
+        if not np.isfinite(speed) or speed <= 0:
+            raise TailkitError(f"speed must be > 0 m/s, got {speed!r}")
+        dt = self.config.dt
+        steps = max(int(np.ceil(path.length / (speed * dt))), 1)
+        targets = path.pose_at(np.linspace(0.0, path.length, steps + 1)[1:])
+        for target in targets:
+            here = self.robot_pose
+            self.robot.velocity = tuple((target[:2] - here[:2]) / dt)
+            self.robot.angular_velocity = float(wrap_to_pi(target[2] - here[2]) / dt)
+            self.step()
+            if on_step is not None:
+                on_step(self)
+        self.robot.velocity, self.robot.angular_velocity = (0.0, 0.0), 0.0
+
+    def settle(self, seconds: float, on_step=None) -> None:
+        """Let the scene run with the robot stopped for ``seconds`` (s)."""
+        for _ in range(max(int(round(seconds / self.config.dt)), 0)):
+            self.step()
+            if on_step is not None:
+                on_step(self)
