@@ -1,0 +1,343 @@
+"""Tests of the meshcat viewer: server life cycle and binding, scene contents, frames and errors."""
+
+from __future__ import annotations
+
+import base64
+import gc
+import math
+import re
+import subprocess
+import sys
+import textwrap
+import time
+import urllib.request
+from collections.abc import Iterator
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import psutil  # test extra
+import pytest
+import umsgpack  # meshcat's own dependency (u-msgpack-python)
+
+from tailkit.errors import GeometryError
+from tailkit.system import TailSystem
+from tailkit.viz import meshcat_view as mv
+from tailkit.viz.meshcat_view import OBJECT_SHAPES, Frame, MeshcatView, ViewerClosedError
+from tailkit.world import Circle, Polygon, Rectangle, World
+
+MARKER = "meshcat.servers.zmqserver"
+N_LINKS = 6
+SYSTEM = TailSystem.paper()
+NONCONVEX = [[-2.0, -1.5], [-1.0, -1.5], [-1.5, -1.2], [-1.0, -0.8], [-2.0, -0.8]]
+WORLD = World.fig12().with_obstacles(
+    Circle((1.5, 1.0), 0.3), Polygon(NONCONVEX), Rectangle((1.8, -1.5), (0.4, 0.2), angle=0.5)
+)
+
+
+# --------------------------------------------------------------------------------------------------
+# Process bookkeeping: every test must leave no meshcat server behind
+# --------------------------------------------------------------------------------------------------
+
+
+def _servers() -> dict[int, Any]:
+    """Live meshcat server processes descended from this test process, by pid."""
+    out = {}
+    for proc in psutil.Process().children(recursive=True):
+        try:
+            if MARKER in " ".join(proc.cmdline()):
+                out[proc.pid] = proc
+        except (psutil.NoSuchProcess, psutil.AccessDenied, psutil.ZombieProcess):
+            continue
+    return out
+
+
+def _kill(procs: list[Any]) -> None:
+    for proc in procs:
+        try:
+            proc.kill()
+        except psutil.NoSuchProcess:
+            continue
+    psutil.wait_procs(procs, timeout=5)
+
+
+@pytest.fixture(autouse=True)
+def no_leaked_servers() -> Iterator[None]:
+    before = set(_servers())
+    yield
+    gc.collect()
+    leaked = [p for pid, p in _servers().items() if pid not in before]
+    _kill(leaked)  # never leak, even when the test failed
+    assert not leaked, f"meshcat server(s) left running: {[p.pid for p in leaked]}"
+
+
+@pytest.fixture
+def view() -> Iterator[MeshcatView]:
+    with MeshcatView(WORLD, SYSTEM, N_LINKS) as v:
+        yield v
+
+
+def _frame(t: float = 0.0, n: int = N_LINKS, shift: float = 0.0) -> Frame:
+    links = np.column_stack([np.linspace(-0.9, -0.3, n) + shift, np.full(n, 0.8), np.zeros(n)])
+    return Frame(t=t, robot=[-0.2 + shift, 0.8, 0.1], links=links, obj=[0.5, -0.5, 0.0])
+
+
+def _commands(html: str) -> list[dict[str, Any]]:
+    """The meshcat commands embedded (base64 msgpack) in a static HTML page."""
+    blobs = re.findall(r"data:application/octet-binary;base64,([A-Za-z0-9+/=]+)", html)
+    return [umsgpack.unpackb(base64.b64decode(b)) for b in blobs]
+
+
+# --------------------------------------------------------------------------------------------------
+# Server life cycle and binding
+# --------------------------------------------------------------------------------------------------
+
+
+def test_view_starts_a_server_and_close_stops_it() -> None:
+    v = MeshcatView(World.paper(), SYSTEM, N_LINKS)
+    pid = v.server_pid
+    assert pid in _servers()
+    assert v.url.startswith("http://127.0.0.1:") and v.url.endswith("/static/")
+    assert not v.closed
+    v.close()
+    assert v.closed
+    assert pid not in _servers() and not psutil.pid_exists(pid)
+    v.close()  # idempotent
+
+
+def test_context_manager_stops_server_even_on_error() -> None:
+    with pytest.raises(KeyError), MeshcatView(World.paper(), SYSTEM, N_LINKS) as v:
+        pid = v.server_pid
+        raise KeyError("boom")
+    assert v.closed and not psutil.pid_exists(pid)
+
+
+def test_finalizer_stops_server_of_a_forgotten_view() -> None:
+    v = MeshcatView(World.paper(), SYSTEM, N_LINKS)
+    pid = v.server_pid
+    del v
+    gc.collect()
+    assert not psutil.pid_exists(pid)
+
+
+def test_server_exits_when_its_parent_is_killed(tmp_path: Path) -> None:
+    """The Jupyter case: the kernel is killed outright, so no finalizer or atexit handler runs."""
+    script = tmp_path / "hard_kill.py"
+    script.write_text(
+        textwrap.dedent(
+            """
+            import os, signal
+            from tailkit.system import TailSystem
+            from tailkit.viz.meshcat_view import MeshcatView
+            from tailkit.world import World
+            view = MeshcatView(World.paper(), TailSystem.paper(), 3)
+            print(view.server_pid, flush=True)
+            os.kill(os.getpid(), signal.SIGKILL)
+            """
+        )
+    )
+    run = subprocess.run([sys.executable, str(script)], capture_output=True, text=True, timeout=30)
+    pid = int(run.stdout.split()[0])
+    try:
+        deadline = time.monotonic() + 5.0
+        while time.monotonic() < deadline and psutil.pid_exists(pid):
+            try:
+                if psutil.Process(pid).status() == psutil.STATUS_ZOMBIE:
+                    break
+            except psutil.NoSuchProcess:
+                break
+            time.sleep(0.05)
+        alive = psutil.pid_exists(pid) and psutil.Process(pid).status() != psutil.STATUS_ZOMBIE
+    finally:
+        try:
+            orphan = psutil.Process(pid)
+            if MARKER in " ".join(orphan.cmdline()):
+                _kill([orphan])
+        except (psutil.NoSuchProcess, psutil.ZombieProcess, psutil.AccessDenied):
+            pass
+    assert not alive, "the meshcat server outlived its killed parent"
+
+
+def test_server_listens_on_loopback_only(view: MeshcatView) -> None:
+    listening = [c for c in psutil.Process(view.server_pid).net_connections("inet") if c.status == psutil.CONN_LISTEN]
+    web_port = int(view.url.rsplit(":", 1)[1].split("/")[0])
+    assert {c.laddr.port for c in listening} >= {web_port}
+    assert len(listening) >= 2, "expected the ZeroMQ and the web listeners"
+    assert {c.laddr.ip for c in listening} == {"127.0.0.1"}, listening
+    with urllib.request.urlopen(view.url, timeout=5) as page:  # the viewer page is served
+        assert page.status == 200
+        assert "meshcat" in page.read().decode("utf-8", "replace").lower()
+
+
+# --------------------------------------------------------------------------------------------------
+# Scene contents
+# --------------------------------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("shape", OBJECT_SHAPES)
+def test_static_scene_and_show(shape: str) -> None:
+    with MeshcatView(WORLD, SYSTEM, N_LINKS, object_shape=shape) as v:
+        v.show(_frame())
+        paths = {c["path"] for c in _commands(v.static_html())}
+    expected = {
+        "/meshcat/arena/floor",
+        *(f"/meshcat/arena/walls/{w}" for w in ("north", "south", "east", "west")),
+        *(f"/meshcat/obstacles/{i:03d}" for i in range(len(WORLD.obstacles))),
+        "/meshcat/robot/body",
+        "/meshcat/robot",
+        "/meshcat/object/body",
+        "/meshcat/object",
+        *(f"/meshcat/tail/link_{i}" for i in range(N_LINKS)),
+        *(f"/meshcat/tail/link_{i}/body" for i in range(N_LINKS)),
+    }
+    assert expected <= paths, sorted(expected - paths)
+
+
+def test_show_places_nodes_at_frame_poses(view: MeshcatView) -> None:
+    frame = _frame(shift=0.25)
+    view.show(frame)
+    commands = _commands(view.static_html())
+    transforms = {c["path"]: np.array(c["matrix"]).reshape(4, 4).T for c in commands if c["type"] == "set_transform"}
+    robot = transforms["/meshcat/robot"]
+    np.testing.assert_allclose(robot[:3, 3], [frame.robot[0], frame.robot[1], 0.0], atol=1e-6)
+    np.testing.assert_allclose(math.atan2(robot[1, 0], robot[0, 0]), frame.robot[2], atol=1e-6)
+    np.testing.assert_allclose(transforms["/meshcat/tail/link_5"][:2, 3], frame.links[5, :2], atol=1e-6)
+    body = transforms["/meshcat/robot/body"]  # the box rests on the floor
+    assert body[2, 3] == pytest.approx(0.5 * 0.08)
+
+
+def test_animate_and_export_html(view: MeshcatView, tmp_path: Path) -> None:
+    frames = [_frame(t=0.5 * k, shift=0.1 * k) for k in range(5)]  # 2 s
+    n = view.animate(frames, fps=10)
+    assert n == 21
+    out = view.export_html(tmp_path / "run.html")
+    assert out == tmp_path / "run.html"
+    html = out.read_text(encoding="utf-8")
+    assert out.stat().st_size > 100_000
+    assert "meshcat" in html.lower() and "<script" in html
+    assert 'src="http' not in html  # self-contained: no external scripts
+    anims = [c for c in _commands(html) if c["type"] == "set_animation"]
+    assert len(anims) == 1
+    clips = {a["path"]: a["clip"] for a in anims[0]["animations"]}
+    assert {"/meshcat/robot", "/meshcat/object", "/meshcat/tail/link_0"} <= set(clips)
+    robot = clips["/meshcat/robot"]
+    assert robot["fps"] == 10
+    track = {t["name"]: t["keys"] for t in robot["tracks"]}[".position"]
+    assert len(track) == n
+    np.testing.assert_allclose(track[5]["value"][0], -0.2 + 0.1, atol=1e-9)  # t = 0.5 s: 2nd frame
+
+
+def test_resampling_interpolates_angles_the_short_way() -> None:
+    times = np.array([0.0, 1.0])
+    poses = np.zeros((2, 1, 3))
+    poses[:, 0, 2] = [3.1, -3.1]  # 0.083 rad apart across +-pi
+    out = MeshcatView._resample(times, poses, fps=2.0)
+    assert out.shape == (3, 1, 3)
+    assert abs(math.cos(out[1, 0, 2]) + 1.0) < 1e-2  # midpoint near pi, not 0
+
+
+def test_triangulation_and_prism_of_a_nonconvex_polygon() -> None:
+    outline = mv._shape_outline("star", 0.075)
+    tris = mv._triangulate(outline)
+    assert len(tris) == len(outline) - 2
+    a, b, c = (outline[tris[:, k]] for k in range(3))
+    areas = 0.5 * ((b[:, 0] - a[:, 0]) * (c[:, 1] - a[:, 1]) - (b[:, 1] - a[:, 1]) * (c[:, 0] - a[:, 0]))
+    assert np.all(areas > 0)
+    assert areas.sum() == pytest.approx(abs(mv._signed_area(outline)))
+    prism = mv._prism(outline[::-1], 0.0, 0.1)  # clockwise input works too
+    v = prism.vertices.astype(float)[prism.faces]
+    volume = np.sum(np.einsum("ij,ij->i", v[:, 0], np.cross(v[:, 1], v[:, 2]))) / 6.0
+    assert volume == pytest.approx(0.1 * areas.sum(), rel=1e-5)  # closed and outward-facing
+    face_normals = np.cross(v[:, 1] - v[:, 0], v[:, 2] - v[:, 0])
+    face_normals /= np.linalg.norm(face_normals, axis=1, keepdims=True)
+    np.testing.assert_allclose(prism.normals[prism.faces[:, 0]], face_normals, atol=1e-5)
+
+
+@pytest.mark.parametrize("shape", ["square", "triangle", "star"])
+def test_prism_objects_have_the_cylinder_perimeter(shape: str) -> None:
+    outline = mv._shape_outline(shape, 0.075)
+    perimeter = np.sum(np.linalg.norm(np.roll(outline, -1, axis=0) - outline, axis=1))
+    assert perimeter == pytest.approx(2 * math.pi * 0.075)
+    np.testing.assert_allclose(outline.mean(axis=0), 0.0, atol=1e-12)
+
+
+# --------------------------------------------------------------------------------------------------
+# Errors
+# --------------------------------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "message"),
+    [
+        ({"robot": [0.0, 0.0]}, r"Frame\.robot must have shape \(3,\).*got shape \(2,\)"),
+        ({"links": np.zeros((4, 2))}, r"Frame\.links must have shape \(n, 3\).*got shape \(4, 2\)"),
+        ({"links": np.zeros((0, 3))}, r"Frame\.links must hold at least one pose"),
+        ({"obj": [0.0, np.nan, 0.0]}, r"Frame\.obj must be finite.*index \(1,\)"),
+        ({"obj": "abc"}, r"Frame\.obj must be a numeric array"),
+        ({"t": math.inf}, r"Frame\.t must be a finite number of seconds"),
+        ({"t": "1"}, r"Frame\.t must be a finite number of seconds"),
+    ],
+)
+def test_bad_frames_raise_geometry_error(kwargs: dict[str, Any], message: str) -> None:
+    args: dict[str, Any] = {"t": 0.0, "robot": [0.0, 0.0, 0.0], "links": np.zeros((3, 3)), "obj": [1.0, 1.0, 0.0]}
+    args.update(kwargs)
+    with pytest.raises(GeometryError, match=message):
+        Frame(**args)
+
+
+def test_frames_are_read_only_copies() -> None:
+    robot = np.array([0.0, 0.0, 0.0])
+    f = Frame(0.0, robot, np.zeros((2, 3)), np.zeros(3))
+    robot[0] = 5.0
+    assert f.robot[0] == 0.0 and not f.robot.flags.writeable
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "message"),
+    [
+        ({"object_shape": "hexagon"}, r"unknown object_shape 'hexagon'; allowed: cylinder, square, triangle, star"),
+        ({"n_links": 0}, r"n_links must be an integer >= 1"),
+        ({"n_links": 2.5}, r"n_links must be an integer >= 1"),
+        ({"robot_size": (0.2, 0.1)}, r"robot_size must be \(length, width, height\)"),
+        ({"robot_size": (0.2, -0.1, 0.1)}, r"robot_size\[1\] \(width\) must be a finite number > 0"),
+        ({"world": "arena"}, r"world must be a tailkit.world.World"),
+    ],
+)
+def test_bad_view_arguments_raise_before_starting_a_server(kwargs: dict[str, Any], message: str) -> None:
+    args: dict[str, Any] = {"world": World.paper(), "system": SYSTEM, "n_links": N_LINKS}
+    args.update(kwargs)
+    with pytest.raises(GeometryError, match=message):
+        MeshcatView(**args)
+    assert not _servers()
+
+
+def test_frames_that_do_not_fit_the_view_raise(view: MeshcatView) -> None:
+    with pytest.raises(GeometryError, match=r"frame\.links has 4 links but this view was made with n_links=6"):
+        view.show(_frame(n=4))
+    with pytest.raises(GeometryError, match=r"frame must be a tailkit.viz.meshcat_view.Frame"):
+        view.show([0.0, 0.0, 0.0])  # type: ignore[arg-type]
+    with pytest.raises(GeometryError, match=r"frames\[1\]\.links has 2 links"):
+        view.animate([_frame(0.0), _frame(1.0, n=2)])
+    with pytest.raises(GeometryError, match=r"frame times must increase strictly; frames\[2\]\.t = 1 s"):
+        view.animate([_frame(0.0), _frame(1.0), _frame(1.0)])
+    with pytest.raises(GeometryError, match=r"at least one Frame"):
+        view.animate([])
+    with pytest.raises(GeometryError, match=r"fps must be a finite number > 0"):
+        view.animate([_frame(0.0)], fps=0)
+
+
+def test_using_a_closed_view_raises_a_clear_error(tmp_path: Path) -> None:
+    v = MeshcatView(World.paper(), SYSTEM, N_LINKS)
+    v.close()
+    calls = [
+        lambda: v.show(_frame()),
+        lambda: v.animate([_frame()]),
+        lambda: v.export_html(tmp_path / "x.html"),
+        lambda: v.url,
+        lambda: v.__enter__(),
+    ]
+    for call in calls:
+        with pytest.raises(ViewerClosedError, match=r"MeshcatView is closed .*make a new MeshcatView"):
+            call()
+    assert not (tmp_path / "x.html").exists()
+    assert "closed" in repr(v)
