@@ -129,7 +129,8 @@ def test_no_robot_path_or_object_crosses_the_obstacle(obstacle_tree):
             d=float(t.distances[j]) if p is Primitive.U0 else None,
             object_after=t.states[j],
         )
-        assert OBSTACLE.path_free(m.sample(0.02), clearance=PlannerConfig().robot_radius - 0.01)
+        # Exact check: the continuous path keeps the robot radius, so any fine sampling of it does too.
+        assert OBSTACLE.path_free(m.sample(0.005), clearance=PlannerConfig().robot_radius - 1e-9)
         assert m.time == pytest.approx(t.edge_time[j], rel=1e-9)
         np.testing.assert_allclose(m.robot_end, t.robots[j], atol=1e-9)
 
