@@ -186,8 +186,8 @@ def test_fig8_ordering(fig8_tree):
     share = [p.counts["U2"] / len(p) for p in plans]
     assert all(a <= b for a, b in zip(share, share[1:], strict=False))
     assert plans[0].costs["J2"] <= plans[-1].costs["J2"]
-    # The U1-only regime of alpha1 = 0.0001 needs the long pure-U1 paths of a 250,000-vertex tree; the
-    # demo and benchmarks/bench_planner.py check it at that scale.
+    # The U1-only regime of alpha1 = 0.0001 needs the long pure-U1 paths of a 250,000-vertex tree:
+    # test_fig8_regimes_at_the_papers_scale checks it at that scale.
 
 
 def test_re_search_does_not_touch_the_tree(fig8_tree):
@@ -257,3 +257,17 @@ def test_bad_planner_inputs():
 def test_only_the_chosen_primitives():
     t = _grow(500, primitives=("U1",))
     assert set(np.unique(t.primitives[1:])) == {int(Primitive.U1)}
+
+
+def test_fig8_regimes_at_the_papers_scale():
+    """Fig. 8 at 250,000 vertices and 64 particles (seed 0, as the demo and README): U0, U1, then U2."""
+    tree = grow_tree(
+        PAPER_START, OPEN, PRIMS, PlannerConfig(directions=(-1,)), np.random.default_rng(0), progress=False
+    )
+    assert len(tree) == 250_000 and tree.n_particles == 64
+    search = Search(tree, PAPER_GOAL)
+    u0, u1, mix, u2 = (search.plan([a1, 1 - a1, 0.0]).counts for a1 in FIG8_ALPHA1)
+    assert u0["U0"] >= 15 and u0["U1"] == u0["U2"] == 0
+    assert u1["U1"] >= 10 and u1["U0"] == u1["U2"] == 0
+    assert u2["U2"] >= 3 and u2["U2"] > u2["U0"] + u2["U1"]
+    assert mix["U2"] + mix["U1"] > 0 and mix["U0"] == 0

@@ -134,32 +134,34 @@ class _NearestIndex:
     """Nearest vertex among a growing set: a k-d tree of most points plus a small one of the newest.
 
     Rebuilding one k-d tree of 250,000 points every batch would dominate growth; the large tree is rebuilt
-    only once the new points reach a quarter of it.
+    only once the new points reach a quarter of it. Ids and points live in arrays of fixed capacity.
     """
 
-    def __init__(self) -> None:
-        self.ids = np.zeros(0, np.intp)
-        self.main_ids = np.zeros(0, np.intp)
+    def __init__(self, capacity: int) -> None:
+        self.ids = np.zeros(capacity, np.intp)
+        self.points = np.zeros((capacity, 4))
+        self.count = self.indexed = 0
         self.main: cKDTree | None = None
         self.recent: cKDTree | None = None
-        self.points = np.zeros((0, 4))
 
     def add(self, ids: NDArray[np.intp], points: FloatArray) -> None:
-        self.ids = np.concatenate([self.ids, ids])
-        self.points = np.concatenate([self.points, points])
-        if len(self.ids) - len(self.main_ids) > 0.25 * max(len(self.main_ids), 64):
-            self.main_ids = self.ids
-            self.main = cKDTree(self.points, balanced_tree=False, compact_nodes=False)
-        k = len(self.main_ids)
-        self.recent = cKDTree(self.points[k:]) if len(self.ids) > k else None
+        k = len(ids)
+        self.ids[self.count : self.count + k] = ids
+        self.points[self.count : self.count + k] = points
+        self.count += k
+        if self.count - self.indexed > 0.25 * max(self.indexed, 64):
+            self.indexed = self.count
+            self.main = cKDTree(self.points[: self.count], balanced_tree=False, compact_nodes=False)
+        fresh = self.points[self.indexed : self.count]
+        self.recent = cKDTree(fresh) if len(fresh) else None
 
     def __len__(self) -> int:
-        return len(self.ids)
+        return self.count
 
     def query(self, q: FloatArray) -> NDArray[np.intp]:
         """Vertex ids (m,) nearest to the query points (m, 4)."""
         best_d, best = np.full(len(q), np.inf), np.zeros(len(q), np.intp)
-        for tree, offset in ((self.main, 0), (self.recent, len(self.main_ids))):
+        for tree, offset in ((self.main, 0), (self.recent, self.indexed)):
             if tree is not None:
                 d, i = tree.query(q)
                 better = d < best_d
@@ -248,7 +250,7 @@ def grow_tree(
     particles[0], weights[0] = q0, 1.0 / P
 
     # NEAREST's indexes: the whole tree, and for each primitive the vertices of pure lineage (and the root).
-    index = {key: _NearestIndex() for key in ("all", *cfg.primitives)}
+    index = {key: _NearestIndex(N) for key in ("all", *cfg.primitives)}
     for key in index:
         index[key].add(np.zeros(1, np.intp), _embed(states[:1], cfg.theta_weight))
 
