@@ -38,8 +38,9 @@ def advance(
     u = np.asarray(u, dtype=float)
     th_end = theta + turn * u / radius
     arc = turn != 0.0
-    x_end = np.where(arc, x + turn * radius * (np.sin(th_end) - np.sin(theta)), x + u * np.cos(theta))
-    y_end = np.where(arc, y - turn * radius * (np.cos(th_end) - np.cos(theta)), y + u * np.sin(theta))
+    s0, c0 = np.sin(theta), np.cos(theta)
+    x_end = np.where(arc, x + turn * radius * (np.sin(th_end) - s0), x + u * c0)
+    y_end = np.where(arc, y - turn * radius * (np.cos(th_end) - c0), y + u * s0)
     return x_end, y_end, th_end
 
 

@@ -411,7 +411,8 @@ def _propagate(
         if not m.any():
             continue
         model = primitives.model(p)
-        mean = np.repeat(b.local[rows[m]], P, axis=0)
+        # U0's mean depends on each edge's drag distance; U1's and U2's is the model's own.
+        mean = np.repeat(b.local[rows[m]], P, axis=0) if p is Primitive.U0 else None
         cnt = int(m.sum()) * P
         disp[m] = model.sample_displacements(phi_p[m].ravel(), cnt, rng, sign_p[m].ravel(), mean=mean).reshape(-1, P, 3)
     new = old + disp
