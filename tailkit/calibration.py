@@ -47,16 +47,12 @@ class GaussianFit:
 def _check_runs(samples: ArrayLike, name: str, min_runs: int) -> FloatArray:
     x = np.asarray(samples, dtype=float)
     if x.ndim != 2 or x.shape[1] != 3:
-        raise ModelDataError(
-            f"{name} must be an (n, 3) array of pose changes (m, m, rad), got shape {x.shape}"
-        )
+        raise ModelDataError(f"{name} must be an (n, 3) array of pose changes (m, m, rad), got shape {x.shape}")
     if not np.all(np.isfinite(x)):
         bad = np.flatnonzero(~np.all(np.isfinite(x), axis=1))
         raise ModelDataError(f"{name} has NaN or infinite values in run(s) {bad.tolist()}")
     if len(x) < min_runs:
-        raise ModelDataError(
-            f"{name}: {len(x)} runs are too few to fit a 3-D Gaussian; need at least {min_runs}"
-        )
+        raise ModelDataError(f"{name}: {len(x)} runs are too few to fit a 3-D Gaussian; need at least {min_runs}")
     return x
 
 
@@ -105,7 +101,7 @@ class RecordedRuns:
         object.__setattr__(self, "primitive", Primitive.parse(self.primitive))
         obj = np.asarray(self.object_delta, dtype=float)
         rob = np.asarray(self.robot_relative, dtype=float)
-        obj, rob = (a.reshape(-1, 3) if a.size % 3 == 0 and a.ndim <= 2 else a for a in (obj, rob))
+        obj, rob = (a.reshape(1, 3) if a.shape == (3,) else a.reshape(0, 3) if a.size == 0 else a for a in (obj, rob))
         if obj.shape != rob.shape or obj.ndim != 2 or obj.shape[1] != 3:
             raise ModelDataError(
                 f"object_delta {obj.shape} and robot_relative {rob.shape} must both be (n, 3) with the same n"
@@ -182,9 +178,7 @@ def append_run(
     if path.exists() and path.stat().st_size > 0:
         existing = read_runs(path)
         if existing.primitive is not p:
-            raise ModelDataError(
-                f"{path} records {existing.primitive.name} runs; cannot append a {p.name} run"
-            )
+            raise ModelDataError(f"{path} records {existing.primitive.name} runs; cannot append a {p.name} run")
         text = row
     else:
         path.parent.mkdir(parents=True, exist_ok=True)
@@ -217,10 +211,12 @@ def read_runs(path: str | os.PathLike) -> RecordedRuns:
     header = next(reader, None)
     if header is None or tuple(header) != RUN_COLUMNS:
         raise ModelDataError(f"{path}: column header must be {','.join(RUN_COLUMNS)}, got {header}")
+    rows = list(reader)
+    for i, row in enumerate(rows, start=1):
+        if len(row) != 6:
+            raise ModelDataError(f"{path}: data row {i} has {len(row)} values; a run has 6 ({','.join(RUN_COLUMNS)})")
     try:
-        values = np.array([[float(v) for v in row] for row in reader], dtype=float).reshape(-1, 6)
+        values = np.array([[float(v) for v in row] for row in rows], dtype=float).reshape(-1, 6)
     except ValueError as exc:
         raise ModelDataError(f"{path}: a row is not 6 numbers ({exc})") from exc
-    return RecordedRuns(
-        Primitive.parse(meta["primitive"]), values[:, :3], values[:, 3:], meta.get("source", "")
-    )
+    return RecordedRuns(Primitive.parse(meta["primitive"]), values[:, :3], values[:, 3:], meta.get("source", ""))

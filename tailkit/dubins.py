@@ -88,6 +88,7 @@ def _check_radius(radius: float) -> float:
     """Return ``radius`` (m) as a float, or raise GeometryError if it is not a finite positive number."""
     return positive_number(radius, "radius")
 
+
 def _as_float_array(value: ArrayLike, name: str) -> NDArray[np.float64]:
     try:
         return np.asarray(value, dtype=float)

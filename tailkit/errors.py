@@ -20,6 +20,10 @@ class ModelDataError(TailkitError):
     """A motion-model or recorded-run file, or an array of recorded runs, cannot be used."""
 
 
+class PlanningError(TailkitError):
+    """A planning request cannot be met (no vertex reaches the goal, or the tree cannot grow)."""
+
+
 class GeometryError(TailkitError):
     """A pose, radius, obstacle or path query is malformed (wrong shape, NaN, non-positive size)."""
 

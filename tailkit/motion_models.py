@@ -192,7 +192,7 @@ class ToleranceRegion:
 
     def fraction(self, particles: ArrayLike, target: ArrayLike, weights: ArrayLike | None = None) -> FloatArray:
         """Weighted fraction of particles (..., P, 3) within the region around target(s) (..., 3)."""
-        t = np.asarray(target, dtype=float)[..., None, :]
+        t = _as_pose(target, "target")[..., None, :]
         inside = self.contains(particles, t).astype(float)
         if weights is None:
             return inside.mean(axis=-1)

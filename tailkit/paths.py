@@ -56,6 +56,7 @@ def check_step(step: float) -> float:
     """Validate a sampling step (m): a finite number > 0."""
     return positive_number(step, "step")
 
+
 def _segment_table(
     starts: FloatArray, turns: FloatArray, lengths: FloatArray, radii: FloatArray
 ) -> tuple[FloatArray, FloatArray]:
@@ -190,6 +191,8 @@ class RobotPath:
     @classmethod
     def arc(cls, start: ArrayLike, turn: int, angle: float, radius: float) -> RobotPath:
         """A forward arc turning ``angle`` rad (>= 0) to the left (turn=+1) or right (turn=-1)."""
+        if not np.isfinite(angle) or angle < 0:
+            raise GeometryError(f"angle must be a finite turn >= 0 rad (reverse with a negative length), got {angle!r}")
         return cls(start, [turn], [angle * radius], [radius])
 
     @classmethod

@@ -56,9 +56,7 @@ def tension_split(system: TailSystem, wrap_angle: float = np.pi, capstan: bool =
     return 1.0 / (1.0 + np.exp(system.mu_ot * beta))
 
 
-def tensions(
-    system: TailSystem, left_length: ArrayLike, wrap_angle: float = np.pi, capstan: bool = False
-) -> Tensions:
+def tensions(system: TailSystem, left_length: ArrayLike, wrap_angle: float = np.pi, capstan: bool = False) -> Tensions:
     """Tensions and forces of phase 1 (right side held by the floor) for a left-side length (m)."""
     left = np.asarray(left_length, dtype=float)
     if np.any(~np.isfinite(left)) or np.any(left < 0.0) or np.any(left > system.L):
@@ -120,14 +118,10 @@ def drag_profile(
     """
     s = np.atleast_1d(np.asarray(robot_travel, dtype=float))
     if s.ndim != 1 or np.any(~np.isfinite(s)) or np.any(s < 0.0):
-        raise ParameterError(
-            f"robot_travel must be a 1-D array of finite values >= 0 m, got {robot_travel!r}"
-        )
+        raise ParameterError(f"robot_travel must be a 1-D array of finite values >= 0 m, got {robot_travel!r}")
     contact = _check_wrap(wrap_angle) * system.r
     if contact >= system.L:
-        raise ParameterError(
-            f"wrap_angle * r = {contact:.3f} m must be shorter than the tail L = {system.L} m"
-        )
+        raise ParameterError(f"wrap_angle * r = {contact:.3f} m must be shorter than the tail L = {system.L} m")
     free = system.L - contact
     R0 = free if right_length0 is None else float(right_length0)
     if not 0.0 <= R0 <= free:

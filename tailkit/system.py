@@ -64,9 +64,7 @@ class TailSystem:
                 raise ParameterError(f"{name} must be > 0 {unit}, got {getattr(self, name)!r}")
         for name in _FRICTIONS:
             if getattr(self, name) < 0.0:
-                raise ParameterError(
-                    f"{name} must be >= 0 (a friction coefficient), got {getattr(self, name)!r}"
-                )
+                raise ParameterError(f"{name} must be >= 0 (a friction coefficient), got {getattr(self, name)!r}")
         if self.L <= self.L_min:
             raise ParameterError(
                 f"L (tail length) must be greater than L_min; got L={self.L!r} m, L_min={self.L_min!r} m"

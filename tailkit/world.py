@@ -325,16 +325,14 @@ class Polygon(Obstacle):
             out[s : s + step] = np.where(inside, -dist, dist)
         return out
 
-    def _segments_free(
-        self, p0: NDArray[np.float64], p1: NDArray[np.float64], clearance: float
-    ) -> NDArray[np.bool_]:
+    def _segments_free(self, p0: NDArray[np.float64], p1: NDArray[np.float64], clearance: float) -> NDArray[np.bool_]:
         n = len(p0)
         dist = np.empty(n)
         step = max(1, _CHUNK_ELEMENTS // (4 * len(self._a)))
         for s in range(0, n, step):
-            dist[s : s + step] = _segment_segment_distance(
-                p0[s : s + step], p1[s : s + step], self._a, self._b
-            ).min(axis=1)
+            dist[s : s + step] = _segment_segment_distance(p0[s : s + step], p1[s : s + step], self._a, self._b).min(
+                axis=1
+            )
         free = dist >= clearance
         # A segment that does not meet the boundary lies entirely inside or entirely outside.
         apart = free & (dist > _SEGMENT_TOL)
@@ -448,9 +446,7 @@ class Rectangle(Obstacle):
     def _signed_distance(self, pts: NDArray[np.float64]) -> NDArray[np.float64]:
         return self._polygon._signed_distance(pts)
 
-    def _segments_free(
-        self, p0: NDArray[np.float64], p1: NDArray[np.float64], clearance: float
-    ) -> NDArray[np.bool_]:
+    def _segments_free(self, p0: NDArray[np.float64], p1: NDArray[np.float64], clearance: float) -> NDArray[np.bool_]:
         return self._polygon._segments_free(p0, p1, clearance)
 
 
@@ -478,9 +474,7 @@ class Circle(Obstacle):
     def _signed_distance(self, pts: NDArray[np.float64]) -> NDArray[np.float64]:
         return np.hypot(pts[:, 0] - self.center[0], pts[:, 1] - self.center[1]) - self.radius
 
-    def _segments_free(
-        self, p0: NDArray[np.float64], p1: NDArray[np.float64], clearance: float
-    ) -> NDArray[np.bool_]:
+    def _segments_free(self, p0: NDArray[np.float64], p1: NDArray[np.float64], clearance: float) -> NDArray[np.bool_]:
         cx, cy = self.center
         d = _point_segment_distance(cx, cy, p0[:, 0], p0[:, 1], p1[:, 0], p1[:, 1])
         return d - self.radius >= clearance

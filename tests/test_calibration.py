@@ -117,3 +117,12 @@ def test_bad_run_files(tmp_path):
         read_runs(tmp_path / "none.csv")
     with pytest.raises(ModelDataError, match="same n"):
         RecordedRuns("U1", np.zeros((3, 3)), np.zeros((2, 3)))
+
+
+def test_runs_must_be_n_by_3_and_rows_6_values(tmp_path):
+    with pytest.raises(ModelDataError, match="same n"):
+        RecordedRuns("U1", np.zeros((3, 20)), np.zeros((3, 20)))  # transposed, not (n, 3)
+    path = write_runs(tmp_path / "r.csv", _runs(3))
+    path.write_text(path.read_text() + "1,2,3\n")
+    with pytest.raises(ModelDataError, match="data row 4 has 3 values"):
+        read_runs(path)

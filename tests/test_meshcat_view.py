@@ -21,6 +21,7 @@ import pytest
 import umsgpack  # meshcat's own dependency (u-msgpack-python)
 
 from tailkit.errors import GeometryError
+from tailkit.sim.scene import object_outline
 from tailkit.system import TailSystem
 from tailkit.viz import meshcat_view as mv
 from tailkit.viz.meshcat_view import OBJECT_SHAPES, Frame, MeshcatView, ViewerClosedError
@@ -237,7 +238,7 @@ def test_resampling_interpolates_angles_the_short_way() -> None:
 
 
 def test_triangulation_and_prism_of_a_nonconvex_polygon() -> None:
-    outline = mv._shape_outline("star", 0.075)
+    outline = object_outline("star", 0.075)
     tris = mv._triangulate(outline)
     assert len(tris) == len(outline) - 2
     a, b, c = (outline[tris[:, k]] for k in range(3))
@@ -255,7 +256,7 @@ def test_triangulation_and_prism_of_a_nonconvex_polygon() -> None:
 
 @pytest.mark.parametrize("shape", ["square", "triangle", "star"])
 def test_prism_objects_have_the_cylinder_perimeter(shape: str) -> None:
-    outline = mv._shape_outline(shape, 0.075)
+    outline = object_outline(shape, 0.075)
     perimeter = np.sum(np.linalg.norm(np.roll(outline, -1, axis=0) - outline, axis=1))
     assert perimeter == pytest.approx(2 * math.pi * 0.075)
     np.testing.assert_allclose(outline.mean(axis=0), 0.0, atol=1e-12)

@@ -115,9 +115,7 @@ def test_robot_poses_relative_to_object():
 
 
 @pytest.mark.parametrize("name", ["U0", "U1", "U2"])
-@pytest.mark.parametrize(
-    ("offset", "radius", "angle"), [(0.0, 0.05, 0.2), (0.03, 0.04, np.pi), (0.1, 0.3, 0.5)]
-)
+@pytest.mark.parametrize(("offset", "radius", "angle"), [(0.0, 0.05, 0.2), (0.03, 0.04, np.pi), (0.1, 0.3, 0.5)])
 def test_probability_within_matches_monte_carlo(name, offset, radius, angle):
     m = MODELS.model(name)
     start, phi = np.array([0.2, 0.1, -0.5]), 0.7
@@ -173,6 +171,8 @@ def test_bad_inputs_have_clear_errors(tmp_path):
         MODELS.model("U3")
     with pytest.raises(TailkitError, match="radius must be > 0"):
         ToleranceRegion(0.0)
+    with pytest.raises(TailkitError, match="target must be a pose"):
+        ToleranceRegion(0.1).fraction(np.zeros((4, 3)), 0.0)
     with pytest.raises(TailkitError, match=r"angle must lie in \(0, pi\]"):
         ToleranceRegion(0.1, 4.0)
     with pytest.raises(ModelDataError, match="degenerate"):
@@ -180,9 +180,7 @@ def test_bad_inputs_have_clear_errors(tmp_path):
     with pytest.raises(ModelDataError, match="symmetric"):
         GaussianMotionModel([0, 0, 0], [[1, 0.5, 0], [0, 1, 0], [0, 0, 1]], [0, 0, 0], np.eye(3))
     bad = tmp_path / "bad.json"
-    bad.write_text(
-        json.dumps({"format": "tailkit.motion_models/1", "length_unit": "inch", "angle_unit": "rad"})
-    )
+    bad.write_text(json.dumps({"format": "tailkit.motion_models/1", "length_unit": "inch", "angle_unit": "rad"}))
     with pytest.raises(ModelDataError, match="length_unit must be one of"):
         load_models(bad)
     with pytest.raises(ModelDataError, match="cannot read"):

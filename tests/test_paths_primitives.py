@@ -136,3 +136,8 @@ def test_primitives_bad_input():
         P.execution_times("U1", [[0, np.nan, 0]], [[0, 0, 0]], 0.0)
     with pytest.raises(TailkitError, match="drag_speed must be a finite number > 0"):
         Primitives(P.system, P.models, drag_speed=0.0)
+
+
+def test_arc_angle_must_be_non_negative():
+    with pytest.raises(GeometryError, match="angle must be a finite turn >= 0"):
+        RobotPath.arc([0, 0, 0], 1, -1.0, 0.3)

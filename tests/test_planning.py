@@ -8,9 +8,10 @@ from scipy.sparse.csgraph import dijkstra
 from tailkit import TailkitError
 from tailkit.calibration import to_model_frame
 from tailkit.cli import FIG8_ALPHA1, PAPER_GOAL, PAPER_START
+from tailkit.errors import PlanningError
 from tailkit.motion_models import Primitive, ToleranceRegion
 from tailkit.planning.rrt import PlannerConfig, grow_tree
-from tailkit.planning.search import GOAL_REGION, TOLERANCE, PlanningError, Search, check_alpha
+from tailkit.planning.search import GOAL_REGION, TOLERANCE, Search, check_alpha
 from tailkit.planning.tree import Tree, accumulate
 from tailkit.primitives import Primitives
 from tailkit.world import Rectangle, World
@@ -271,3 +272,17 @@ def test_fig8_regimes_at_the_papers_scale():
     assert u1["U1"] >= 10 and u1["U0"] == u1["U2"] == 0
     assert u2["U2"] >= 3 and u2["U2"] > u2["U0"] + u2["U1"]
     assert mix["U2"] + mix["U1"] > 0 and mix["U0"] == 0
+
+
+def test_a_tree_that_cannot_grow_is_a_clear_error():
+    tiny = World(0.8, 0.8)
+    with pytest.raises(PlanningError, match="the tree stopped growing"):
+        grow_tree((0.0, 0.0, 0.0), tiny, PRIMS, PlannerConfig(n_nodes=50), robot_start=(0.2, 0.0, 0.0), progress=False)
+    with pytest.raises(TailkitError, match="u0_min_distance"):
+        grow_tree(PAPER_START, OPEN, PRIMS, PlannerConfig(n_nodes=50, u0_min_distance=0.5), progress=False)
+
+
+def test_truncated_tree_file(tmp_path):
+    (tmp_path / "t.npz").write_bytes(b"PK\x03\x04 truncated")
+    with pytest.raises(TailkitError, match="cannot read tree"):
+        Tree.load(tmp_path / "t.npz")

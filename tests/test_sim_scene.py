@@ -1,6 +1,7 @@
 """The pymunk scene: floor friction against the analytic values, path tracking, the chain, determinism."""
 
 import numpy as np
+import pymunk
 import pytest
 
 from tailkit import GeometryError, TailkitError, dubins
@@ -109,3 +110,16 @@ def test_bad_inputs():
         _scene(obj=(0.0, np.nan, 0.0))
     with pytest.raises(TailkitError, match="speed must be > 0"):
         _scene().drive(RobotPath.straight((0, 0, 0), 0.1), 0.0)
+
+
+def test_star_keeps_its_points():
+    """pymunk polygons are convex hulls, so the star is built of convex pieces: its notches stay empty."""
+    scene = _scene(config=SimConfig(object_shape="star"))
+    outline = object_outline("star", SYSTEM.r)
+    tip, notch = outline[0], outline[1]
+    outer = np.linalg.norm(tip)
+    between = outer * 0.95 * np.array([np.cos(np.pi / 5), np.sin(np.pi / 5)])  # at a notch's angle
+    hit = [scene.space.point_query_nearest(tuple(p), 0.0, pymunk.ShapeFilter()) for p in (0.9 * tip, between)]
+    assert hit[0] is not None and hit[0].shape.body is scene.object
+    assert hit[1] is None or hit[1].shape.body is not scene.object
+    assert np.linalg.norm(notch) < outer

@@ -75,9 +75,7 @@ def test_triangle_signed_distance_known_points():
 def test_rotated_rectangle_known_points():
     # A 2 m square turned 45 deg has corners at distance sqrt(2) along the axes.
     r = Rectangle((0.0, 0.0), (2.0, 2.0), angle=math.pi / 4)
-    np.testing.assert_allclose(
-        r.corners, [[0, -(2**0.5)], [2**0.5, 0], [0, 2**0.5], [-(2**0.5), 0]], atol=1e-15
-    )
+    np.testing.assert_allclose(r.corners, [[0, -(2**0.5)], [2**0.5, 0], [0, 2**0.5], [-(2**0.5), 0]], atol=1e-15)
     pts = [(2.0, 0.0), (0.0, 0.0), (0.5, 0.5), (2.0, 2.0)]
     expected = [2.0 - math.sqrt(2.0), -1.0, 1.0 / math.sqrt(2.0) - 1.0, math.hypot(2, 2) - 1.0]
     np.testing.assert_allclose(r.signed_distance(pts), expected, atol=1e-14)
@@ -143,9 +141,7 @@ def test_large_batch_is_chunked_consistently():
     pts = np.random.default_rng(2).uniform(-1.2, 1.2, size=(10_000, 2))
     got = poly.signed_distance(pts)
     idx = np.arange(0, 10_000, 97)
-    np.testing.assert_allclose(
-        got[idx], [reference_signed_distance(star, tuple(pts[i])) for i in idx], atol=1e-12
-    )
+    np.testing.assert_allclose(got[idx], [reference_signed_distance(star, tuple(pts[i])) for i in idx], atol=1e-12)
 
 
 def test_empty_batch():
@@ -179,9 +175,7 @@ def test_obstacles_are_frozen_readonly_and_compare_by_value():
 def test_bounds():
     assert Circle((1, 2), 0.5).bounds == (0.5, 1.5, 1.5, 2.5)
     assert Polygon(L_SHAPE).bounds == (0.0, 0.0, 2.0, 2.0)
-    np.testing.assert_allclose(
-        Rectangle((0, 0), (2, 2), math.pi / 4).bounds, [-(2**0.5), -(2**0.5), 2**0.5, 2**0.5]
-    )
+    np.testing.assert_allclose(Rectangle((0, 0), (2, 2), math.pi / 4).bounds, [-(2**0.5), -(2**0.5), 2**0.5, 2**0.5])
     assert World().bounds == (-2.59, -2.135, 2.59, 2.135)
 
 
@@ -203,9 +197,7 @@ def test_arena_walls():
     expected = [2.135, 0.09, 0.135, 0.0, -0.41, -math.hypot(0.41, 0.865), -0.065]
     np.testing.assert_allclose(w.clearance(pts), expected, atol=1e-12)
     np.testing.assert_array_equal(w.points_free(pts), [True, True, True, True, False, False, False])
-    np.testing.assert_array_equal(
-        w.points_free(pts, clearance=0.1), [True, False, True, False, False, False, False]
-    )
+    np.testing.assert_array_equal(w.points_free(pts, clearance=0.1), [True, False, True, False, False, False, False])
 
 
 def test_clearance_combines_walls_and_obstacles():
@@ -250,9 +242,7 @@ def test_scenarios():
 
 
 def _polyline(waypoints, per_leg=50):
-    pts = [
-        np.linspace(a, b, per_leg, endpoint=False) for a, b in zip(waypoints[:-1], waypoints[1:], strict=True)
-    ]
+    pts = [np.linspace(a, b, per_leg, endpoint=False) for a, b in zip(waypoints[:-1], waypoints[1:], strict=True)]
     xy = np.vstack([*pts, np.array(waypoints[-1:], dtype=float)])
     theta = np.zeros((len(xy), 1))
     return np.hstack([xy, theta])

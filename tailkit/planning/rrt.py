@@ -43,7 +43,7 @@ from scipy.spatial import cKDTree
 from tqdm.auto import tqdm
 
 from tailkit.angles import TWO_PI, wrap_to_pi
-from tailkit.errors import TailkitError
+from tailkit.errors import PlanningError, TailkitError
 from tailkit.motion_models import Primitive, frame_to_world
 from tailkit.planning.tree import Tree
 from tailkit.primitives import Primitives
@@ -54,6 +54,7 @@ FloatArray = NDArray[np.float64]
 
 MODES = ("simple", "adjustable")
 _MIXED = 3
+_MAX_EMPTY_BATCHES = 50
 
 
 @dataclass(frozen=True)
@@ -112,7 +113,7 @@ class PlannerConfig:
         for name in ("u0_min_distance", "theta_weight", "robot_radius"):
             v = getattr(self, name)
             if not np.isfinite(v) or v < 0 or (name == "u0_min_distance" and v <= 0):
-                raise TailkitError(f"{name} must be a finite value > 0, got {v!r}")
+                raise TailkitError(f"{name} must be finite and >= 0 (u0_min_distance > 0), got {v!r}")
         if not 0.0 <= self.switch_probability <= 1.0:
             raise TailkitError(f"switch_probability must lie in [0, 1], got {self.switch_probability!r}")
         if not 0.0 < self.batch_fraction <= 1.0:
@@ -238,6 +239,11 @@ def grow_tree(
         robot_start = q0 - np.array([0.6 * np.cos(q0[2]), 0.6 * np.sin(q0[2]), 0.0])
     robot0 = check_pose_free(world, robot_start, cfg.robot_radius, "robot start")
 
+    if Primitive.U0 in cfg.primitives and cfg.u0_min_distance >= primitives.system.max_drag_distance:
+        raise TailkitError(
+            f"u0_min_distance ({cfg.u0_min_distance} m) must be below U0's largest drag distance "
+            f"(L - L_min)/2 = {primitives.system.max_drag_distance:.4f} m"
+        )
     N, P = cfg.n_nodes, cfg.n_particles
     states, robots = np.empty((N, 3)), np.empty((N, 3))
     parents = np.full(N, -1, np.int32)
@@ -266,7 +272,14 @@ def grow_tree(
         tqdm(total=N, initial=1, disable=not progress, unit="node", desc="growing tree") as bar,
         ThreadPoolExecutor(max_workers=min(cfg.chunks, os.cpu_count() or 1)) as pool,
     ):
+        empty = 0
         while n < N:
+            if empty >= _MAX_EMPTY_BATCHES:
+                raise PlanningError(
+                    f"the tree stopped growing at {n} vertices: {_MAX_EMPTY_BATCHES} batches in a row added none "
+                    "(the arena may be too small or crowded for the robot's paths; check robot_radius and obstacles)"
+                )
+            n_before = n
             size = int(min(cfg.max_batch, max(16, np.ceil(cfg.batch_fraction * n))))
             parts = max(1, min(cfg.chunks, size // 512))
             sizes = [size // parts + (i < size % parts) for i in range(parts)]
@@ -282,6 +295,7 @@ def grow_tree(
                 lineage[sl] = np.where((up < 0) | (up == b.prim[idx]), b.prim[idx], _MIXED)
                 n += k
                 bar.update(k)
+            empty = empty + 1 if n == n_before else 0
             _index_add(
                 index,
                 np.arange(len(index["all"]), n),

@@ -32,7 +32,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from tailkit.errors import TailkitError
+from tailkit.errors import PlanningError, TailkitError
 from tailkit.motion_models import Primitive, ToleranceRegion
 from tailkit.planning.tree import Tree, accumulate
 from tailkit.primitives import PrimitiveMotions, Primitives
@@ -47,10 +47,6 @@ TOLERANCE = ToleranceRegion(0.10)
 #: turns about 4.9 rad in 27 cm), so the heading at the goal follows from the path rather than being
 #: steered; pass a ToleranceRegion with a smaller angle to ask for it.
 GOAL_REGION = ToleranceRegion(0.15)
-
-
-class PlanningError(TailkitError):
-    """No plan satisfies the request (e.g. no vertex reaches the goal region)."""
 
 
 def check_alpha(alpha: ArrayLike) -> FloatArray:
@@ -80,7 +76,7 @@ class Plan:
         particles: (k+1, P, 3) the particle clouds; weights: (k+1, P).
         times: (k,) execution time of each step (s).
         collisions: (k,) each step's collision likelihood (J3's terms).
-        costs: the objectives J1 (in the search's time unit, default ms), J2, J3 and the total J.
+        costs: the objectives J1 (in the search's time unit, default 8 ms), J2, J3 and the total J.
     """
 
     alpha: FloatArray

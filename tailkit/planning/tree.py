@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import json
 import os
+import zipfile
 from dataclasses import dataclass, field, fields
 from pathlib import Path
 
@@ -117,7 +118,7 @@ class Tree:
                 if meta.pop("format", None) != TREE_FORMAT:
                     raise TailkitError(f"{path} is not a tailkit tree (format {TREE_FORMAT})")
                 arrays = {f.name: data[f.name] for f in fields(cls) if f.name != "meta"}
-        except (OSError, KeyError, ValueError) as exc:
+        except (OSError, KeyError, ValueError, EOFError, zipfile.BadZipFile) as exc:
             if isinstance(exc, TailkitError):
                 raise
             raise TailkitError(f"cannot read tree {path}: {exc}") from exc

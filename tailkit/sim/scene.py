@@ -36,7 +36,11 @@ OBJECT_SHAPES = ("cylinder", "square", "triangle", "star")
 
 
 def object_outline(shape: str, radius: float) -> FloatArray | None:
-    """Vertices (k, 2) of a non-circular object whose perimeter equals the cylinder's (2 pi r); None for it."""
+    """Vertices (k, 2) of a non-circular object whose perimeter equals the cylinder's (2 pi r); None for it.
+
+    Counterclockwise, centred on the centroid; the triangle and the star point along +x (the object's
+    heading). The simulation and the 3-D view both draw the object from this outline.
+    """
     if shape not in OBJECT_SHAPES:
         raise TailkitError(f"unknown object shape {shape!r}; allowed: {', '.join(OBJECT_SHAPES)}")
     if shape == "cylinder":
@@ -45,13 +49,28 @@ def object_outline(shape: str, radius: float) -> FloatArray | None:
     if shape == "star":
         k = np.arange(10)
         rho = np.where(k % 2 == 0, 1.0, 0.5)
-        pts = np.column_stack([rho * np.cos(k * np.pi / 5 + np.pi / 2), rho * np.sin(k * np.pi / 5 + np.pi / 2)])
+        pts = np.column_stack([rho * np.cos(k * np.pi / 5), rho * np.sin(k * np.pi / 5)])
     else:
         n = 4 if shape == "square" else 3
-        a = np.arange(n) * 2 * np.pi / n + np.pi / n
+        a = np.arange(n) * 2 * np.pi / n + (np.pi / 4 if n == 4 else 0.0)
         pts = np.column_stack([np.cos(a), np.sin(a)])
     edges = np.linalg.norm(np.roll(pts, -1, axis=0) - pts, axis=1).sum()
     return pts * (perimeter / edges)
+
+
+def _area(poly: FloatArray) -> float:
+    x, y = poly[:, 0], poly[:, 1]
+    return 0.5 * float(np.dot(x, np.roll(y, -1)) - np.dot(y, np.roll(x, -1)))
+
+
+def _convex_pieces(outline: FloatArray) -> list[FloatArray]:
+    """Convex parts of an outline for pymunk, whose polygons are convex hulls: the star is its inner
+    pentagon plus five tip triangles; convex outlines are themselves."""
+    if len(outline) != 10:
+        return [outline]
+    inner = outline[1::2]
+    tips = [np.array([outline[i - 1], outline[i], outline[(i + 1) % 10]]) for i in range(0, 10, 2)]
+    return [inner, *tips]
 
 
 @dataclass(frozen=True)
@@ -146,7 +165,7 @@ class Scene:
         joints = self._tail_points(robot, tail)
         m_link = system.M_t / cfg.n_links
         self.links: list[pymunk.Body] = []
-        previous, anchor = self.robot, self._rear
+        previous = self.robot
         for a, b in zip(joints[:-1], joints[1:], strict=True):
             mid, half = 0.5 * (a + b), 0.5 * (b - a)
             body = pymunk.Body(m_link, pymunk.moment_for_segment(m_link, tuple(-half), tuple(half), cfg.link_radius))
@@ -160,23 +179,26 @@ class Scene:
             link_len = float(np.linalg.norm(b - a))
             _floor_friction(space, body, system.mu_t, m_link, system.mu_t * m_link * G * link_len / 4)
             self.links.append(body)
-            previous, anchor = body, None
-        del anchor
+            previous = body
 
         outline = object_outline(cfg.object_shape, system.r)
+        pieces = [] if outline is None else _convex_pieces(outline)
         if outline is None:
             moment = pymunk.moment_for_circle(system.M_o, 0, system.r)
         else:
-            moment = pymunk.moment_for_poly(system.M_o, [tuple(p) for p in outline])
+            areas = np.array([_area(p) for p in pieces])
+            masses = system.M_o * areas / areas.sum()
+            moment = sum(pymunk.moment_for_poly(m, [tuple(q) for q in p]) for m, p in zip(masses, pieces, strict=True))
         self.object = pymunk.Body(system.M_o, moment)
         self.object.position, self.object.angle = tuple(obj[:2]), float(obj[2])
-        shape = (
-            pymunk.Circle(self.object, system.r)
+        shapes = (
+            [pymunk.Circle(self.object, system.r)]
             if outline is None
-            else pymunk.Poly(self.object, [tuple(p) for p in outline])
+            else [pymunk.Poly(self.object, [tuple(q) for q in p]) for p in pieces]
         )
-        shape.friction = system.mu_ot
-        space.add(self.object, shape)
+        for shape in shapes:
+            shape.friction = system.mu_ot
+        space.add(self.object, *shapes)
         _floor_friction(space, self.object, system.mu_o, system.M_o, 2 / 3 * system.mu_o * system.M_o * G * system.r)
 
     def _add_world(self, world: World) -> None:

@@ -54,6 +54,7 @@ with warnings.catch_warnings():
     from meshcat.visualizer import ViewerWindow
 
 from tailkit.errors import GeometryError, ParameterError, positive_number
+from tailkit.sim.scene import OBJECT_SHAPES, object_outline
 from tailkit.system import TailSystem
 from tailkit.world import Circle, Obstacle, Polygon, Rectangle, World
 
@@ -69,7 +70,6 @@ __all__ = [
 
 HOST = "127.0.0.1"
 """The only address the meshcat server listens on (ZeroMQ and web)."""
-OBJECT_SHAPES = ("cylinder", "square", "triangle", "star")
 """Accepted ``object_shape`` values; all but the cylinder are prisms of the cylinder's perimeter 2*pi*r."""
 OBSTACLE_HEIGHT = 0.1
 """Height (m) to which obstacles are extruded."""
@@ -323,24 +323,6 @@ def _prism(vertices: ArrayLike, z0: float, z1: float) -> _FlatMeshGeometry:
     verts = np.concatenate(corners)
     faces = np.arange(len(verts), dtype=np.intp).reshape(-1, 3)
     return _FlatMeshGeometry(verts, faces, np.concatenate(normals))
-
-
-def _shape_outline(shape: str, r: float) -> NDArray[np.float64]:
-    """Outline (k, 2) (m) of a prism object centred on its centroid, with perimeter 2*pi*r."""
-    perimeter = 2.0 * math.pi * r
-    if shape == "square":
-        h = perimeter / 8.0
-        return np.array([[-h, -h], [h, -h], [h, h], [-h, h]])
-    if shape == "triangle":
-        circum = (perimeter / 3.0) / math.sqrt(3.0)  # circumradius of the equilateral triangle
-        ang = np.array([0.0, 2.0, 4.0]) * math.pi / 3.0
-        return circum * np.column_stack([np.cos(ang), np.sin(ang)])
-    # Five-pointed star, inner radius half the outer one, scaled to the perimeter.
-    ang = np.arange(10) * math.pi / 5.0
-    radii = np.where(np.arange(10) % 2 == 0, 1.0, 0.5)
-    unit = np.column_stack([radii * np.cos(ang), radii * np.sin(ang)])
-    unit_perimeter = float(np.sum(np.linalg.norm(np.roll(unit, -1, axis=0) - unit, axis=1)))
-    return unit * (perimeter / unit_perimeter)
 
 
 # --------------------------------------------------------------------------------------------------
@@ -644,7 +626,7 @@ class MeshcatView:
         if self._object_shape == "cylinder":
             self._put("object/body", mg.Cylinder(zh, r), _COLOURS["object"], _translation(0, 0, 0.5 * zh) @ _Y_TO_Z)
         else:
-            self._put("object/body", _prism(_shape_outline(self._object_shape, r), 0.0, zh), _COLOURS["object"])
+            self._put("object/body", _prism(object_outline(self._object_shape, r), 0.0, zh), _COLOURS["object"])
 
     def _draw_obstacle(self, path: str, obs: Obstacle) -> None:
         hz = OBSTACLE_HEIGHT
