@@ -252,22 +252,15 @@ def build_parser() -> argparse.ArgumentParser:
     _tree_options(demo, 250_000)
     demo.set_defaults(func=_demo)
     plan = sub.add_parser("plan", help="plan a sequence of primitives from a start to a goal")
-    plan.add_argument(
-        "--start",
-        type=_angle,
-        nargs=3,
-        default=list(PAPER_START),
-        metavar=("X", "Y", "THETA"),
-        help="object start pose (m, m, rad); default the paper's (-1, 1, 0)",
-    )
-    plan.add_argument(
-        "--goal",
-        type=_angle,
-        nargs=3,
-        default=list(PAPER_GOAL),
-        metavar=("X", "Y", "THETA"),
-        help="object goal pose (m, m, rad); default the paper's (1, -1, pi)",
-    )
+    for name, pose, shown in (("start", PAPER_START, "(-1, 1, 0)"), ("goal", PAPER_GOAL, "(1, -1, pi)")):
+        plan.add_argument(
+            f"--{name}",
+            type=_angle,
+            nargs=3,
+            default=list(pose),
+            metavar=("X", "Y", "THETA"),
+            help=f"object {name} pose (m, m, rad); default the paper's {shown}",
+        )
     plan.add_argument(
         "--alpha",
         type=float,

@@ -61,7 +61,7 @@ from tailkit.angles import TWO_PI, mod_2pi, wrap_to_pi
 from tailkit.errors import GeometryError, positive_number
 from tailkit.paths import advance
 
-__all__ = ["WORDS", "DubinsPath", "all_paths", "path_lengths", "shortest_path", "shortest_segments"]
+__all__ = ["WORDS", "WORD_TURNS", "DubinsPath", "all_paths", "path_lengths", "shortest_path", "shortest_segments"]
 
 WORDS: tuple[str, ...] = ("LSL", "RSR", "LSR", "RSL", "RLR", "LRL")
 """The six Dubins words, in the order used by word indices and for breaking ties."""
@@ -72,8 +72,8 @@ _TOL = 1e-10
 _TIE = 1e-12
 """Relative length difference below which two words count as tied (the first in ``WORDS`` is taken)."""
 
-_TURN = {"L": 1.0, "R": -1.0, "S": 0.0}
-"""Signed normalized curvature of each segment letter."""
+WORD_TURNS = np.array([[{"L": 1.0, "R": -1.0, "S": 0.0}[c] for c in w] for w in WORDS])
+"""Segment turns of every word (6, 3), indexed like ``WORDS``: +1 left, -1 right, 0 straight."""
 
 _CHUNK = 1 << 15
 """Pose pairs per block in :func:`path_lengths` (keeps the working set of the core in cache)."""
@@ -363,9 +363,14 @@ class DubinsPath:
         """Index of ``word`` in ``WORDS``."""
         return WORDS.index(self.word)
 
+    @property
+    def turns(self) -> NDArray[np.float64]:
+        """Turn of each segment (3,): +1 left, -1 right, 0 straight."""
+        return WORD_TURNS[self.word_index]
+
     def _segment_starts(self) -> tuple[NDArray, NDArray, NDArray]:
         """Poses at the start of each segment (shape (3, 3)), cumulative start lengths (3,), turns (3,)."""
-        turns = np.array([_TURN[c] for c in self.word])
+        turns = self.turns
         starts = np.empty((3, 3))
         pose = tuple(self.start)
         for i in range(3):  # three segments, not one iteration per sample
@@ -466,6 +471,14 @@ def _pose_pairs(Q0: ArrayLike, Q1: ArrayLike) -> tuple[NDArray[np.float64], NDAr
     return a, b
 
 
+def _shortest_chunks(a: NDArray, b: NDArray, r: float):
+    """For blocks of ``_CHUNK`` pose pairs: (slice, segments (6, 3, m), totals (6, m), shortest word (m,))."""
+    for lo in range(0, len(a), _CHUNK):
+        sl = slice(lo, min(lo + _CHUNK, len(a)))
+        segs, totals = _solve_poses(a[sl], b[sl], r)
+        yield sl, segs, totals, _pick(totals)
+
+
 def shortest_segments(Q0: ArrayLike, Q1: ArrayLike, radius: float) -> tuple[NDArray[np.intp], NDArray[np.float64]]:
     """Shortest Dubins word and its segment lengths for N pose pairs, fully vectorized.
 
@@ -482,15 +495,11 @@ def shortest_segments(Q0: ArrayLike, Q1: ArrayLike, radius: float) -> tuple[NDAr
     """
     r = _check_radius(radius)
     a, b = _pose_pairs(Q0, Q1)
-    n = a.shape[0]
-    segments = np.empty((n, 3))
-    words = np.empty(n, dtype=np.intp)
-    for lo in range(0, n, _CHUNK):
-        hi = min(lo + _CHUNK, n)
-        segs, totals = _solve_poses(a[lo:hi], b[lo:hi], r)  # (6, 3, m), (6, m)
-        k = _pick(totals)
-        words[lo:hi] = k
-        segments[lo:hi] = segs[k, :, np.arange(hi - lo)] * r
+    segments = np.empty((len(a), 3))
+    words = np.empty(len(a), dtype=np.intp)
+    for sl, segs, _, k in _shortest_chunks(a, b, r):
+        words[sl] = k
+        segments[sl] = segs[k, :, np.arange(len(k))] * r
     return words, segments
 
 
@@ -514,13 +523,9 @@ def path_lengths(
     """
     r = _check_radius(radius)
     a, b = _pose_pairs(Q0, Q1)
-    n = a.shape[0]
-    lengths = np.empty(n)
-    words = np.empty(n, dtype=np.intp)
-    for lo in range(0, n, _CHUNK):
-        hi = min(lo + _CHUNK, n)
-        totals = _solve_poses(a[lo:hi], b[lo:hi], r)[1]  # (6, m)
-        k = _pick(totals)
-        words[lo:hi] = k
-        lengths[lo:hi] = totals[k, np.arange(hi - lo)] * r
+    lengths = np.empty(len(a))
+    words = np.empty(len(a), dtype=np.intp)
+    for sl, _, totals, k in _shortest_chunks(a, b, r):
+        words[sl] = k
+        lengths[sl] = totals[k, np.arange(len(k))] * r
     return (lengths, words) if return_words else lengths

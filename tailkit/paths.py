@@ -198,8 +198,7 @@ class RobotPath:
     @classmethod
     def from_dubins(cls, path: DubinsPath) -> RobotPath:
         """The robot path of a `tailkit.dubins.DubinsPath` (three forward segments)."""
-        turns = [{"L": 1.0, "S": 0.0, "R": -1.0}[c] for c in path.word]
-        return cls(path.start, turns, path.segments, [path.radius] * 3)
+        return cls(path.start, path.turns, path.segments, [path.radius] * 3)
 
     @property
     def length(self) -> float:

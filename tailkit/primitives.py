@@ -180,7 +180,7 @@ class Primitives:
 
         def dubins_to(q0: FloatArray, q1: FloatArray) -> tuple[FloatArray, FloatArray]:
             words, seg = dubins.shortest_segments(q0, q1, rho)
-            return _WORD_TURNS[words], seg
+            return dubins.WORD_TURNS[words], seg
 
         def fixed(turn: ArrayLike, length: ArrayLike) -> tuple[FloatArray, FloatArray]:
             return np.broadcast_to(turn, (n,))[:, None].astype(float), np.broadcast_to(length, (n,))[:, None]
@@ -251,7 +251,3 @@ class Primitives:
         """Total execution time (s) of u-, u and u+, vectorized: poses (n, 3), phi and direction (n,)."""
         batch, _ = self.path_batch(primitive, object_poses, robot_poses, phi, direction, d, objects_after)
         return batch.total_lengths / self.speed(primitive)
-
-
-#: Segment turns of each Dubins word, indexed like `tailkit.dubins.WORDS`.
-_WORD_TURNS = np.array([[{"L": 1.0, "S": 0.0, "R": -1.0}[c] for c in w] for w in dubins.WORDS])
