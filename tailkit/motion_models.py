@@ -29,7 +29,8 @@ from scipy.special import ndtr
 
 from tailkit.angles import TWO_PI, wrap_to_pi
 from tailkit.errors import ModelDataError, TailkitError
-from tailkit.pulley import u0_displacement
+from tailkit.paths import advance
+from tailkit.pulley import check_drag_distance, u0_displacement
 from tailkit.system import TailSystem
 
 FloatArray = NDArray[np.float64]
@@ -115,6 +116,20 @@ def _to_world(dx: FloatArray, dy: FloatArray, dth: FloatArray, phi: FloatArray, 
     c, s = np.cos(phi), np.sin(phi)
     dy, dth = sign * dy, sign * dth
     return np.stack(np.broadcast_arrays(c * dx - s * dy, s * dx + c * dy, dth), axis=-1)
+
+
+def aim(local_mean: ArrayLike, direction: ArrayLike, start_xy: ArrayLike, target_xy: ArrayLike) -> FloatArray:
+    """Drag direction phi (rad) that sends an object at ``start_xy`` (..., 2) towards ``target_xy`` (..., 2).
+
+    The mean displacement ``local_mean`` (..., 3) of the model frame drifts sideways (U1 and U2 do not move
+    straight along phi), so phi is the bearing to the target minus that drift angle, mirrored for
+    ``direction`` -1. This is how the adjustable planner re-aims (Alg. 2 line 7; Sec. VI-B).
+    """
+    local = np.asarray(local_mean, dtype=float)
+    sign = check_direction(direction)
+    to = np.asarray(target_xy, dtype=float) - np.asarray(start_xy, dtype=float)
+    drift = np.arctan2(sign * local[..., 1], local[..., 0])
+    return np.arctan2(to[..., 1], to[..., 0]) - drift
 
 
 def covariance_to_world(cov: ArrayLike, phi: ArrayLike, direction: ArrayLike = 1) -> FloatArray:
@@ -358,36 +373,66 @@ class GaussianMotionModel:
         }
 
 
+def u0_robot_offset(system: TailSystem, d: ArrayLike) -> FloatArray:
+    """The robot's pose (n, 3) once U0 is complete, relative to the object's start, in the model frame.
+
+    The drag starts at the grasp pose (0, -rho, 0) (`tailkit.primitives`); the robot drags 2d straight,
+    then releases the tail by reversing d on a steering-lock arc that swings its body away from the object
+    (a straight reverse would run into an object that drifted towards the robot's line).
+    """
+    dd = np.atleast_1d(np.asarray(d, dtype=float))
+    rho = system.turning_radius
+    x, y, th = advance(2 * dd, -rho, 0.0, -1.0, -dd, rho)
+    return np.column_stack([x, np.broadcast_to(y, dd.shape), th])
+
+
 @dataclass(frozen=True, eq=False)
 class PulleyDragModel:
-    """U0 (Eq. 8): object moves d along phi and turns 2d/r; the robot drags 2d, then reverses d.
+    """U0 (Eq. 8): object moves d along phi and turns 2d/r; the robot drags 2d, then releases the tail.
 
     Attributes:
-        system: physical parameters (r, L, L_min bound d).
+        system: physical parameters (r, L, L_min bound d; the turning radius fixes the robot's path).
         noise_cov: (3, 3) the small variance added to Eq. 8 (m^2, m*rad, rad^2), positive definite.
         robot_cov: (3, 3) robot pose error, as Sigma2.
         source: where the numbers come from.
+        gain: (3,) fitted mean pose change per metre of d (m/m, m/m, rad/m), or None for Eq. 8's (1, 0, 2/r).
+            The pulley is linear in d, so a fit at one drag distance scales to the others
+            (`PulleyDragModel.calibrated`).
 
-    The drag starts one turning radius to the right of the object (direction +1), where the hairpin of
-    `tailkit.primitives` leaves the robot. Eq. 8's robot state X_r + 2dA is the end of the drag; the
-    termination motion then reverses d over the tail, so once U0 is complete the robot stands one turning
-    radius beside the object's new position: the robot mean is (0, -rho, 0).
+    The robot's path is fixed by d (`u0_robot_offset`), so its mean pose relative to the object's new
+    position is that offset minus the object's mean displacement.
     """
 
     system: TailSystem
     noise_cov: FloatArray
     robot_cov: FloatArray
     source: str = ""
+    gain: FloatArray | None = None
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "noise_cov", _check_cov(self.noise_cov, "U0.noise_cov", definite=True))
         object.__setattr__(self, "robot_cov", _check_cov(self.robot_cov, "U0.robot_cov", definite=False))
+        if self.gain is not None:
+            object.__setattr__(self, "gain", _check_vec(self.gain, "U0.gain"))
+
+    @classmethod
+    def calibrated(cls, system: TailSystem, fit: GaussianMotionModel, d: float) -> PulleyDragModel:
+        """A U0 model from a Gaussian fitted to runs at drag distance d (m): mean / d is the gain."""
+        d = float(check_drag_distance(system, d))
+        return cls(system, fit.cov, fit.robot_cov, source=fit.source, gain=fit.mean / d)
+
+    def local_means(self, d: ArrayLike) -> FloatArray:
+        """Mean object pose changes (n, 3) in the model frame for drag distances d (n,) in m."""
+        dd = check_drag_distance(self.system, np.atleast_1d(np.asarray(d, dtype=float)))
+        if self.gain is None:
+            return np.atleast_2d(u0_displacement(self.system, dd))
+        return dd[:, None] * self.gain
 
     def at(self, d: float | None = None) -> GaussianMotionModel:
         """The U0 transition for drag distance d (m) as a Gaussian model; default d = (L - L_min) / 2."""
         d = self.system.max_drag_distance if d is None else d
-        mean = u0_displacement(self.system, d)
-        robot = np.array([0.0, -self.system.turning_radius, 0.0])
+        mean = self.local_means(d)[0]
+        robot = u0_robot_offset(self.system, d)[0] - np.r_[mean[:2], 0.0]
         return GaussianMotionModel(mean, self.noise_cov, robot, self.robot_cov, name="U0", source=self.source)
 
 
@@ -412,13 +457,17 @@ class MotionModels:
             return self.u0.at(d)
         return self.u1 if p is Primitive.U1 else self.u2
 
-    def replace(self, primitive: Primitive | int | str, model: GaussianMotionModel) -> MotionModels:
-        """A copy with U1's or U2's model replaced (e.g. by one fitted from recorded runs)."""
+    def replace(self, primitive: Primitive | int | str, model: GaussianMotionModel | PulleyDragModel) -> MotionModels:
+        """A copy with one model replaced (e.g. by one fitted from recorded runs).
+
+        U0 takes a `PulleyDragModel` (see `PulleyDragModel.calibrated`), U1 and U2 a `GaussianMotionModel`.
+        """
         p = Primitive.parse(primitive)
-        if p is Primitive.U0:
-            raise TailkitError("U0 is the analytic pulley model; only U1 and U2 can be replaced by fitted models")
+        kind = PulleyDragModel if p is Primitive.U0 else GaussianMotionModel
+        if not isinstance(model, kind):
+            raise TailkitError(f"{p.name}'s model must be a {kind.__name__}, got {type(model).__name__}")
         kwargs = {"u0": self.u0, "u1": self.u1, "u2": self.u2, "source": self.source}
-        kwargs["u1" if p is Primitive.U1 else "u2"] = model
+        kwargs[p.name.lower()] = model
         return MotionModels(**kwargs)
 
 
@@ -461,6 +510,7 @@ def load_models(path: str | os.PathLike, system: TailSystem | None = None) -> Mo
             _to_si(u0["noise_cov"], k),
             _to_si(u0["robot_cov"], k),
             source=u0.get("note", source),
+            gain=None if u0.get("gain") is None else np.asarray(u0["gain"], dtype=float) * np.array([1.0, 1.0, 1 / k]),
         )
         gauss = {
             name: GaussianMotionModel(
@@ -496,6 +546,7 @@ def save_models(path: str | os.PathLike, models: MotionModels, source: str) -> P
                 "kind": "pulley",
                 "noise_cov": u0.noise_cov.tolist(),
                 "robot_cov": u0.robot_cov.tolist(),
+                "gain": None if u0.gain is None else u0.gain.tolist(),
                 "note": u0.source,
             },
             "U1": models.u1.to_dict(),

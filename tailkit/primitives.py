@@ -3,16 +3,19 @@
 Geometry, for an object at X_o, drag direction phi (A = (cos phi, sin phi), N = its left normal), rotation
 direction s (+1 counterclockwise, -1 clockwise) and the robot's turning radius rho:
 
-* U0 and U1 (Fig. 5). u-: a Dubins path to the hairpin entry X_o + s*rho*N (heading phi + pi), then a
-  half circle of radius rho around the object, turning left for s = +1, that lays the tail around the
-  object's rear and leaves the robot at X_o - s*rho*N heading phi. u: the drag along phi. For U0 it is the
-  straight 2d of Eq. 8; u+ then reverses d over the tail to release it, so the robot stops beside the
-  object's new position. For U1 the robot drives (a Dubins path) to its stopping pose relative to where
-  the object comes to rest (X_L of Eq. 9), and u+ is empty.
-* U2 (Fig. 6). u-: a Dubins path to X_o + s*reach*N heading phi, a point on a circle of radius rho at
-  steering lock whose centre lies rho + reach from the object, so the stiffened tail sweeping that circle
-  hits the object tangentially, towards phi. u: ``strike_turns`` rounds of that circle (default 1.125: one
-  round to stiffen the tail, then the 45 degrees by which the tail lags the robot, our reading of Fig. 6).
+* U0 and U1 (Fig. 5). u-: a Dubins path to the wrap entry, then ``wrap_turns`` rounds of the circle of
+  radius rho around the object, turning left for s = +1, that lay the tail around the object and leave the
+  robot at X_o - s*rho*N heading phi. The default half round is the planner's hairpin (entry X_o + s*rho*N,
+  heading phi + pi); the simulated robot wraps a full round (`tailkit.sim.robot`). u: the drag along phi.
+  For U0 it is the straight 2d of Eq. 8; u+ then reverses d over the tail on a steering-lock arc that
+  swings the robot away from the object, releasing the tail (`tailkit.motion_models.u0_robot_offset`).
+  For U1 the robot drives (a Dubins path) to its stopping pose relative to where the object comes to
+  rest (X_L of Eq. 9), and u+ is empty.
+* U2 (Fig. 6). u-: a Dubins path to X_o + s*reach*N heading phi, a point on a circle of radius
+  ``strike_radius`` (default rho, steering lock) whose centre lies that radius + reach from the object,
+  so the stiffened tail sweeping that circle hits the object tangentially, towards phi. u:
+  ``strike_turns`` rounds of that circle (default 1.125: one round to stiffen the tail, then the 45
+  degrees by which the tail lags the robot, our reading of Fig. 6).
   u+: a Dubins path to the stand-off X_any of Eq. 10.
 
 Execution times are path lengths over the paper's speeds (Sec. VI-A): 0.4 m/s for every motion of U0 and
@@ -30,7 +33,6 @@ from tailkit import dubins
 from tailkit.errors import TailkitError, positive_number
 from tailkit.motion_models import GaussianMotionModel, MotionModels, Primitive, check_direction, frame_to_world
 from tailkit.paths import PathBatch, RobotPath, advance
-from tailkit.pulley import u0_displacement
 from tailkit.system import TailSystem
 
 FloatArray = NDArray[np.float64]
@@ -93,6 +95,8 @@ class Primitives:
         strike_turns: rounds of the steering-lock circle in U2's u.
         strike_reach: distance (m) from the robot's strike circle out to the object's centre; default
             half the tail, where the stiffened chain sweeps.
+        wrap_turns: rounds of the circle round the object in U0's and U1's u- (0.5: the hairpin).
+        strike_radius: radius of U2's strike circle (m); default the turning radius (steering lock).
     """
 
     system: TailSystem
@@ -101,14 +105,27 @@ class Primitives:
     strike_speed: float = 1.5
     strike_turns: float = 1.125
     strike_reach: float | None = None
+    wrap_turns: float = 0.5
+    strike_radius: float | None = None
 
     def __post_init__(self) -> None:
-        for name, unit in (("drag_speed", "m/s"), ("strike_speed", "m/s"), ("strike_turns", "rounds")):
+        for name, unit in (
+            ("drag_speed", "m/s"),
+            ("strike_speed", "m/s"),
+            ("strike_turns", "rounds"),
+            ("wrap_turns", "rounds"),
+        ):
             object.__setattr__(self, name, positive_number(getattr(self, name), name, unit, TailkitError))
         reach = 0.5 * self.system.L if self.strike_reach is None else float(self.strike_reach)
         if not 0.0 < reach <= self.system.L:
             raise TailkitError(f"strike_reach must lie in (0, L = {self.system.L}] m, got {reach!r}")
         object.__setattr__(self, "strike_reach", reach)
+        rs = self.system.turning_radius if self.strike_radius is None else self.strike_radius
+        rs = positive_number(rs, "strike_radius", "m", TailkitError)
+        if rs < self.system.turning_radius:
+            rho = self.system.turning_radius
+            raise TailkitError(f"strike_radius ({rs} m) cannot be below the turning radius {rho} m")
+        object.__setattr__(self, "strike_radius", rs)
 
     @classmethod
     def paper(cls) -> Primitives:
@@ -130,8 +147,8 @@ class Primitives:
         """World-frame mean object pose change (n, 3) for drag directions phi (n,); U0 takes distances d (n,)."""
         p = Primitive.parse(primitive)
         if p is Primitive.U0:
-            dd = self.system.max_drag_distance if d is None else d
-            return frame_to_world(u0_displacement(self.system, dd), phi, direction)
+            dd = np.broadcast_to(self.system.max_drag_distance if d is None else d, np.shape(phi))
+            return frame_to_world(self.models.u0.local_means(dd), phi, direction)
         return self.model(p).displacement_mean(phi, direction)
 
     def _inputs(self, objects: ArrayLike, phi: ArrayLike, direction: ArrayLike) -> tuple[FloatArray, ...]:
@@ -185,30 +202,35 @@ class Primitives:
         def fixed(turn: ArrayLike, length: ArrayLike) -> tuple[FloatArray, FloatArray]:
             return np.broadcast_to(turn, (n,))[:, None].astype(float), np.broadcast_to(length, (n,))[:, None]
 
+        radii = np.full((n, 7), rho)
         if p is Primitive.U2:
             entry = np.column_stack([obj[:, :2] + (sign * self.strike_reach)[:, None] * N, ph])
-            strike = 2 * np.pi * self.strike_turns * rho
-            x, y, th = advance(entry[:, 0], entry[:, 1], entry[:, 2], sign, strike, rho)
+            rs = self.strike_radius
+            strike = 2 * np.pi * self.strike_turns * rs
+            x, y, th = advance(entry[:, 0], entry[:, 1], entry[:, 2], sign, strike, rs)
             pieces = [
                 dubins_to(robots, entry),
                 fixed(sign, strike),
                 dubins_to(np.column_stack([x, y, th]), robot_after),
             ]
             parts = (slice(0, 3), slice(3, 4), slice(4, 7))
+            radii[:, 3] = rs
         else:
-            entry = np.column_stack([obj[:, :2] + (sign * rho)[:, None] * N, ph + np.pi])
             grasp = np.column_stack([obj[:, :2] - (sign * rho)[:, None] * N, ph])
-            pieces = [dubins_to(robots, entry), fixed(sign, np.pi * rho)]  # half circle round the object's rear
+            wrap = 2 * np.pi * self.wrap_turns * rho
+            entry = np.column_stack(advance(grasp[:, 0], grasp[:, 1], grasp[:, 2], sign, -wrap, rho))
+            pieces = [dubins_to(robots, entry), fixed(sign, wrap)]  # the circle round the object that wraps it
             if p is Primitive.U0:
-                drag = 2 * np.hypot(*(after[:, :2] - obj[:, :2]).T)  # the robot drags 2d (Eq. 8) ...
-                pieces += [fixed(0.0, drag), fixed(0.0, -0.5 * drag)]  # ... then reverses d
+                dd = np.broadcast_to(self.system.max_drag_distance if d is None else d, (n,))
+                # The robot drags 2d (Eq. 8), then reverses d on an arc away from the object (u0_robot_offset).
+                pieces += [fixed(0.0, 2 * dd), fixed(-sign, -dd)]
                 parts = (slice(0, 4), slice(4, 5), slice(5, 6))
             else:
                 pieces.append(dubins_to(grasp, robot_after))
                 parts = (slice(0, 4), slice(4, 7), None)
         turns = np.concatenate([t for t, _ in pieces], axis=1)
         lengths = np.concatenate([seg for _, seg in pieces], axis=1)
-        return PathBatch(robots, turns, lengths, np.full_like(lengths, rho)), parts
+        return PathBatch(robots, turns, lengths, radii[:, : lengths.shape[1]]), parts
 
     def motions(
         self,

@@ -13,11 +13,13 @@ from tailkit.motion_models import (
     GaussianMotionModel,
     MotionModels,
     Primitive,
+    PulleyDragModel,
     ToleranceRegion,
     covariance_to_world,
     frame_to_world,
     load_models,
     save_models,
+    u0_robot_offset,
 )
 from tailkit.system import TailSystem
 
@@ -42,8 +44,14 @@ def test_u0_is_eq8_with_small_variance():
     m = MODELS.model("U0", d=0.2)
     np.testing.assert_allclose(m.mean, [0.2, 0.0, 2 * 0.2 / s.r])
     assert np.sqrt(m.cov[0, 0]) == pytest.approx(0.005)
-    # The robot drags 2d from beside the object and reverses d: it stops beside the object's new position.
-    np.testing.assert_allclose(m.robot_mean, [0.0, -s.turning_radius, 0.0])
+    # The robot drags 2d from beside the object and reverses d on an arc away from it: the model's robot
+    # mean is where the U0 robot path of tailkit.primitives ends, relative to the object's new position.
+    from tailkit.primitives import Primitives
+
+    motions = Primitives(s, MODELS).motions("U0", [0.0, 0.0, 0.0], [-1.0, 0.0, 0.0], 0.0, 1, d=0.2)
+    end = motions.robot_end
+    np.testing.assert_allclose(m.robot_mean, [end[0] - 0.2, end[1], end[2]], atol=1e-12)
+    assert -m.robot_mean[1] > s.turning_radius  # it swung away from the object
     assert MODELS.model(Primitive.U0).mean[0] == pytest.approx(s.max_drag_distance)
 
 
@@ -151,8 +159,16 @@ def test_model_file_round_trip(tmp_path):
 def test_replace_with_fitted_model():
     new = GaussianMotionModel([0.2, 0, 3], np.eye(3) * 1e-3, [0.5, 0, 0], np.zeros((3, 3)), name="U1")
     assert MODELS.replace("U1", new).u1 is new
-    with pytest.raises(TailkitError, match="only U1 and U2"):
+    with pytest.raises(TailkitError, match="U0's model must be a PulleyDragModel"):
         MODELS.replace("U0", new)
+    # A U0 fit at one drag distance scales linearly with d (the pulley), its robot mean follows the path.
+    fit = GaussianMotionModel([0.1, -0.02, 2.0], np.eye(3) * 1e-4, [0.0, -0.3, 0.0], np.eye(3) * 1e-4, name="U0")
+    u0 = PulleyDragModel.calibrated(MODELS.u0.system, fit, 0.2)
+    models = MODELS.replace("U0", u0)
+    np.testing.assert_allclose(models.model("U0", 0.1).mean, [0.05, -0.01, 1.0])
+    np.testing.assert_allclose(models.model("U0", 0.2).cov, fit.cov)
+    off = u0_robot_offset(MODELS.u0.system, 0.1)[0]
+    np.testing.assert_allclose(models.model("U0", 0.1).robot_mean, off - [0.05, -0.01, 0.0])
 
 
 def test_bad_inputs_have_clear_errors(tmp_path):

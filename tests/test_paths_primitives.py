@@ -7,6 +7,7 @@ from hypothesis import strategies as st
 
 from tailkit import GeometryError, TailkitError, dubins
 from tailkit.angles import wrap_to_pi
+from tailkit.motion_models import u0_robot_offset
 from tailkit.paths import RobotPath
 from tailkit.primitives import Primitive, Primitives
 
@@ -95,11 +96,16 @@ def test_u0_pulley_geometry():
     m = P.motions("U0", [0, 0, 0], [-1, 0, 0], 0.0, 1, d=d)
     # Hairpin: a half circle of the turning radius around the object, leaving the robot beside it.
     _close_pose(m.move.start, [0.0, -RHO, 0.0])
-    # The robot drags 2d (the object moves d, Eq. 8) and reverses d to release the tail.
+    # The robot drags 2d (the object moves d, Eq. 8) and reverses d on an arc away from the object.
     assert m.move.length == pytest.approx(2 * d)
     assert m.term.length == pytest.approx(d)
-    assert np.all(m.term.lengths < 0)
-    _close_pose(m.robot_end, [d, -RHO, 0.0])
+    assert np.all(m.term.lengths < 0) and np.all(m.term.turns == -1)
+    _close_pose(m.robot_end, u0_robot_offset(P.system, d)[0])
+    assert np.all(np.hypot(*m.term.sample(0.01)[:, :2].T) >= RHO - 1e-9)  # never nearer the object
+    # A full-round wrap ends at the same grasp pose, after a whole circle round the object.
+    full = Primitives(P.system, P.models, wrap_turns=1.0).motions("U0", [0, 0, 0], [-1, 0, 0], 0.0, 1, d=d)
+    _close_pose(full.move.start, [0.0, -RHO, 0.0])
+    assert full.init.lengths[-1] == pytest.approx(2 * np.pi * RHO) and m.init.lengths[-1] == pytest.approx(np.pi * RHO)
     # Mirror: clockwise wraps the other way.
     mm = P.motions("U0", [0, 0, 0], [-1, 0, 0], 0.0, -1, d=d)
     _close_pose(mm.move.start, [0.0, RHO, 0.0])

@@ -44,10 +44,9 @@ from tqdm.auto import tqdm
 
 from tailkit.angles import TWO_PI, wrap_to_pi
 from tailkit.errors import PlanningError, TailkitError
-from tailkit.motion_models import Primitive, frame_to_world
+from tailkit.motion_models import Primitive, aim, frame_to_world
 from tailkit.planning.tree import Tree
 from tailkit.primitives import Primitives
-from tailkit.pulley import u0_displacement
 from tailkit.world import World
 
 FloatArray = NDArray[np.float64]
@@ -327,7 +326,7 @@ def _local_means(primitives: Primitives, prim: NDArray[np.int8], d: FloatArray) 
     for p in Primitive:
         m = prim == p
         if m.any():
-            out[m] = u0_displacement(primitives.system, d[m]) if p is Primitive.U0 else primitives.model(p).mean
+            out[m] = primitives.models.u0.local_means(d[m]) if p is Primitive.U0 else primitives.model(p).mean
     return out
 
 
@@ -348,6 +347,7 @@ def _extend(
     sign = rng.choice(np.array(cfg.directions, float), size)
     phi = rng.uniform(0.0, TWO_PI, size)
     d = np.where(prim == Primitive.U0, rng.uniform(cfg.u0_min_distance, primitives.system.max_drag_distance, size), 0.0)
+    d = d.astype(np.float32).astype(float)  # the tree stores d as float32: plan with the value it keeps
     local = _local_means(primitives, prim, d)
     delta = frame_to_world(local, phi, sign)
     query = _embed(target - delta, cfg.theta_weight)
@@ -415,9 +415,7 @@ def _propagate(
         phi_p = np.repeat(b.phi[rows, None], P, axis=1)
     else:
         # Aim each particle's drag at the predicted state, allowing for the model's lateral drift.
-        drift = np.arctan2(b.sign[rows] * b.local[rows, 1], b.local[rows, 0])
-        to = b.new[rows, None, :2] - old[..., :2]
-        phi_p = np.arctan2(to[..., 1], to[..., 0]) - drift[:, None]
+        phi_p = aim(b.local[rows, None], b.sign[rows, None], old[..., :2], b.new[rows, None, :2])
     sign_p = np.repeat(b.sign[rows, None], P, axis=1)
     disp = np.empty_like(old)
     for p in cfg.primitives:

@@ -270,11 +270,12 @@ class Scene:
             self.space.step(h)
         self.time += self.config.dt
 
-    def drive(self, path: RobotPath, speed: float, on_step=None) -> None:
+    def drive(self, path: RobotPath, speed: float, on_step=None, until=None) -> bool:
         """Drive the robot along ``path`` at ``speed`` (m/s), then stop; ``on_step(scene)`` after each step.
 
         The kinematic robot's velocity is set every step to reach the path's next pose, so it tracks the
-        path exactly (reverse segments are driven backwards).
+        path exactly (reverse segments are driven backwards). ``until(scene)``, checked after each step,
+        stops the robot early when it returns True. Returns whether it did.
         """
         if not np.isfinite(speed) or speed <= 0:
             raise TailkitError(f"speed must be > 0 m/s, got {speed!r}")
@@ -288,11 +289,25 @@ class Scene:
             self.step()
             if on_step is not None:
                 on_step(self)
+            if until is not None and until(self):
+                break
+        else:
+            self.robot.velocity, self.robot.angular_velocity = (0.0, 0.0), 0.0
+            return False
         self.robot.velocity, self.robot.angular_velocity = (0.0, 0.0), 0.0
+        return True
 
-    def settle(self, seconds: float, on_step=None) -> None:
-        """Let the scene run with the robot stopped for ``seconds`` (s)."""
+    def settle(self, seconds: float, on_step=None, until=None) -> bool:
+        """Let the scene run with the robot stopped for up to ``seconds`` (s); ``until`` as in `drive`."""
         for _ in range(max(int(round(seconds / self.config.dt)), 0)):
             self.step()
             if on_step is not None:
                 on_step(self)
+            if until is not None and until(self):
+                return True
+        return False
+
+    @property
+    def object_speed(self) -> float:
+        """Object speed (m/s)."""
+        return float(np.hypot(*self.object.velocity))

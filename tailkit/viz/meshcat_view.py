@@ -33,9 +33,10 @@ import os
 import subprocess
 import sys
 import threading
+import time
 import warnings
 import weakref
-from collections.abc import Iterable, Sequence
+from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from types import TracebackType
@@ -54,7 +55,8 @@ with warnings.catch_warnings():
     from meshcat.visualizer import ViewerWindow
 
 from tailkit.errors import GeometryError, ParameterError, positive_number
-from tailkit.sim.scene import OBJECT_SHAPES, object_outline
+from tailkit.sim.physical_primitives import Trajectory
+from tailkit.sim.scene import OBJECT_SHAPES, Scene, object_outline
 from tailkit.system import TailSystem
 from tailkit.world import Circle, Obstacle, Polygon, Rectangle, World
 
@@ -213,6 +215,17 @@ class Frame:
     def n_links(self) -> int:
         """Number of chain links in this frame."""
         return int(self.links.shape[0])
+
+
+def frame_of(scene: Scene) -> Frame:
+    """The current state of a simulation scene as a `Frame`."""
+    return Frame(scene.time, scene.robot_pose, scene.link_poses, scene.object_pose)
+
+
+def trajectory_frames(trajectory: Trajectory) -> list[Frame]:
+    """Every recorded sample of a simulation trajectory as a `Frame`, ready for `MeshcatView.animate`."""
+    times, robot, links, obj = trajectory.arrays()
+    return [Frame(t, r, lk, o) for t, r, lk, o in zip(times, robot, links, obj, strict=True)]
 
 
 # --------------------------------------------------------------------------------------------------
@@ -667,6 +680,33 @@ class MeshcatView:
         poses = self._stack(frame)
         for path, (x, y, th) in zip(self._node_paths(), poses, strict=True):
             self._vis[path].set_transform(_pose_matrix(x, y, th))
+
+    def live(self, fps: float = 30.0, speedup: float | None = None) -> Callable[[Scene], None]:
+        """A listener that shows a running simulation: subscribe it to a `tailkit.sim.robot.SimulatedRobot`.
+
+        It redraws at most ``fps`` times a wall-clock second. With ``speedup`` (e.g. 1.0 for real time),
+        it also waits so that simulated time runs at most ``speedup`` times wall-clock time, for watching;
+        by default the simulation runs as fast as it can.
+        """
+        fps = positive_number(fps, "fps", unit="frames per second")
+        pace = None if speedup is None else positive_number(speedup, "speedup")
+        state = {"shown": -math.inf, "t0": None}
+
+        def listener(scene: Scene) -> None:
+            now = time.perf_counter()
+            if state["t0"] is None:
+                state["t0"] = (now, scene.time)
+            if pace is not None:
+                wall0, sim0 = state["t0"]
+                ahead = (scene.time - sim0) / pace - (now - wall0)
+                if ahead > 0:
+                    time.sleep(ahead)
+                    now = time.perf_counter()
+            if now - state["shown"] >= 1.0 / fps:
+                self.show(frame_of(scene))
+                state["shown"] = now
+
+        return listener
 
     def animate(self, frames: Iterable[Frame], fps: float = 30.0, *, play: bool = True, repetitions: int = 1) -> int:
         """Record ``frames`` as a meshcat animation played at ``fps`` (frames per second).

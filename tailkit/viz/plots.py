@@ -7,7 +7,7 @@ initialization motion u-, purple for the moving motion u, orange for the termina
 
 from __future__ import annotations
 
-from collections.abc import Iterable
+from collections.abc import Iterable, Sequence
 
 import matplotlib.pyplot as plt
 import numpy as np
@@ -19,11 +19,14 @@ from matplotlib.patches import Polygon as PolygonPatch
 from matplotlib.patches import Rectangle as RectanglePatch
 from numpy.typing import ArrayLike
 
+from tailkit.experiments import Summary, Trial, TrialResult
 from tailkit.motion_models import Primitive
 from tailkit.planning.search import Plan
 from tailkit.planning.tree import Tree
 from tailkit.primitives import PrimitiveMotions, Primitives
 from tailkit.pulley import DragProfile, tensions
+from tailkit.sim.free_body import PulleyRun
+from tailkit.sim.physical_primitives import Trajectory
 from tailkit.system import TailSystem
 from tailkit.world import Circle, Polygon, Rectangle, World
 
@@ -275,3 +278,97 @@ def plot_plan(
         g = np.asarray(goal, dtype=float)
         ax.plot(g[0], g[1], "*", color="gold", ms=14, mec="k", zorder=6, label="goal")
     return ax
+
+
+def plot_pulley_run(run: PulleyRun, axes: tuple[Axes, Axes] | None = None) -> tuple[Axes, Axes]:
+    """The free-body experiment (`tailkit.sim.free_body`): object vs robot travel, and the right side's slip.
+
+    Left: object travel against robot travel with the ideal pulley's slope 1/2. Right: the free end's
+    travel against the length of the tail's right side, with the slip onset and L_min marked.
+    """
+    if axes is None:
+        _, axes = plt.subplots(1, 2, figsize=(11, 4))
+    a, b = axes
+    a.plot(run.robot_travel, run.object_travel, lw=2, label="simulated object")
+    a.plot(run.robot_travel, 0.5 * run.robot_travel, "k--", lw=1, label="ideal pulley (1/2)")
+    k = run.slip_index()
+    a.axvline(run.robot_travel[k], color="tab:red", lw=1, label="right side slips")
+    a.set_xlabel("robot travel (m)")
+    a.set_ylabel("object travel (m)")
+    a.set_title(f"phase 1 ratio {run.ratio():.3f}")
+    a.legend(fontsize=8)
+    b.plot(run.right_length, run.end_travel * 100, ".-", ms=3)
+    b.axvline(run.slip_onset(), color="tab:red", lw=1, label=f"slip onset {run.slip_onset():.3f} m")
+    b.axvline(run.l_min, color="k", ls="--", lw=1, label=f"L_min (capstan) {run.l_min:.3f} m")
+    b.invert_xaxis()
+    b.set_xlabel("right side of the tail (m)")
+    b.set_ylabel("free end travel (cm)")
+    b.legend(fontsize=8)
+    return a, b
+
+
+def plot_execution(
+    plan: Plan,
+    trajectory: Trajectory,
+    primitives: Primitives,
+    world: World | None = None,
+    ax: Axes | None = None,
+    goal: ArrayLike | None = None,
+) -> Axes:
+    """A plan (its predicted states) beside what happened: the object's and robot's simulated paths."""
+    ax = plot_plan(plan, primitives, world, ax, goal=goal, robot_paths=False, label="plan")
+    _, robot, _, obj = trajectory.arrays()
+    ax.plot(robot[:, 0], robot[:, 1], "-", color="0.6", lw=0.7, label="robot (simulated)")
+    ax.plot(obj[:, 0], obj[:, 1], "-", color="tab:red", lw=2, label="object (simulated)")
+    plot_object(obj[-1], primitives.system.r, ax, color="tab:red")
+    ax.legend(fontsize=8, loc="lower left")
+    return ax
+
+
+def plot_trials(
+    trials: Sequence[Trial], results: Sequence[TrialResult], primitives: Primitives, goal: ArrayLike
+) -> plt.Figure:
+    """Fig. 9 (or 12): one column a preference, one row a planner; the plan and the trials' final poses."""
+    prefs = list(dict.fromkeys(r.preference for r in results))
+    planners = list(dict.fromkeys(r.planner for r in results))
+    fig, axes = plt.subplots(len(planners), len(prefs), figsize=(4.2 * len(prefs), 3.8 * len(planners)), squeeze=False)
+    for t, r in zip(trials, results, strict=True):
+        ax = axes[planners.index(r.planner), prefs.index(r.preference)]
+        if not ax.lines:
+            plot_plan(t.plan, primitives, t.world, ax, goal=goal, robot_paths=False)
+            ax.set_title(f"{r.preference}, {r.planner}: {t.plan.counts}", fontsize=8)
+            x0, y0 = np.min(t.plan.states[:, :2], axis=0) - 0.5
+            x1, y1 = np.max(t.plan.states[:, :2], axis=0) + 0.5
+            ax.set_xlim(min(x0, -1.6), max(x1, 1.6))
+            ax.set_ylim(min(y0, -1.6), max(y1, 1.6))
+        plot_object(r.final, primitives.system.r, ax, color="tab:red" if r.collided else "tab:blue", alpha=0.6)
+    fig.tight_layout()
+    return fig
+
+
+def plot_summary(summaries: Sequence[Summary]) -> plt.Figure:
+    """Fig. 11: (a) execution time (mean, sd) against the plans' prediction, (b) distance from the goal
+    (mean, with min and max as error bars), one group of bars a preference, one bar a planner."""
+    prefs = list(dict.fromkeys(s.preference for s in summaries))
+    planners = list(dict.fromkeys(s.planner for s in summaries))
+    fig, (a, b) = plt.subplots(1, 2, figsize=(12, 4))
+    width = 0.8 / (len(planners) + 1)
+    x = np.arange(len(prefs))
+    colours = {"simple": "tab:green", "adjustable": "tab:red", "replanning": "tab:purple"}
+    predicted = [next(s.predicted_time for s in summaries if s.preference == p) for p in prefs]
+    a.bar(x, predicted, width, color="tab:blue", label="model")
+    for j, planner in enumerate(planners):
+        rows = [next((s for s in summaries if s.preference == p and s.planner == planner), None) for p in prefs]
+        pos = x + (j + 1) * width
+        c = colours.get(planner, None)
+        a.bar(pos, [s.time_mean for s in rows], width, yerr=[s.time_std for s in rows], color=c, label=planner)
+        err = np.array([[s.mean_error - s.min_error, s.max_error - s.mean_error] for s in rows]).T
+        b.bar(pos, [s.mean_error for s in rows], width, yerr=err, color=c, label=planner)
+    for ax, label in ((a, "execution time (s)"), (b, "distance from goal (m)")):
+        ax.set_xticks(x + 0.4 - width / 2, prefs)
+        ax.set_ylabel(label)
+        ax.legend(fontsize=8)
+    a.set_title("(a) execution time, mean and sd")
+    b.set_title("(b) error, mean, min and max")
+    fig.tight_layout()
+    return fig

@@ -1,0 +1,226 @@
+"""Closed-loop execution of plans on a robot: the three planners of Kim & Shell, Sec. VI-B.
+
+* ``simple``: the plan's own phis, open loop (the robot still drives its u- to where it sees the object);
+* ``adjustable``: before each primitive, phi is re-aimed from the observed object pose at the plan's next
+  predicted state (`tailkit.motion_models.aim`, as the adjustable tree re-aims its particles);
+* ``replanning``: adjustable, and when the observed object lies more than ``replan_distance`` from the
+  state the plan predicted (or the plan is used up outside the goal region), a new tree is grown from the
+  observed state and a new plan searched with the same preferences.
+
+The robot is anything with the `tailkit.robot.Robot` interface. Units: m, s, rad.
+"""
+
+from __future__ import annotations
+
+import time as _time
+from dataclasses import dataclass, replace
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from tailkit.errors import PlanningError, TailkitError
+from tailkit.motion_models import Primitive, aim
+from tailkit.planning.rrt import PlannerConfig, grow_tree
+from tailkit.planning.search import GOAL_REGION, Plan, Search
+from tailkit.primitives import Primitives
+from tailkit.robot import TRACKER_ERROR, Robot
+from tailkit.world import World
+
+FloatArray = NDArray[np.float64]
+
+PLANNERS = ("simple", "adjustable", "replanning")
+
+
+@dataclass(frozen=True)
+class ExecutionSettings:
+    """Settings of closed-loop execution.
+
+    Attributes:
+        replan_distance: replan when the observed object is this far from the predicted state (m).
+        max_replans: most replans a run.
+        replan_nodes, replan_particles: size of a replanning tree (vertices, particles a vertex).
+        start_tolerance: largest distance (m) between the plan's start and the observed object.
+        max_steps: most primitives a run executes (a guard against endless replanning).
+    """
+
+    replan_distance: float = 0.15
+    max_replans: int = 4
+    replan_nodes: int = 20_000
+    replan_particles: int = 32
+    start_tolerance: float = 0.10 + 2 * TRACKER_ERROR
+    max_steps: int = 60
+
+    def __post_init__(self) -> None:
+        for name in ("replan_distance", "start_tolerance"):
+            v = getattr(self, name)
+            if not np.isfinite(v) or v <= 0:
+                raise TailkitError(f"{name} must be > 0 m, got {v!r}")
+        for name, low in (("max_replans", 0), ("replan_nodes", 2), ("replan_particles", 1), ("max_steps", 1)):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < low:
+                raise TailkitError(f"{name} must be an integer >= {low}, got {v!r}")
+
+
+@dataclass(frozen=True, eq=False)
+class Step:
+    """One executed primitive: what was commanded, from what was observed, and how long it took (s)."""
+
+    primitive: Primitive
+    phi: float
+    direction: int
+    d: float
+    observed: FloatArray
+    predicted: FloatArray
+    duration: float
+
+
+@dataclass(frozen=True, eq=False)
+class ExecutionResult:
+    """A whole run of a plan.
+
+    Attributes:
+        planner: one of PLANNERS.
+        goal: goal pose (3,).
+        steps: the executed primitives in order.
+        final_observed: the object's observed pose at the end (3,).
+        replans: how many new plans were made; planning_time: wall-clock seconds spent making them.
+        plans: the plan executed first and every replacement.
+    """
+
+    planner: str
+    goal: FloatArray
+    steps: tuple[Step, ...]
+    final_observed: FloatArray
+    replans: int
+    planning_time: float
+    plans: tuple[Plan, ...]
+
+    @property
+    def time(self) -> float:
+        """Execution time of all primitives (s), as the paper reports it (planning not included)."""
+        return float(sum(s.duration for s in self.steps))
+
+    @property
+    def counts(self) -> dict[str, int]:
+        """Executed primitives by name."""
+        return {p.name: sum(s.primitive is p for s in self.steps) for p in Primitive}
+
+
+def _check_plan(plan: Plan, world: World, primitives: Primitives) -> None:
+    if not isinstance(plan, Plan):
+        raise TailkitError(f"plan must be a tailkit.planning.search.Plan, got {type(plan).__name__}")
+    bad = np.flatnonzero(~world.discs_free(plan.states[:, :2], primitives.system.r))
+    if bad.size:
+        k = int(bad[0])
+        xmin, ymin, xmax, ymax = world.bounds
+        raise PlanningError(
+            f"the plan does not fit this world: its state {k} at {plan.states[k, :2].round(3).tolist()} m puts "
+            f"the object outside the arena x in [{xmin}, {xmax}], y in [{ymin}, {ymax}] or in an obstacle"
+        )
+
+
+def execute_plan(
+    robot: Robot,
+    plan: Plan,
+    primitives: Primitives,
+    planner: str = "adjustable",
+    world: World | None = None,
+    rng: np.random.Generator | None = None,
+    settings: ExecutionSettings | None = None,
+    goal_region=GOAL_REGION,
+    replan_config: PlannerConfig | None = None,
+) -> ExecutionResult:
+    """Execute ``plan`` on ``robot`` in closed loop with one of the three planners.
+
+    Args:
+        robot: a `tailkit.robot.Robot` (simulated or real).
+        plan: the plan to execute; its states must lie in ``world``.
+        primitives: the models and robot geometry the plan was made with (replanning grows trees with it).
+        planner: "simple", "adjustable" or "replanning".
+        world: the arena and obstacles (default: the paper's open arena).
+        rng: generator of replanning trees (required for "replanning").
+        settings: replanning thresholds and sizes.
+        goal_region: where a plan must end; the goal is the plan's last predicted state.
+        replan_config: primitives and directions of replanning trees (their size comes from ``settings``);
+            default all three primitives in the plan's directions.
+    """
+    if planner not in PLANNERS:
+        raise TailkitError(f"planner must be one of {PLANNERS}, got {planner!r}")
+    world = world or World.paper()
+    settings = settings or ExecutionSettings()
+    _check_plan(plan, world, primitives)
+    if planner == "replanning" and not isinstance(rng, np.random.Generator):
+        raise TailkitError("the replanning planner needs rng, a numpy.random.Generator for its new trees")
+    goal = plan.states[-1].copy()
+    obs = robot.observe()
+    gap = float(np.hypot(*(obs.object_pose[:2] - plan.states[0, :2])))
+    if gap > settings.start_tolerance:
+        raise PlanningError(
+            f"the plan starts at {plan.states[0, :2].round(3).tolist()} m but the object is observed at "
+            f"{obs.object_pose[:2].round(3).tolist()} m ({gap:.3f} m away; at most {settings.start_tolerance} m)"
+        )
+    plans, steps, replans, planning_time = [plan], [], 0, 0.0
+    i = 0
+    try:
+        while len(steps) < settings.max_steps:
+            off_plan = (
+                i < len(plan) and np.hypot(*(obs.object_pose[:2] - plan.states[i, :2])) > settings.replan_distance
+            )
+            unfinished = i >= len(plan) and not goal_region.contains(obs.object_pose[None], goal)[0]
+            if planner == "replanning" and (off_plan or unfinished) and replans < settings.max_replans:
+                t0 = _time.perf_counter()
+                new = _replan(obs, goal, plan, world, primitives, rng, settings, goal_region, replan_config)
+                planning_time += _time.perf_counter() - t0
+                replans += 1
+                if new is not None:
+                    plan, i = new, 0
+                    plans.append(new)
+                    continue
+            if i >= len(plan):
+                break
+            p, direction = plan.primitives[i], int(plan.directions[i])
+            d = float(plan.distances[i]) if p is Primitive.U0 else None
+            phi = float(plan.phis[i])
+            if planner != "simple":
+                local = primitives.model(p, d).mean
+                phi = float(aim(local, direction, obs.object_pose[:2], plan.states[i + 1, :2]))
+            duration = robot.execute(p, phi, direction, d)
+            steps.append(
+                Step(p, phi, direction, np.nan if d is None else d, obs.object_pose, plan.states[i].copy(), duration)
+            )
+            i += 1
+            obs = robot.observe()
+    except BaseException:
+        robot.stop()
+        raise
+    return ExecutionResult(planner, goal, tuple(steps), obs.object_pose, replans, planning_time, tuple(plans))
+
+
+def _replan(
+    obs,
+    goal: FloatArray,
+    plan: Plan,
+    world: World,
+    primitives: Primitives,
+    rng: np.random.Generator,
+    settings: ExecutionSettings,
+    goal_region,
+    base: PlannerConfig | None,
+) -> Plan | None:
+    """A new plan from the observed state, or None when the new tree cannot reach the goal."""
+    base = base or PlannerConfig(directions=tuple(sorted({int(x) for x in plan.directions})) or (1, -1))
+    config = replace(base, n_nodes=settings.replan_nodes, n_particles=settings.replan_particles)
+    obj, robot_pose = obs.object_pose, obs.robot_pose
+    if not world.discs_free(obj[:2], primitives.system.r) or not world.discs_free(robot_pose[:2], config.robot_radius):
+        return None
+    try:
+        tree = grow_tree(obj, world, primitives, config, rng, robot_start=robot_pose, progress=False)
+        return Search(tree, goal, goal_region).plan(plan.alpha)
+    except PlanningError:
+        return None
+
+
+def final_error(result: ExecutionResult, true_final: ArrayLike | None = None) -> float:
+    """Distance (m) from the goal of the true final pose (a simulation knows it) or else the observed one."""
+    final = result.final_observed if true_final is None else np.asarray(true_final, dtype=float)
+    return float(np.hypot(*(final[:2] - result.goal[:2])))

@@ -1,0 +1,322 @@
+"""The experiments of Kim & Shell, Sec. VI-C, with the simulated robot (Figs. 9-12).
+
+* Fig. 9-11: from X_S = (-1 m, 1 m, 0) to X_G = (1 m, -1 m, pi), clockwise primitives, four preferences
+  x three planners (`tailkit.execution.PLANNERS`) x 10 trials. The paper's four columns are U0-only,
+  U1-only, U1 + U2 and U2-only plans, which its 250,000-vertex tree gave for alpha1 = 1e-5, 1e-4, 2e-4,
+  3e-4. With the models fitted to the simulated robot, the calibrated U1 (about 0.14 m a step at U0's
+  pace) is never the cheapest choice in a tree of all three primitives, so those alphas give only U0- and
+  U2-plans there. To compare the planners on each of the paper's kinds of plan, a preference here is the
+  paper's alpha together with the primitives its column used (`PREFERENCES`): its tree holds only those.
+* Fig. 12: the obstacle scenario (`tailkit.world.World.fig12`), the paper's three preferences Path-1..3 on
+  one tree of all three primitives, each planner x 10 trials; collisions and arrivals (within 0.30 m)
+  counted.
+
+Trials run in parallel processes through any `concurrent.futures.Executor` (default a local
+``ProcessPoolExecutor``); a cluster's executor can take its place. Each trial is a picklable `Trial`;
+`run_trial` is a top-level function. Same seeds, same results. Units: m, s, rad.
+"""
+
+from __future__ import annotations
+
+import os
+import time
+from collections.abc import Iterable, Sequence
+from concurrent.futures import Executor, ProcessPoolExecutor, as_completed
+from dataclasses import asdict, dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+from tqdm.auto import tqdm
+
+from tailkit.errors import TailkitError
+from tailkit.execution import PLANNERS, ExecutionSettings, execute_plan, final_error
+from tailkit.motion_models import Primitive
+from tailkit.planning.rrt import PlannerConfig, grow_tree
+from tailkit.planning.search import Plan, Search
+from tailkit.primitives import Primitives
+from tailkit.sim.robot import SimulatedRobot
+from tailkit.world import World
+
+FloatArray = NDArray[np.float64]
+
+START = (-1.0, 1.0, 0.0)
+GOAL = (1.0, -1.0, float(np.pi))
+#: The robot starts 0.6 m behind the object (as the planner's default).
+ROBOT_START = (-1.6, 1.0, 0.0)
+#: Arrival radius of Fig. 12 (m).
+ARRIVAL_RADIUS = 0.30
+TRIALS = 10
+
+#: Fig. 9's columns: label -> ((alpha1, alpha2, alpha3), primitives of its tree).
+PREFERENCES: dict[str, tuple[tuple[float, float, float], tuple[Primitive, ...]]] = {
+    "U0-only": ((1e-5, 1 - 1e-5, 0.0), (Primitive.U0,)),
+    "U1-only": ((1e-4, 1 - 1e-4, 0.0), (Primitive.U1,)),
+    "U1+U2": ((2e-4, 1 - 2e-4, 0.0), (Primitive.U1, Primitive.U2)),
+    "U2-only": ((3e-4, 1 - 3e-4, 0.0), (Primitive.U2,)),
+}
+#: Fig. 12's paths: label -> (alpha1, alpha2, alpha3) with (alpha1, alpha3) as the paper gives them.
+FIG12_PREFERENCES: dict[str, tuple[float, float, float]] = {
+    "Path-1": (3e-4, 1 - 3e-4 - 0.1, 0.1),
+    "Path-2": (3e-4, 1 - 3e-4 - 0.4, 0.4),
+    "Path-3": (1e-4, 1 - 1e-4 - 0.1, 0.1),
+}
+
+
+@dataclass(frozen=True, eq=False)
+class Trial:
+    """One execution of one plan: everything a worker process needs (picklable)."""
+
+    scenario: str
+    preference: str
+    planner: str
+    seed: int
+    plan: Plan
+    primitives: Primitives
+    world: World
+    replan_config: PlannerConfig
+    settings: ExecutionSettings
+    robot_start: tuple[float, float, float] = ROBOT_START
+
+
+@dataclass(frozen=True)
+class TrialResult:
+    """What one trial gave (JSON-ready).
+
+    Attributes:
+        final: true final object pose (x, y, theta); error: its distance to the goal (m).
+        time: execution time of all primitives (s); steps: primitives executed; counts: by primitive.
+        replans: new plans made; planning_time: their wall-clock seconds.
+        collided: whether the object or robot hit a wall or obstacle; wall_time: the trial's own seconds.
+    """
+
+    scenario: str
+    preference: str
+    planner: str
+    seed: int
+    final: tuple[float, float, float]
+    error: float
+    time: float
+    steps: int
+    counts: dict
+    replans: int
+    planning_time: float
+    collided: bool
+    wall_time: float
+
+
+def run_trial(trial: Trial) -> TrialResult:
+    """Execute one trial on a fresh simulated robot (tracker and replanning seeded from ``trial.seed``)."""
+    t0 = time.perf_counter()
+    tracker, planner_rng = (np.random.default_rng(s) for s in np.random.SeedSequence(trial.seed).spawn(2))
+    robot = SimulatedRobot(trial.world, trial.plan.states[0], trial.robot_start, tracker, trial.primitives)
+    result = execute_plan(
+        robot,
+        trial.plan,
+        trial.primitives,
+        trial.planner,
+        trial.world,
+        planner_rng,
+        trial.settings,
+        replan_config=trial.replan_config,
+    )
+    final = robot.scene.object_pose
+    return TrialResult(
+        trial.scenario,
+        trial.preference,
+        trial.planner,
+        trial.seed,
+        tuple(float(v) for v in final),
+        final_error(result, final),
+        result.time,
+        len(result.steps),
+        result.counts,
+        result.replans,
+        result.planning_time,
+        any(r.collided for r in robot.runs),
+        time.perf_counter() - t0,
+    )
+
+
+def run_trials(
+    trials: Sequence[Trial], executor: Executor | None = None, max_workers: int | None = None, progress: bool = True
+) -> list[TrialResult]:
+    """Run trials in parallel through ``executor`` (default: a process pool of ``max_workers``); results in order."""
+    trials = list(trials)
+    if not trials:
+        return []
+    own = executor is None
+    pool = executor or ProcessPoolExecutor(max_workers=max_workers or min(os.cpu_count() or 1, len(trials)))
+    try:
+        futures = {pool.submit(run_trial, t): i for i, t in enumerate(trials)}
+        out: list[TrialResult | None] = [None] * len(trials)
+        for fut in tqdm(as_completed(futures), total=len(futures), desc="trials", unit="trial", disable=not progress):
+            out[futures[fut]] = fut.result()
+    finally:
+        if own:
+            pool.shutdown(cancel_futures=True)
+    return out  # type: ignore[return-value]
+
+
+def make_plan(
+    primitives: Primitives,
+    alpha: tuple[float, float, float],
+    world: World,
+    config: PlannerConfig,
+    seed: int,
+    start=START,
+    goal=GOAL,
+    robot_start=ROBOT_START,
+    progress: bool = True,
+) -> Plan:
+    """Grow a tree from ``start`` and search the plan to ``goal`` for ``alpha``."""
+    tree = grow_tree(
+        start, world, primitives, config, np.random.default_rng(seed), robot_start=robot_start, progress=progress
+    )
+    return Search(tree, goal).plan(alpha)
+
+
+def fig9_trials(
+    primitives: Primitives,
+    n_nodes: int = 250_000,
+    trials: int = TRIALS,
+    seed: int = 0,
+    planners: Iterable[str] = PLANNERS,
+    settings: ExecutionSettings | None = None,
+    progress: bool = True,
+) -> list[Trial]:
+    """The trials of Figs. 9-11: each preference's plan (its own tree) x planners x ``trials``."""
+    settings = settings or ExecutionSettings()
+    out = []
+    for k, (label, (alpha, prims)) in enumerate(PREFERENCES.items()):
+        config = PlannerConfig(n_nodes=n_nodes, primitives=prims, directions=(-1,))
+        plan = make_plan(primitives, alpha, World.paper(), config, seed + k, progress=progress)
+        out += [
+            Trial("open", label, planner, seed * 1000 + t, plan, primitives, World.paper(), config, settings)
+            for planner in _check_planners(planners)
+            for t in range(trials)
+        ]
+    return out
+
+
+def fig12_trials(
+    primitives: Primitives,
+    n_nodes: int = 250_000,
+    trials: int = TRIALS,
+    seed: int = 0,
+    planners: Iterable[str] = PLANNERS,
+    settings: ExecutionSettings | None = None,
+    progress: bool = True,
+) -> list[Trial]:
+    """The trials of Fig. 12: one tree in the obstacle world, the three paths x planners x ``trials``."""
+    settings = settings or ExecutionSettings()
+    world = World.fig12()
+    config = PlannerConfig(n_nodes=n_nodes, directions=(-1,))
+    tree = grow_tree(
+        START, world, primitives, config, np.random.default_rng(seed), robot_start=ROBOT_START, progress=progress
+    )
+    search = Search(tree, GOAL)
+    out = []
+    for label, alpha in FIG12_PREFERENCES.items():
+        plan = search.plan(alpha)
+        out += [
+            Trial("obstacle", label, planner, seed * 1000 + t, plan, primitives, world, config, settings)
+            for planner in _check_planners(planners)
+            for t in range(trials)
+        ]
+    return out
+
+
+def _check_planners(planners: Iterable[str]) -> list[str]:
+    out = list(planners)
+    bad = [p for p in out if p not in PLANNERS]
+    if bad or not out:
+        raise TailkitError(f"planners must be a non-empty selection of {PLANNERS}, got {out!r}")
+    return out
+
+
+@dataclass(frozen=True)
+class Summary:
+    """Trials of one (scenario, preference, planner) summarized.
+
+    Attributes:
+        precision: RMS distance of the final positions from their mean (m): how consistent the trials are.
+        accuracy: distance of the mean final position from the goal (m).
+        mean_error, min_error, max_error: distances of the final positions from the goal (m), as Fig. 11(b).
+        time_mean, time_std: execution time (s); predicted_time: the plan's predicted time (s).
+        collisions: trials in which the object or robot hit a wall or obstacle.
+        arrivals: trials ending within `ARRIVAL_RADIUS` of the goal.
+        replans: mean number of new plans a trial.
+    """
+
+    scenario: str
+    preference: str
+    planner: str
+    n: int
+    precision: float
+    accuracy: float
+    mean_error: float
+    min_error: float
+    max_error: float
+    time_mean: float
+    time_std: float
+    predicted_time: float
+    collisions: int
+    arrivals: int
+    replans: float
+
+
+def summarize(trials: Sequence[Trial], results: Sequence[TrialResult], goal=GOAL) -> list[Summary]:
+    """One `Summary` per (scenario, preference, planner), in the order they first appear."""
+    if len(trials) != len(results):
+        raise TailkitError(f"{len(trials)} trials but {len(results)} results")
+    groups: dict[tuple[str, str, str], list[int]] = {}
+    for i, r in enumerate(results):
+        groups.setdefault((r.scenario, r.preference, r.planner), []).append(i)
+    g = np.asarray(goal, dtype=float)
+    out = []
+    for (scenario, pref, planner), idx in groups.items():
+        final = np.array([results[i].final for i in idx])[:, :2]
+        err = np.array([results[i].error for i in idx])
+        times = np.array([results[i].time for i in idx])
+        mean = final.mean(axis=0)
+        out.append(
+            Summary(
+                scenario,
+                pref,
+                planner,
+                len(idx),
+                float(np.sqrt(np.mean(np.sum((final - mean) ** 2, axis=1)))),
+                float(np.hypot(*(mean - g[:2]))),
+                float(err.mean()),
+                float(err.min()),
+                float(err.max()),
+                float(times.mean()),
+                float(times.std()),
+                float(trials[idx[0]].plan.time),
+                int(sum(results[i].collided for i in idx)),
+                int(np.sum(err <= ARRIVAL_RADIUS)),
+                float(np.mean([results[i].replans for i in idx])),
+            )
+        )
+    return out
+
+
+def summary_table(summaries: Sequence[Summary]) -> str:
+    """A plain-text table of summaries (m and s)."""
+    head = (
+        f"{'scenario':9s} {'preference':10s} {'planner':10s} {'n':>3s} {'precision':>9s} {'accuracy':>8s} "
+        f"{'err mean':>8s} {'min':>6s} {'max':>6s} {'time':>7s} {'+-':>5s} {'plan t':>6s} {'coll':>4s} "
+        f"{'arr':>3s} {'replans':>7s}"
+    )
+    rows = [
+        f"{s.scenario:9s} {s.preference:10s} {s.planner:10s} {s.n:3d} {s.precision:9.3f} {s.accuracy:8.3f} "
+        f"{s.mean_error:8.3f} {s.min_error:6.3f} {s.max_error:6.3f} {s.time_mean:7.1f} {s.time_std:5.1f} "
+        f"{s.predicted_time:6.1f} {s.collisions:4d} {s.arrivals:3d} {s.replans:7.1f}"
+        for s in summaries
+    ]
+    return "\n".join([head, *rows])
+
+
+def results_to_dict(summaries: Sequence[Summary], results: Sequence[TrialResult]) -> dict:
+    """JSON-ready record of an experiment."""
+    return {"units": "m, s, rad", "summaries": [asdict(s) for s in summaries], "trials": [asdict(r) for r in results]}

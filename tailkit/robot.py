@@ -1,0 +1,61 @@
+"""The robot interface: what executing a plan needs from a robot, simulated or real (Kim & Shell, Sec. VI-A).
+
+The paper's robot is an RC car with a chain tail, watched by an overhead tracker. Execution
+(`tailkit.execution`) talks to any robot through three calls, so a real car drops in beside the
+simulated one (`tailkit.sim.robot.SimulatedRobot`):
+
+* ``observe()``: the object's and the robot's poses as the tracker sees them, in the arena frame
+  (m, m, rad), with the tracker's error (the paper's is about +-5 cm);
+* ``execute(primitive, phi, direction, d)``: run one whole primitive <u-, u, u+> with drag direction
+  phi (rad), rotation direction (+1 counterclockwise, -1 clockwise) and, for U0, drag distance d (m),
+  planning its own u- from its latest observation; block until the robot has stopped and return the
+  time it took (s);
+* ``stop()``: stop at once (an emergency stop; also called when execution fails).
+
+A real implementation: ``observe`` reads the tracker; ``execute`` computes the motions with
+`tailkit.primitives.Primitives.motions` from the observed poses, sends them to the car at the
+primitive's speed and, for U1 and U2, watches the tracker until the object has come to rest.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Protocol, runtime_checkable
+
+import numpy as np
+from numpy.typing import NDArray
+
+from tailkit.motion_models import Primitive
+
+FloatArray = NDArray[np.float64]
+
+#: The paper's tracker error: +-5 cm in x and y (uniform, tailkit's reading).
+TRACKER_ERROR = 0.05
+#: Heading error of the tracker (rad, uniform +-); the paper gives none, this is tailkit's choice.
+TRACKER_HEADING_ERROR = 0.05
+
+
+@dataclass(frozen=True, eq=False)
+class Observation:
+    """What the tracker reports: object and robot poses (3,) (m, m, rad) at ``time`` (s)."""
+
+    object_pose: FloatArray
+    robot_pose: FloatArray
+    time: float
+
+
+@runtime_checkable
+class Robot(Protocol):
+    """A robot with a passive tail that can execute the primitives (see the module docstring)."""
+
+    def observe(self) -> Observation:
+        """The tracker's view of the object and the robot now."""
+        ...
+
+    def execute(self, primitive: Primitive, phi: float, direction: int = 1, d: float | None = None) -> float:
+        """Run one primitive to its end; return its execution time (s)."""
+        ...
+
+    def stop(self) -> None:
+        """Stop the robot."""
+        ...

@@ -1,0 +1,152 @@
+"""Calibration runs in the simulation, by the protocol of Appendix A.
+
+Each run places the object at a random spot of the arena's middle, the robot at a random pose about a
+metre away with its tail in a random (smooth, free) configuration, executes one primitive with a random
+drag direction phi and rotation direction, and records the object's pose change and the robot's final
+pose relative to the object, both in the model frame (`tailkit.calibration`). Every run is appended to
+its CSV file as soon as it finishes (flushed to disk), so an interrupted or crashed calibration loses no
+finished run, and calling `calibrate` again resumes where it stopped: run k always uses the k-th child
+of the seed, so a resumed calibration records what an uninterrupted one would have.
+
+U0 runs use the largest drag distance d = (L - L_min) / 2; its fit becomes a gain per metre of d
+(`tailkit.motion_models.PulleyDragModel.calibrated`). Units: m, s, rad.
+"""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+from numpy.typing import NDArray
+from tqdm.auto import tqdm
+
+from tailkit.calibration import MIN_RUNS, append_run, read_runs
+from tailkit.errors import TailkitError
+from tailkit.motion_models import MotionModels, Primitive, PulleyDragModel, save_models
+from tailkit.primitives import Primitives
+from tailkit.sim.physical_primitives import ExecutionConfig, PhysicalPrimitives, PrimitiveRun
+from tailkit.sim.robot import simulated_primitives
+from tailkit.sim.scene import Scene, SimConfig
+from tailkit.world import World
+
+FloatArray = NDArray[np.float64]
+
+#: Object positions are drawn from this central square (m) of the arena, so strikes stay inside it.
+OBJECT_BOX = 0.6
+#: Robot start distance from the object (m).
+START_DISTANCE = (0.8, 1.2)
+#: Standard deviation of the bend between successive links of a random tail (rad).
+TAIL_BEND = 0.25
+
+
+def runs_file(directory: str | os.PathLike, primitive: Primitive | int | str) -> Path:
+    """Where the runs of a primitive are recorded: ``<directory>/sim_<U0|U1|U2>.csv``."""
+    return Path(directory) / f"sim_{Primitive.parse(primitive).name}.csv"
+
+
+def random_tail(
+    robot: FloatArray,
+    obj: FloatArray,
+    primitives: Primitives,
+    config: SimConfig,
+    world: World,
+    rng: np.random.Generator,
+) -> FloatArray:
+    """Joints (n_links + 1, 2) of a smooth random tail behind the robot, clear of the object and walls."""
+    n, link = config.n_links, primitives.system.L / config.n_links
+    rear = robot[:2] - 0.5 * config.robot_size[0] * np.array([np.cos(robot[2]), np.sin(robot[2])])
+    keep = primitives.system.r + 2 * config.link_radius
+    for _ in range(100):
+        heading = robot[2] + np.pi + np.cumsum(rng.normal(0.0, TAIL_BEND, n))
+        steps = link * np.column_stack([np.cos(heading), np.sin(heading)])
+        joints = rear + np.vstack([np.zeros(2), np.cumsum(steps, axis=0)])
+        if np.all(np.hypot(*(joints - obj[:2]).T) > keep) and np.all(world.points_free(joints, 0.02)):
+            return joints
+    raise TailkitError("could not place a random tail clear of the object; is the robot too close to it?")
+
+
+@dataclass(frozen=True)
+class CalibrationSetup:
+    """What a calibration runs on: the robot's geometry, world and settings."""
+
+    primitives: Primitives
+    world: World
+    sim_config: SimConfig
+    exec_config: ExecutionConfig
+
+
+def one_run(setup: CalibrationSetup, primitive: Primitive, rng: np.random.Generator) -> PrimitiveRun:
+    """One calibration run from a random start (see the module docstring)."""
+    obj = np.r_[rng.uniform(-0.5 * OBJECT_BOX, 0.5 * OBJECT_BOX, 2), rng.uniform(-np.pi, np.pi)]
+    bearing = rng.uniform(-np.pi, np.pi)
+    dist = rng.uniform(*START_DISTANCE)
+    robot = np.r_[obj[:2] + dist * np.array([np.cos(bearing), np.sin(bearing)]), rng.uniform(-np.pi, np.pi)]
+    tail = random_tail(robot, obj, setup.primitives, setup.sim_config, setup.world, rng)
+    scene = Scene(setup.primitives.system, setup.world, obj, robot, tail, setup.sim_config)
+    phi = rng.uniform(-np.pi, np.pi)
+    direction = int(rng.choice([-1, 1]))
+    d = setup.primitives.system.max_drag_distance if primitive is Primitive.U0 else None
+    return PhysicalPrimitives(scene, setup.primitives, setup.exec_config).execute(primitive, phi, direction, d)
+
+
+def calibrate(
+    directory: str | os.PathLike,
+    n_runs: int = MIN_RUNS,
+    seed: int = 0,
+    primitives_to_run: tuple[Primitive | int | str, ...] = (Primitive.U0, Primitive.U1, Primitive.U2),
+    setup: CalibrationSetup | None = None,
+    progress: bool = True,
+) -> dict[Primitive, Path]:
+    """Record ``n_runs`` runs of each primitive into ``directory`` (resuming any runs already there).
+
+    Args:
+        directory: where the run files go (`runs_file`).
+        n_runs: runs a primitive (at least `tailkit.calibration.MIN_RUNS` for a fit).
+        seed: seed of every run's generator (run k of a primitive uses child k).
+        primitives_to_run: which primitives to calibrate.
+        setup: robot, world and settings; default the simulated robot in the paper's arena.
+        progress: show a progress bar over the runs.
+    Returns:
+        The run file of every calibrated primitive.
+    """
+    if isinstance(n_runs, bool) or not isinstance(n_runs, (int, np.integer)) or n_runs < 1:
+        raise TailkitError(f"n_runs must be a positive integer, got {n_runs!r}")
+    setup = setup or CalibrationSetup(simulated_primitives(), World.paper(), SimConfig(), ExecutionConfig())
+    prims = [Primitive.parse(p) for p in primitives_to_run]
+    files = {p: runs_file(directory, p) for p in prims}
+    done = {p: len(read_runs(f)) if f.exists() and f.stat().st_size else 0 for p, f in files.items()}
+    todo = [(p, k) for p in prims for k in range(done[p], n_runs)]
+    children = {p: np.random.SeedSequence([seed, int(p)]).spawn(n_runs) for p in prims}
+    source = f"tailkit simulation (pymunk), seed {seed}, turning radius {setup.primitives.system.turning_radius} m"
+    for p, k in tqdm(todo, desc="calibration runs", unit="run", disable=not progress):
+        run = one_run(setup, p, np.random.default_rng(children[p][k]))
+        append_run(files[p], p, run.object_delta, run.robot_relative, source=source)
+    return files
+
+
+def fit_models(
+    files: dict[Primitive, Path], primitives: Primitives | None = None, min_runs: int = MIN_RUNS
+) -> MotionModels:
+    """Motion models fitted from recorded run files of all three primitives (U0 at d = (L - L_min) / 2)."""
+    primitives = primitives or simulated_primitives()
+    missing = {Primitive.U0, Primitive.U1, Primitive.U2} - set(files)
+    if missing:
+        raise TailkitError(f"fit_models needs run files of U0, U1 and U2; missing {sorted(p.name for p in missing)}")
+    fits = {p: read_runs(f).fit(min_runs) for p, f in files.items()}
+    system = primitives.system
+    u0 = PulleyDragModel.calibrated(system, fits[Primitive.U0], system.max_drag_distance)
+    return MotionModels(u0, fits[Primitive.U1], fits[Primitive.U2], source="fitted from simulated runs")
+
+
+def calibrate_and_fit(
+    directory: str | os.PathLike, n_runs: int = MIN_RUNS, seed: int = 0, progress: bool = True
+) -> tuple[MotionModels, Path]:
+    """`calibrate` all three primitives, `fit_models`, and save them as ``<directory>/sim_models.json``."""
+    files = calibrate(directory, n_runs, seed, progress=progress)
+    models = fit_models(files)
+    path = save_models(
+        Path(directory) / "sim_models.json", models, f"fitted from {n_runs} simulated runs a primitive, seed {seed}"
+    )
+    return models, path

@@ -1,0 +1,155 @@
+"""The free-body experiment of Fig. 3 in the physics: a tail laid round the object, dragged straight.
+
+The analysis of `tailkit.pulley` assumes the tail already wraps the object's rear, its right side lying on
+the floor ahead of the object and its left side leading to the robot. This module lays the simulated
+chain exactly so (a U: left strand, half circle round the object, right strand), drags it straight along
+phi and records what the pulley model predicts:
+
+* phase 1: the object moves half the robot's travel (`PulleyRun.ratio`);
+* the transition: the right side starts to slip once it is shorter than about L_min
+  (`PulleyRun.slip_onset`).
+
+Units: m, s, rad.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from tailkit.errors import TailkitError, positive_number
+from tailkit.paths import RobotPath
+from tailkit.pulley import l_min
+from tailkit.sim.scene import Scene, SimConfig
+from tailkit.system import TailSystem
+from tailkit.world import World
+
+FloatArray = NDArray[np.float64]
+
+#: The right side slips once its free end moves at this fraction of the robot's speed (averaged over
+#: `SLIP_WINDOW` m of robot travel): the solver lets a loaded chain creep by a few per cent.
+SLIP_SPEED = 0.10
+SLIP_WINDOW = 0.05
+
+
+def _polyline_points(vertices: FloatArray, spacing: float, count: int) -> FloatArray:
+    """``count`` points along a dense polyline whose successive straight-line distances are ``spacing``."""
+    out = [vertices[0]]
+    i = 0
+    while len(out) < count:
+        # the first dense vertex at least ``spacing`` from the last point, then interpolate back onto the circle
+        while i < len(vertices) - 1 and np.linalg.norm(vertices[i + 1] - out[-1]) < spacing:
+            i += 1
+        if i >= len(vertices) - 1:
+            raise TailkitError("the laid tail is longer than its layout; lengthen the right strand")
+        a, b = vertices[i], vertices[i + 1]
+        p, d = out[-1], b - a
+        # solve |a + t d - p| = spacing for t in [0, 1]
+        qa, qb, qc = d @ d, 2 * d @ (a - p), (a - p) @ (a - p) - spacing**2
+        t = (-qb + np.sqrt(max(qb * qb - 4 * qa * qc, 0.0))) / (2 * qa)
+        out.append(a + t * d)
+    return np.array(out)
+
+
+def laid_tail(
+    system: TailSystem, config: SimConfig, left: float = 0.10, gap: float = 0.001
+) -> tuple[FloatArray, FloatArray]:
+    """The robot pose (3,) and chain joints (n_links + 1, 2) of Fig. 3 for an object at the origin, phi = 0.
+
+    The robot heads +x on the object's right (-y) side, its rear ``left`` m ahead of the object's centre;
+    the chain runs back from the rear, round the object's rear at ``r + link_radius + gap`` from its
+    centre, and forward along the left (+y) side: the right strand (in the paper's naming: the side
+    away from the robot).
+    """
+    left = positive_number(left, "left", "m", TailkitError)
+    c = system.r + config.link_radius + gap
+    arc = np.pi * c
+    if left + arc >= system.L:
+        raise TailkitError(f"left ({left} m) plus the wrap ({arc:.3f} m) must be shorter than L = {system.L} m")
+    s = np.linspace(0.0, system.L + 0.1, 4000)
+    ang = -np.pi / 2 - np.clip(s - left, 0.0, arc) / c
+    on_arc = np.column_stack([c * np.cos(ang), c * np.sin(ang)])
+    pts = np.where(
+        (s <= left)[:, None],
+        np.column_stack([left - s, np.full_like(s, -c)]),
+        np.where((s <= left + arc)[:, None], on_arc, np.column_stack([s - left - arc, np.full_like(s, c)])),
+    )
+    joints = _polyline_points(pts, system.L / config.n_links, config.n_links + 1)
+    robot = np.array([left + 0.5 * config.robot_size[0], -c, 0.0])
+    return robot, joints
+
+
+@dataclass(frozen=True, eq=False)
+class PulleyRun:
+    """What the straight drag of a laid tail recorded, one entry a control step (all arrays (k,)).
+
+    Attributes:
+        robot_travel: distance the robot has driven (m).
+        object_travel: object displacement along the drag direction (m).
+        right_length: length of the tail's right side, from the last link touching the object to the
+            free end (m), to the link's length.
+        end_travel: distance the free end of the tail has moved (m).
+        l_min: the analytic L_min of `tailkit.pulley.l_min` (capstan friction), for comparison (m).
+    """
+
+    robot_travel: FloatArray
+    object_travel: FloatArray
+    right_length: FloatArray
+    end_travel: FloatArray
+    l_min: float
+
+    def ratio(self, start: float = 0.04, stop: float = 0.20) -> float:
+        """Slope of object travel over robot travel (least squares) for robot travel in [start, stop] m.
+
+        The ideal pulley of phase 1 gives 0.5.
+        """
+        sel = (self.robot_travel >= start) & (self.robot_travel <= stop)
+        if sel.sum() < 2:
+            raise TailkitError(f"no recorded steps with robot travel in [{start}, {stop}] m")
+        return float(np.polyfit(self.robot_travel[sel], self.object_travel[sel], 1)[0])
+
+    def slip_index(self) -> int:
+        """Index of the first step, past the first window, where the free end moves at `SLIP_SPEED`."""
+        ahead = np.searchsorted(self.robot_travel, self.robot_travel + SLIP_WINDOW)
+        ok = ahead < len(self.robot_travel)
+        i = np.flatnonzero(ok)
+        rate = (self.end_travel[ahead[i]] - self.end_travel[i]) / (self.robot_travel[ahead[i]] - self.robot_travel[i])
+        hit = i[(rate >= SLIP_SPEED) & (self.robot_travel[i] >= SLIP_WINDOW)]
+        if hit.size == 0:
+            raise TailkitError("the right side never slipped; drag further")
+        return int(hit[0])
+
+    def slip_onset(self) -> float:
+        """Length of the right side (m) when it starts to slip; the model says about L_min."""
+        return float(self.right_length[self.slip_index()])
+
+
+def pulley_experiment(
+    system: TailSystem,
+    config: SimConfig | None = None,
+    left: float = 0.10,
+    travel: float = 0.6,
+    speed: float = 0.4,
+) -> PulleyRun:
+    """Lay the tail as in Fig. 3 (`laid_tail`), drag it ``travel`` m at ``speed`` m/s and record the run."""
+    config = config or SimConfig()
+    if config.object_shape != "cylinder":
+        raise TailkitError("the free-body experiment is the paper's cylinder; use object_shape='cylinder'")
+    robot, joints = laid_tail(system, config, left)
+    scene = Scene(system, World(), np.zeros(3), robot, tail=joints, config=config)
+    end0 = joints[-1].copy()
+    contact = system.r + config.link_radius + 0.015
+    link = system.L / config.n_links
+    rows: list[tuple[float, float, float, float]] = []
+
+    def record(s: Scene) -> None:
+        pts, obj = s.tail_points, s.object_pose
+        touching = np.flatnonzero(np.linalg.norm(pts - obj[:2], axis=1) < contact)
+        right = (config.n_links - touching[-1]) * link if touching.size else 0.0
+        rows.append((s.robot_pose[0] - robot[0], obj[0], right, float(np.linalg.norm(pts[-1] - end0))))
+
+    scene.drive(RobotPath.straight(robot, positive_number(travel, "travel", "m", TailkitError)), speed, record)
+    a = np.array(rows)
+    return PulleyRun(a[:, 0], a[:, 1], a[:, 2], a[:, 3], l_min(system))

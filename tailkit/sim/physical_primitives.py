@@ -1,0 +1,298 @@
+"""The primitives U0, U1, U2 executed physically in the pymunk scene (Kim & Shell, Sec. IV-D, Figs. 5-6).
+
+The robot drives the same motions <u-, u, u+> that the planner costs (`tailkit.primitives`), computed
+from the object pose the robot *believes* (an observation), with these physical rules:
+
+* U0: u- (Dubins path to the hairpin entry and the half circle that wraps the tail round the object),
+  the straight drag of 2d, a stop, then u+: reverse d over the tail to release it.
+* U1: u- as for U0, then the drag continues along phi until the object has come to rest (speed below
+  ``ExecutionConfig.rest_speed`` for ``rest_time``); the robot stops there. u+ is empty.
+* U2: u- (Dubins path to the circle at steering lock) and the strike circle at 1.5 m/s; the robot then
+  waits for the object to come to rest and drives u+ to the stand-off X_any relative to where the object
+  actually lies.
+
+What the object did is what the physics gives; `PrimitiveRun` records it (with the robot's pose relative
+to the object, as the calibration of Appendix A needs) and a trajectory for plots and the 3-D view.
+Units: m, s, rad.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass, field, replace
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from tailkit import dubins
+from tailkit.angles import wrap_to_pi
+from tailkit.calibration import to_model_frame
+from tailkit.errors import TailkitError, positive_number
+from tailkit.motion_models import Primitive, check_direction
+from tailkit.paths import RobotPath
+from tailkit.primitives import PrimitiveMotions, Primitives
+from tailkit.pulley import check_drag_distance
+from tailkit.sim.scene import Scene
+
+FloatArray = NDArray[np.float64]
+
+
+@dataclass(frozen=True)
+class ExecutionConfig:
+    """Rules of physical execution.
+
+    Attributes:
+        rest_speed: the object counts as at rest below this speed (m/s).
+        rest_time: for this long (s).
+        max_drag: longest U1 drag before the robot gives up waiting for the object to stop (m).
+        max_wait: longest wait for the object to come to rest after a strike (s).
+        robot_radius: disc the robot occupies for collision counting (m), as the planner's.
+        record_every: control steps between recorded trajectory samples.
+    """
+
+    rest_speed: float = 0.01
+    rest_time: float = 0.3
+    max_drag: float = 2.0
+    max_wait: float = 4.0
+    robot_radius: float = 0.12
+    record_every: int = 6
+
+    def __post_init__(self) -> None:
+        for name, unit in (
+            ("rest_speed", "m/s"),
+            ("rest_time", "s"),
+            ("max_drag", "m"),
+            ("max_wait", "s"),
+            ("robot_radius", "m"),
+        ):
+            positive_number(getattr(self, name), name, unit, TailkitError)
+        if isinstance(self.record_every, bool) or not isinstance(self.record_every, int) or self.record_every < 1:
+            raise TailkitError(f"record_every must be a positive integer, got {self.record_every!r}")
+
+
+@dataclass
+class Trajectory:
+    """Recorded samples of a scene: times (k,), robot (k, 3), links (k, n_links, 3), object (k, 3)."""
+
+    times: list[float] = field(default_factory=list)
+    robot: list[FloatArray] = field(default_factory=list)
+    links: list[FloatArray] = field(default_factory=list)
+    obj: list[FloatArray] = field(default_factory=list)
+
+    def add(self, scene: Scene) -> None:
+        """Append the scene's current state."""
+        self.times.append(scene.time)
+        self.robot.append(scene.robot_pose)
+        self.links.append(scene.link_poses)
+        self.obj.append(scene.object_pose)
+
+    def extend(self, other: Trajectory) -> None:
+        """Append another trajectory's samples (later in time)."""
+        for name in ("times", "robot", "links", "obj"):
+            getattr(self, name).extend(getattr(other, name))
+
+    def __len__(self) -> int:
+        return len(self.times)
+
+    def arrays(self) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
+        """(times, robot, links, obj) as arrays."""
+        if not self.times:
+            raise TailkitError("the trajectory holds no samples")
+        return np.array(self.times), np.array(self.robot), np.array(self.links), np.array(self.obj)
+
+
+@dataclass(frozen=True, eq=False)
+class PrimitiveRun:
+    """One physical execution of a primitive.
+
+    Attributes:
+        primitive, phi (rad), direction (+1/-1), d (U0 drag distance, m; NaN otherwise): what was commanded.
+        object_before, object_after, robot_before, robot_after: true poses (3,) before and after; object
+            headings are total rotations (not wrapped).
+        duration: simulated time the primitive took (s).
+        travel: distance the robot drove (m).
+        object_hit: whether the object touched a wall or obstacle; robot_hit: whether the robot's disc did.
+    """
+
+    primitive: Primitive
+    phi: float
+    direction: int
+    d: float
+    object_before: FloatArray
+    object_after: FloatArray
+    robot_before: FloatArray
+    robot_after: FloatArray
+    duration: float
+    travel: float
+    object_hit: bool
+    robot_hit: bool
+
+    @property
+    def object_delta(self) -> FloatArray:
+        """Object pose change (3,) in the model frame (phi = 0, direction +1), as Appendix A tabulates it."""
+        delta = self.object_after - self.object_before
+        return to_model_frame(delta, self.phi, self.direction)
+
+    @property
+    def robot_relative(self) -> FloatArray:
+        """Robot pose (3,) relative to the object's new position, in the model frame."""
+        rel = np.r_[self.robot_after[:2] - self.object_after[:2], wrap_to_pi(self.robot_after[2] - self.phi)]
+        return to_model_frame(rel, self.phi, self.direction)
+
+    @property
+    def collided(self) -> bool:
+        """Whether the object or the robot hit a wall or obstacle."""
+        return self.object_hit or self.robot_hit
+
+
+class PhysicalPrimitives:
+    """Executes primitives on a `Scene`.
+
+    Args:
+        scene: the scene to act on (its state carries over from one primitive to the next).
+        primitives: the robot motions and speeds (the planner's).
+        config: execution rules.
+    """
+
+    def __init__(self, scene: Scene, primitives: Primitives, config: ExecutionConfig | None = None) -> None:
+        self.scene, self.primitives, self.config = scene, primitives, config or ExecutionConfig()
+        self.trajectory = Trajectory()
+        self._step = 0
+        self._hits = [False, False]
+        self._listeners: list[Callable[[Scene], None]] = []
+
+    def subscribe(self, listener: Callable[[Scene], None]) -> None:
+        """Call ``listener(scene)`` at every recorded sample (a live view, a progress display)."""
+        self._listeners.append(listener)
+
+    def _on_step(self, scene: Scene) -> None:
+        world, cfg = scene.world, self.config
+        self._hits[0] |= not bool(world.discs_free(scene.object_pose[:2], self.primitives.system.r * 0.999))
+        self._hits[1] |= not bool(world.discs_free(scene.robot_pose[:2], cfg.robot_radius))
+        self._step += 1
+        if self._step % cfg.record_every == 0:
+            self.trajectory.add(scene)
+            for listener in self._listeners:
+                listener(scene)
+
+    def _at_rest(self) -> Callable[[Scene], bool]:
+        """A stop condition: the object has been slower than rest_speed for rest_time."""
+        need = int(np.ceil(self.config.rest_time / self.scene.config.dt))
+        count = [0]
+
+        def check(scene: Scene) -> bool:
+            count[0] = count[0] + 1 if scene.object_speed < self.config.rest_speed else 0
+            return count[0] >= need
+
+        return check
+
+    def _drive(self, path: RobotPath | None, speed: float, until=None) -> float:
+        if path is None or path.length == 0.0:
+            return 0.0
+        start = self.scene.robot_pose
+        stopped = self.scene.drive(path, speed, self._on_step, until)
+        if not stopped:
+            return path.length
+        return float(np.hypot(*(self.scene.robot_pose[:2] - start[:2])))  # early stop only on straight drags
+
+    def motions(
+        self, primitive: Primitive | int | str, believed_object: ArrayLike, phi: float, direction: int, d: float | None
+    ) -> PrimitiveMotions:
+        """The robot motions planned from the believed object pose and the true robot pose.
+
+        The planner costs u- with the shortest Dubins approach; the robot drives the shortest of the six
+        Dubins words that keeps its disc (``robot_radius``) off the believed object and off walls and
+        obstacles, so that it does not run the object over on its way (the same path when the shortest is
+        clear; the shortest when none is).
+        """
+        m = self.primitives.motions(primitive, believed_object, self.scene.robot_pose, phi, direction, d)
+        init = m.init
+        approach_end = init.pose_at(np.abs(init.lengths[:3]).sum())[0]
+        rest = RobotPath(approach_end, init.turns[3:], init.lengths[3:], init.radii[3:])
+        keep = self.primitives.system.r + self.config.robot_radius
+        obj = np.asarray(believed_object, dtype=float)[:2]
+        rho = self.primitives.system.turning_radius
+        words = sorted(dubins.all_paths(init.start, approach_end, rho).values(), key=lambda w: w.length)
+        world = self.scene.world
+        for word in words:
+            path = RobotPath.from_dubins(word)
+            xy = path.sample(0.01)[:, :2]
+            if np.min(np.hypot(*(xy - obj).T)) >= keep and np.all(world.points_free(xy, self.config.robot_radius)):
+                break
+        else:
+            path = RobotPath.from_dubins(words[0])
+        return replace(m, init=path.then(rest, atol=1e-6))
+
+    def execute(
+        self,
+        primitive: Primitive | int | str,
+        phi: float,
+        direction: int = 1,
+        d: float | None = None,
+        believed_object: ArrayLike | None = None,
+    ) -> PrimitiveRun:
+        """Execute one primitive with drag direction ``phi`` (rad), rotation ``direction`` and U0 distance d (m).
+
+        ``believed_object`` is the object pose the robot plans its motions from (default: the true pose,
+        as a perfect tracker would give).
+        """
+        p = Primitive.parse(primitive)
+        if not np.isfinite(phi):
+            raise TailkitError(f"phi must be a finite angle (rad), got {phi!r}")
+        direction = int(check_direction(direction))
+        if p is Primitive.U0:
+            system = self.primitives.system
+            d = float(check_drag_distance(system, system.max_drag_distance if d is None else d))
+        scene = self.scene
+        obj0, rob0, t0 = scene.object_pose, scene.robot_pose, scene.time
+        believed = obj0 if believed_object is None else np.asarray(believed_object, dtype=float)
+        self._hits = [False, False]
+        m = self.motions(p, believed, phi, direction, d)
+        speed = m.speed
+        travel = self._drive(m.init, speed)
+        if p is Primitive.U0:
+            # Take up the slack first: drag until the object starts to move, then drag 2d from there.
+            travel += self._drive(RobotPath.straight(m.move.start, self.config.max_drag), speed, self._moved(obj0))
+            travel += self._drive(RobotPath.straight(scene.robot_pose, 2 * d), speed)
+            scene.settle(self.config.max_wait, self._on_step, self._at_rest())
+            travel += self._drive(m.term, speed)
+        elif p is Primitive.U1:
+            start = m.move.start
+            drag = RobotPath.straight(start, self.config.max_drag)
+            travel += self._drive(drag, speed, self._drag_done(obj0))
+        else:
+            travel += self._drive(m.move, speed)
+            scene.settle(self.config.max_wait, self._on_step, self._at_rest())
+            after = scene.object_pose
+            goal = self.primitives.model(p).robot_poses(after, phi, None, direction)[0]
+            rho = self.primitives.system.turning_radius
+            path = RobotPath.from_dubins(dubins.shortest_path(scene.robot_pose, goal, rho))
+            travel += self._drive(path, speed)
+        return PrimitiveRun(
+            p,
+            float(phi),
+            direction,
+            float("nan") if d is None or p is not Primitive.U0 else float(d),
+            obj0,
+            scene.object_pose,
+            rob0,
+            scene.robot_pose,
+            scene.time - t0,
+            travel,
+            self._hits[0],
+            self._hits[1],
+        )
+
+    def _moved(self, obj0: FloatArray, distance: float = 0.01) -> Callable[[Scene], bool]:
+        """A stop condition: the object has moved ``distance`` m from ``obj0``."""
+        return lambda scene: bool(np.hypot(*(scene.object_pose[:2] - obj0[:2])) > distance)
+
+    def _drag_done(self, obj0: FloatArray) -> Callable[[Scene], bool]:
+        """U1's stop rule: the object has moved (2 cm) and then come to rest."""
+        rest = self._at_rest()
+
+        def check(scene: Scene) -> bool:
+            moved = np.hypot(*(scene.object_pose[:2] - obj0[:2])) > 0.02
+            return rest(scene) and moved
+
+        return check

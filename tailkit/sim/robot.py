@@ -1,0 +1,131 @@
+"""The simulated robot: the `tailkit.robot.Robot` interface on the pymunk scene, and its setup.
+
+Setup (`simulated_primitives`). The physics decides how a car-like robot can lay a 0.7 m chain round a
+7.5 cm cylinder, and it rules out the planner's default geometry (0.30 m turning radius, half-circle
+hairpin): measured in this scene, such a hairpin moves the object about 1 cm for a 0.5 m drag and a full
+circle at 0.30 m about 9 cm (the chain slides off). The simulated car therefore turns at 0.20 m and wraps
+the object with a full circle (``wrap_turns = 1``), where a U0 drag of 0.5 m moves it about 11 cm and U1
+about 12 cm. At 0.20 m the tail of the strike circle curls inside the circle and misses, so the strike
+drives a 0.40 m circle (below full lock) for 1.25 rounds with the object 0.20 m outside it: about 0.7 m
+a strike, close to the paper's 0.8 m. These are the settings plans for the simulated robot are made with;
+its motion models come from calibration runs (`tailkit.sim.calibration_runs`), as in the paper.
+The free-body check of the pulley itself, independent of the wrap, is `tailkit.sim.free_body`.
+
+Units: m, s, rad.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from tailkit.errors import TailkitError
+from tailkit.motion_models import MotionModels, Primitive
+from tailkit.primitives import Primitives
+from tailkit.robot import TRACKER_ERROR, TRACKER_HEADING_ERROR, Observation
+from tailkit.sim.physical_primitives import ExecutionConfig, PhysicalPrimitives, PrimitiveRun, Trajectory
+from tailkit.sim.scene import Scene, SimConfig
+from tailkit.system import TailSystem
+from tailkit.world import World
+
+FloatArray = NDArray[np.float64]
+
+#: Turning radius of the simulated car (m); see the module docstring.
+SIM_TURNING_RADIUS = 0.20
+#: U0/U1 wrap, and U2's strike circle of the simulated car (see the module docstring).
+SIM_WRAP_TURNS = 1.0
+SIM_STRIKE_RADIUS = 0.40
+SIM_STRIKE_TURNS = 1.25
+SIM_STRIKE_REACH = 0.20
+
+
+def simulated_system(system: TailSystem | None = None) -> TailSystem:
+    """The paper's physical parameters (or ``system``'s) with the simulated car's turning radius."""
+    return (system or TailSystem.paper()).replace(turning_radius=SIM_TURNING_RADIUS)
+
+
+def simulated_primitives(models: MotionModels | None = None, system: TailSystem | None = None) -> Primitives:
+    """Primitives of the simulated robot: its geometry, with ``models`` (default: the paper's models)."""
+    system = simulated_system(system)
+    return Primitives(
+        system,
+        models or MotionModels.paper(system),
+        wrap_turns=SIM_WRAP_TURNS,
+        strike_radius=SIM_STRIKE_RADIUS,
+        strike_turns=SIM_STRIKE_TURNS,
+        strike_reach=SIM_STRIKE_REACH,
+    )
+
+
+class SimulatedRobot:
+    """A `tailkit.robot.Robot` on a pymunk `Scene`, with a tracker that errs like the paper's.
+
+    Args:
+        world: arena and obstacles.
+        object_pose, robot_pose: true start poses (3,).
+        primitives: the robot's geometry (default `simulated_primitives()`).
+        rng: generator of the tracker's errors (required: same seed, same run).
+        tracker_error: half-width of the uniform position error (m); 0 for a perfect tracker.
+        heading_error: half-width of the uniform heading error (rad).
+        tail: initial chain joints (n_links + 1, 2); default straight behind the robot.
+        sim_config, exec_config: numerical settings and execution rules.
+    """
+
+    def __init__(
+        self,
+        world: World,
+        object_pose: ArrayLike,
+        robot_pose: ArrayLike,
+        rng: np.random.Generator,
+        primitives: Primitives | None = None,
+        tracker_error: float = TRACKER_ERROR,
+        heading_error: float = TRACKER_HEADING_ERROR,
+        tail: ArrayLike | None = None,
+        sim_config: SimConfig | None = None,
+        exec_config: ExecutionConfig | None = None,
+    ) -> None:
+        if not isinstance(rng, np.random.Generator):
+            raise TailkitError(f"rng must be a numpy.random.Generator, got {type(rng).__name__}")
+        for name, v in (("tracker_error", tracker_error), ("heading_error", heading_error)):
+            if not np.isfinite(v) or v < 0:
+                raise TailkitError(f"{name} must be finite and >= 0, got {v!r}")
+        self.primitives = primitives or simulated_primitives()
+        self.world, self.rng = world, rng
+        self.tracker_error, self.heading_error = float(tracker_error), float(heading_error)
+        self.scene = Scene(self.primitives.system, world, object_pose, robot_pose, tail, sim_config)
+        self.executor = PhysicalPrimitives(self.scene, self.primitives, exec_config)
+        self.runs: list[PrimitiveRun] = []
+        self._last: Observation | None = None
+
+    @property
+    def trajectory(self) -> Trajectory:
+        """Everything the scene did so far (recorded samples)."""
+        return self.executor.trajectory
+
+    def subscribe(self, listener: Callable[[Scene], None]) -> None:
+        """Call ``listener(scene)`` at every recorded sample (e.g. a live meshcat view)."""
+        self.executor.subscribe(listener)
+
+    def observe(self) -> Observation:
+        """True poses plus uniform tracker errors."""
+        e = np.array([self.tracker_error, self.tracker_error, self.heading_error])
+        obj = self.scene.object_pose + self.rng.uniform(-e, e)
+        rob = self.scene.robot_pose + self.rng.uniform(-e, e)
+        self._last = Observation(obj, rob, self.scene.time)
+        return self._last
+
+    def execute(
+        self, primitive: Primitive | int | str, phi: float, direction: int = 1, d: float | None = None
+    ) -> float:
+        """Run one primitive planned from the latest observation; returns its simulated time (s)."""
+        believed = (self._last or self.observe()).object_pose
+        run = self.executor.execute(primitive, phi, direction, d, believed_object=believed)
+        self.runs.append(run)
+        self._last = None
+        return run.duration
+
+    def stop(self) -> None:
+        """Stop the robot (it is stopped between primitives already)."""
+        self.scene.robot.velocity, self.scene.robot.angular_velocity = (0.0, 0.0), 0.0
