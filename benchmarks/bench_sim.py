@@ -1,10 +1,12 @@
-"""Benchmark: how much faster than real time the pymunk scene runs (one core).
+"""Benchmark: how much faster than real time the physics runs (one core).
 
-Drives the robot through the robot motions <u-, u, u+> of each primitive (tailkit.primitives) for the
-paper's setup, 20 chain links, dt = 1/120 s with 4 substeps, and reports simulated seconds per wall
-second. The issue's target is at least 20x real time.
+Executes each primitive physically (`tailkit.sim.physical_primitives`) with the simulated robot's setup
+(`tailkit.sim.robot.simulated_primitives`: the paper's masses, frictions and 0.7 m tail, 20 chain links,
+dt = 1/120 s with 4 substeps) from the same random starts the calibration uses, and reports simulated
+seconds per wall second. Also times the free-body experiment of `tailkit.sim.free_body`. The issue's
+target is at least 20x real time.
 
-    python benchmarks/bench_sim.py [--repeat 3]
+    python benchmarks/bench_sim.py [--runs 5]
 """
 
 from __future__ import annotations
@@ -14,32 +16,35 @@ import time
 
 import numpy as np
 
-from tailkit.primitives import Primitive, Primitives
-from tailkit.sim.scene import Scene
+from tailkit.motion_models import Primitive
+from tailkit.sim.calibration_runs import CalibrationSetup, one_run
+from tailkit.sim.free_body import pulley_experiment
+from tailkit.sim.physical_primitives import ExecutionConfig
+from tailkit.sim.robot import simulated_primitives
+from tailkit.sim.scene import SimConfig
+from tailkit.system import TailSystem
 from tailkit.world import World
-
-
-def run(primitive: Primitive, primitives: Primitives) -> tuple[float, float]:
-    """Simulated and wall seconds of one primitive's motions from a fixed start."""
-    obj, robot = np.array([0.0, 0.0, 0.0]), np.array([-0.9, -0.2, 0.0])
-    motions = primitives.motions(primitive, obj, robot, 0.0, 1)
-    scene = Scene(primitives.system, World.paper(), obj, robot)
-    t0 = time.perf_counter()
-    for part in motions.parts:
-        scene.drive(part, motions.speed)
-    scene.settle(1.0)
-    return scene.time, time.perf_counter() - t0
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--repeat", type=int, default=3, help="runs a primitive (best is reported)")
+    parser.add_argument("--runs", type=int, default=5, help="runs a primitive (default 5)")
     args = parser.parse_args()
-    primitives = Primitives.paper()
-    print(f"{'primitive':<10}{'simulated (s)':>15}{'wall (s)':>10}{'x real time':>13}")
+    setup = CalibrationSetup(simulated_primitives(), World.paper(), SimConfig(), ExecutionConfig())
+    print(f"{'primitive':<10}{'runs':>5}{'simulated (s)':>15}{'wall (s)':>10}{'x real time':>13}")
     for p in Primitive:
-        sim, wall = min((run(p, primitives) for _ in range(args.repeat)), key=lambda r: r[1])
-        print(f"{p.name:<10}{sim:>15.2f}{wall:>10.3f}{sim / wall:>13.1f}")
+        sim = wall = 0.0
+        for k in range(args.runs):
+            t0 = time.perf_counter()
+            run = one_run(setup, p, np.random.default_rng(k))
+            wall += time.perf_counter() - t0  # includes building the scene
+            sim += run.duration
+        print(f"{p.name:<10}{args.runs:>5}{sim:>15.2f}{wall:>10.3f}{sim / wall:>13.1f}")
+    t0 = time.perf_counter()
+    run = pulley_experiment(TailSystem.paper())
+    wall = time.perf_counter() - t0
+    sim = run.robot_travel[-1] / 0.4
+    print(f"{'free body':<10}{1:>5}{sim:>15.2f}{wall:>10.3f}{sim / wall:>13.1f}")
 
 
 if __name__ == "__main__":

@@ -18,6 +18,7 @@ from __future__ import annotations
 import csv
 import io
 import os
+from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -26,7 +27,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from tailkit.angles import TWO_PI, wrap_to_pi
 from tailkit.errors import ModelDataError
-from tailkit.motion_models import GaussianMotionModel, Primitive, check_direction, frame_to_world
+from tailkit.motion_models import GaussianMotionModel, MotionModels, Primitive, check_direction, frame_to_world
 
 FloatArray = NDArray[np.float64]
 
@@ -220,3 +221,26 @@ def read_runs(path: str | os.PathLike) -> RecordedRuns:
     except ValueError as exc:
         raise ModelDataError(f"{path}: a row is not 6 numbers ({exc})") from exc
     return RecordedRuns(Primitive.parse(meta["primitive"]), values[:, :3], values[:, 3:], meta.get("source", ""))
+
+
+def model_table(models: Mapping[str, MotionModels], d: float | None = None) -> str:
+    """Side-by-side text table of model sets (e.g. fitted beside the paper's Appendix A).
+
+    One row per primitive and model set: the mean object pose change (dx, dy in m, dtheta in rad) in the
+    model frame, its standard deviations, and the robot's mean pose relative to the object. U0 is shown at
+    drag distance d (m; default (L - L_min) / 2).
+    """
+    head = (
+        f"{'':4s}{'models':>12s} {'dx':>7s} {'dy':>7s} {'dth':>7s}   {'sd dx':>6s} {'sd dy':>6s} {'sd dth':>6s}"
+        f"   {'robot x':>7s} {'robot y':>7s}"
+    )
+    rows = [head]
+    for p in Primitive:
+        for name, m in models.items():
+            g = m.model(p, d)
+            sd = np.sqrt(np.diag(g.cov))
+            rows.append(
+                f"{p.name:4s}{name:>12s} {g.mean[0]:7.3f} {g.mean[1]:7.3f} {g.mean[2]:7.2f}   "
+                f"{sd[0]:6.3f} {sd[1]:6.3f} {sd[2]:6.2f}   {g.robot_mean[0]:7.3f} {g.robot_mean[1]:7.3f}"
+            )
+    return "\n".join(rows)

@@ -3,7 +3,14 @@
 * ``demo`` (the README's main job): the three primitives' predicted object motion, then a particle RRT
   for the paper's scenario (Sec. VI-C: start (-1, 1, 0), goal (1, -1, pi), clockwise rotation) searched
   for the four preferences of Fig. 8; figures and a table.
+  It then plans for the simulated robot with the models fitted to it (``data/sim_models.json``) and
+  executes the plan in the pymunk simulation with the adjustable + replanning planner, writing the
+  executed path as a figure and a self-contained meshcat replay (``replay.html``).
 * ``plan``: one plan for a start, a goal and preferences alpha; writes a PNG and a JSON plan.
+* ``calibrate``: the calibration runs of Appendix A in the simulation (recorded run by run), the fitted
+  models and the table beside the paper's.
+* ``experiments``: the experiments of Sec. VI-C in the simulation (Figs. 9-12), trials in parallel
+  processes; figures, a table and a JSON record.
 
 Bad arguments exit with code 2 and a one-line message, never a traceback.
 """
@@ -19,6 +26,7 @@ from pathlib import Path
 import numpy as np
 
 from tailkit.errors import TailkitError
+from tailkit.execution import PLANNERS
 from tailkit.motion_models import Primitive
 from tailkit.planning.rrt import MODES, PlannerConfig, check_pose_free, grow_tree
 from tailkit.planning.search import Plan, Search, check_alpha
@@ -191,6 +199,95 @@ def _demo(args: argparse.Namespace) -> int:
     titles = [f"alpha1 = {a}: {p.counts} in {p.time:.0f} s" for a, p in zip(FIG8_ALPHA1, plans, strict=True)]
     _figure_plans(plans, titles, primitives, world, goal, out / "fig8_plans.png")
     (out / "fig8_plans.json").write_text(json.dumps([p.to_dict() for p in plans], indent=1))
+    _execute(args, out)
+    return 0
+
+
+def _execute(args: argparse.Namespace, out: Path) -> None:
+    """Plan for the simulated robot with its fitted models and execute the plan in the simulation."""
+    import matplotlib.pyplot as plt
+
+    from tailkit.execution import execute_plan, final_error
+    from tailkit.experiments import GOAL, ROBOT_START, START
+    from tailkit.sim.robot import SimulatedRobot, load_sim_models, simulated_primitives
+    from tailkit.viz import plots
+    from tailkit.viz.meshcat_view import MeshcatView, trajectory_frames
+
+    primitives = simulated_primitives(load_sim_models())
+    world = scenario(args.scenario)
+    alpha = check_alpha(args.execute_alpha)
+    config = PlannerConfig(n_nodes=args.nodes, n_particles=args.particles, directions=tuple(args.directions))
+    print(f"\nSimulated robot: a tree of {args.nodes} vertices with its fitted models (data/sim_models.json)")
+    tree = grow_tree(START, world, primitives, config, np.random.default_rng(args.seed), robot_start=ROBOT_START)
+    plan = Search(tree, GOAL).plan(alpha)
+    _print_plans([plan])
+    trackers = np.random.SeedSequence(args.seed).spawn(2)
+    robot = SimulatedRobot(world, START, ROBOT_START, np.random.default_rng(trackers[0]), primitives)
+    rng = np.random.default_rng(trackers[1])
+    result = execute_plan(robot, plan, primitives, args.planner, world, rng, goal=GOAL)
+    final = robot.scene.object_pose
+    print(
+        f"executed ({args.planner}): {result.counts} in {result.time:.1f} s simulated, {result.replans} replans; "
+        f"the object ends {final_error(result, final):.3f} m from the goal"
+    )
+    fig, ax = plt.subplots(figsize=(7, 6))
+    plots.plot_execution(result.plans[0], robot.trajectory, primitives, world, ax, goal=GOAL)
+    ax.set_title(f"{args.planner}: {final_error(result, final):.2f} m from the goal in {result.time:.0f} s")
+    fig.savefig(out / "execution.png", dpi=100, bbox_inches="tight")
+    plt.close(fig)
+    with MeshcatView(world, primitives.system, robot.scene.config.n_links) as view:
+        view.animate(trajectory_frames(robot.trajectory), fps=20, play=False)
+        view.export_html(out / "replay.html")
+    print(f"figure written to {out / 'execution.png'}, 3-D replay to {out / 'replay.html'}")
+
+
+def _calibrate(args: argparse.Namespace) -> int:
+    from tailkit.calibration import model_table
+    from tailkit.motion_models import MotionModels
+    from tailkit.sim.calibration_runs import calibrate_and_fit
+    from tailkit.sim.robot import simulated_system
+
+    models, path = calibrate_and_fit(args.out, args.runs, args.seed)
+    print(f"fitted models written to {path}\n")
+    print(model_table({"paper": MotionModels.paper(simulated_system()), "simulated": models}))
+    return 0
+
+
+def _experiments(args: argparse.Namespace) -> int:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from tailkit import experiments as ex
+    from tailkit.sim.robot import load_sim_models, simulated_primitives
+    from tailkit.viz import plots
+
+    primitives = simulated_primitives(load_sim_models())
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    parts = {
+        "fig9": ex.fig9_trials(primitives, args.nodes, args.trials, args.seed),
+        "fig12": ex.fig12_trials(primitives, args.nodes, args.trials, args.seed),
+    }
+    record = {}
+    for name, trials in parts.items():
+        results = ex.run_trials(trials, max_workers=args.workers)
+        summaries = ex.summarize(trials, results)
+        print(f"\n{name}:\n{ex.summary_table(summaries)}")
+        record[name] = ex.results_to_dict(summaries, results)
+        fig = plots.plot_trials(trials, results, primitives, ex.GOAL)
+        fig.savefig(out / f"{name}_trials.png", dpi=80, bbox_inches="tight")
+        plt.close(fig)
+        fig = plots.plot_summary(summaries)
+        fig.savefig(out / f"{name}_summary.png", dpi=90, bbox_inches="tight")
+        plt.close(fig)
+    (out / "experiments.json").write_text(json.dumps(record, indent=1))
+    print(f"\nfigures and experiments.json written to {out}")
+    if args.record:
+        Path(args.record).parent.mkdir(parents=True, exist_ok=True)
+        Path(args.record).write_text(json.dumps(record, indent=1))
+        print(f"record written to {args.record}")
     return 0
 
 
@@ -250,7 +347,31 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", required=True)
     demo = sub.add_parser("demo", help="primitives and the Fig. 8 plans for the paper's scenario")
     _tree_options(demo, 250_000)
+    demo.add_argument(
+        "--execute-alpha",
+        type=float,
+        nargs="+",
+        default=[0.0002, 0.9998],
+        metavar="A",
+        help="preferences of the plan executed in the simulation (default 0.0002 0.9998)",
+    )
+    demo.add_argument(
+        "--planner", choices=PLANNERS, default="replanning", help="closed-loop planner (default replanning)"
+    )
     demo.set_defaults(func=_demo)
+    cal = sub.add_parser("calibrate", help="calibration runs in the simulation and the fitted models")
+    cal.add_argument("--runs", type=_positive_int, default=20, help="runs a primitive (default 20, at least 10)")
+    cal.add_argument("--seed", type=int, default=0, help="seed of the runs (default 0)")
+    cal.add_argument("--out", default="data", help="folder for the run files and sim_models.json (default data)")
+    cal.set_defaults(func=_calibrate)
+    exp = sub.add_parser("experiments", help="the experiments of Sec. VI-C (Figs. 9-12) in the simulation")
+    exp.add_argument("--trials", type=_positive_int, default=10, help="trials a preference and planner (default 10)")
+    exp.add_argument("--nodes", type=_positive_int, default=250_000, help="vertices of each tree (default 250000)")
+    exp.add_argument("--workers", type=_positive_int, default=None, help="processes (default: one a core)")
+    exp.add_argument("--seed", type=int, default=0, help="seed (default 0)")
+    exp.add_argument("--out", default="out/experiments", help="folder for figures and JSON")
+    exp.add_argument("--record", default=None, help="also write the JSON record here (e.g. data/sim_experiments.json)")
+    exp.set_defaults(func=_experiments)
     plan = sub.add_parser("plan", help="plan a sequence of primitives from a start to a goal")
     for name, pose, shown in (("start", PAPER_START, "(-1, 1, 0)"), ("goal", PAPER_GOAL, "(1, -1, pi)")):
         plan.add_argument(

@@ -109,13 +109,22 @@ class ExecutionResult:
 def _check_plan(plan: Plan, world: World, primitives: Primitives) -> None:
     if not isinstance(plan, Plan):
         raise TailkitError(f"plan must be a tailkit.planning.search.Plan, got {type(plan).__name__}")
-    bad = np.flatnonzero(~world.discs_free(plan.states[:, :2], primitives.system.r))
+    r = primitives.system.r
+    bad = np.flatnonzero(~world.discs_free(plan.states[:, :2], r))
     if bad.size:
         k = int(bad[0])
         xmin, ymin, xmax, ymax = world.bounds
         raise PlanningError(
             f"the plan does not fit this world: its state {k} at {plan.states[k, :2].round(3).tolist()} m puts "
             f"the object outside the arena x in [{xmin}, {xmax}], y in [{ymin}, {ymax}] or in an obstacle"
+        )
+    # The tree only makes moves whose straight object transition is free; a plan from another world may not.
+    crossing = np.flatnonzero(~world.segments_free(plan.states[:-1, :2], plan.states[1:, :2], clearance=r))
+    if crossing.size:
+        k = int(crossing[0])
+        raise PlanningError(
+            f"the plan does not fit this world: its move {k + 1} from {plan.states[k, :2].round(3).tolist()} to "
+            f"{plan.states[k + 1, :2].round(3).tolist()} m takes the object through an obstacle or a wall"
         )
 
 
@@ -129,6 +138,7 @@ def execute_plan(
     settings: ExecutionSettings | None = None,
     goal_region=GOAL_REGION,
     replan_config: PlannerConfig | None = None,
+    goal: ArrayLike | None = None,
 ) -> ExecutionResult:
     """Execute ``plan`` on ``robot`` in closed loop with one of the three planners.
 
@@ -140,9 +150,11 @@ def execute_plan(
         world: the arena and obstacles (default: the paper's open arena).
         rng: generator of replanning trees (required for "replanning").
         settings: replanning thresholds and sizes.
-        goal_region: where a plan must end; the goal is the plan's last predicted state.
+        goal_region: the region round the goal a plan must end in (replanning searches for it).
         replan_config: primitives and directions of replanning trees (their size comes from ``settings``);
             default all three primitives in the plan's directions.
+        goal: the goal pose (3,) that replanning aims at and errors are measured from; default the plan's
+            last predicted state.
     """
     if planner not in PLANNERS:
         raise TailkitError(f"planner must be one of {PLANNERS}, got {planner!r}")
@@ -151,7 +163,9 @@ def execute_plan(
     _check_plan(plan, world, primitives)
     if planner == "replanning" and not isinstance(rng, np.random.Generator):
         raise TailkitError("the replanning planner needs rng, a numpy.random.Generator for its new trees")
-    goal = plan.states[-1].copy()
+    goal = plan.states[-1].copy() if goal is None else np.asarray(goal, dtype=float).reshape(3).copy()
+    if not np.all(np.isfinite(goal)):
+        raise TailkitError(f"goal must be a finite pose (x, y, theta), got {goal!r}")
     obs = robot.observe()
     gap = float(np.hypot(*(obs.object_pose[:2] - plan.states[0, :2])))
     if gap > settings.start_tolerance:

@@ -76,6 +76,7 @@ class Trial:
     replan_config: PlannerConfig
     settings: ExecutionSettings
     robot_start: tuple[float, float, float] = ROBOT_START
+    goal: tuple[float, float, float] = GOAL
 
 
 @dataclass(frozen=True)
@@ -118,6 +119,7 @@ def run_trial(trial: Trial) -> TrialResult:
         planner_rng,
         trial.settings,
         replan_config=trial.replan_config,
+        goal=trial.goal,
     )
     final = robot.scene.object_pose
     return TrialResult(
@@ -185,6 +187,7 @@ def fig9_trials(
     progress: bool = True,
 ) -> list[Trial]:
     """The trials of Figs. 9-11: each preference's plan (its own tree) x planners x ``trials``."""
+    planners = _check_planners(planners)
     settings = settings or ExecutionSettings()
     out = []
     for k, (label, (alpha, prims)) in enumerate(PREFERENCES.items()):
@@ -192,7 +195,7 @@ def fig9_trials(
         plan = make_plan(primitives, alpha, World.paper(), config, seed + k, progress=progress)
         out += [
             Trial("open", label, planner, seed * 1000 + t, plan, primitives, World.paper(), config, settings)
-            for planner in _check_planners(planners)
+            for planner in planners
             for t in range(trials)
         ]
     return out
@@ -208,6 +211,7 @@ def fig12_trials(
     progress: bool = True,
 ) -> list[Trial]:
     """The trials of Fig. 12: one tree in the obstacle world, the three paths x planners x ``trials``."""
+    planners = _check_planners(planners)
     settings = settings or ExecutionSettings()
     world = World.fig12()
     config = PlannerConfig(n_nodes=n_nodes, directions=(-1,))
@@ -220,7 +224,7 @@ def fig12_trials(
         plan = search.plan(alpha)
         out += [
             Trial("obstacle", label, planner, seed * 1000 + t, plan, primitives, world, config, settings)
-            for planner in _check_planners(planners)
+            for planner in planners
             for t in range(trials)
         ]
     return out
@@ -243,7 +247,8 @@ class Summary:
         accuracy: distance of the mean final position from the goal (m).
         mean_error, min_error, max_error: distances of the final positions from the goal (m), as Fig. 11(b).
         time_mean, time_std: execution time (s); predicted_time: the plan's predicted time (s).
-        collisions: trials in which the object or robot hit a wall or obstacle.
+        collisions: trials in which the object or robot hit a wall or obstacle; predicted_collision: the
+            plan's collision likelihood (J3 of its edges combined), for comparison.
         arrivals: trials ending within `ARRIVAL_RADIUS` of the goal.
         replans: mean number of new plans a trial.
     """
@@ -263,6 +268,7 @@ class Summary:
     collisions: int
     arrivals: int
     replans: float
+    predicted_collision: float = float("nan")
 
 
 def summarize(trials: Sequence[Trial], results: Sequence[TrialResult], goal=GOAL) -> list[Summary]:
@@ -276,7 +282,7 @@ def summarize(trials: Sequence[Trial], results: Sequence[TrialResult], goal=GOAL
     out = []
     for (scenario, pref, planner), idx in groups.items():
         final = np.array([results[i].final for i in idx])[:, :2]
-        err = np.array([results[i].error for i in idx])
+        err = np.hypot(*(final - g[:2]).T)
         times = np.array([results[i].time for i in idx])
         mean = final.mean(axis=0)
         out.append(
@@ -296,6 +302,7 @@ def summarize(trials: Sequence[Trial], results: Sequence[TrialResult], goal=GOAL
                 int(sum(results[i].collided for i in idx)),
                 int(np.sum(err <= ARRIVAL_RADIUS)),
                 float(np.mean([results[i].replans for i in idx])),
+                float(trials[idx[0]].plan.collision_likelihood),
             )
         )
     return out
@@ -306,12 +313,12 @@ def summary_table(summaries: Sequence[Summary]) -> str:
     head = (
         f"{'scenario':9s} {'preference':10s} {'planner':10s} {'n':>3s} {'precision':>9s} {'accuracy':>8s} "
         f"{'err mean':>8s} {'min':>6s} {'max':>6s} {'time':>7s} {'+-':>5s} {'plan t':>6s} {'coll':>4s} "
-        f"{'arr':>3s} {'replans':>7s}"
+        f"{'arr':>3s} {'replans':>7s} {'p(coll)':>7s}"
     )
     rows = [
         f"{s.scenario:9s} {s.preference:10s} {s.planner:10s} {s.n:3d} {s.precision:9.3f} {s.accuracy:8.3f} "
         f"{s.mean_error:8.3f} {s.min_error:6.3f} {s.max_error:6.3f} {s.time_mean:7.1f} {s.time_std:5.1f} "
-        f"{s.predicted_time:6.1f} {s.collisions:4d} {s.arrivals:3d} {s.replans:7.1f}"
+        f"{s.predicted_time:6.1f} {s.collisions:4d} {s.arrivals:3d} {s.replans:7.1f} {s.predicted_collision:7.2f}"
         for s in summaries
     ]
     return "\n".join([head, *rows])

@@ -342,3 +342,133 @@ def test_using_a_closed_view_raises_a_clear_error(tmp_path: Path) -> None:
             call()
     assert not (tmp_path / "x.html").exists()
     assert "closed" in repr(v)
+
+
+# --------------------------------------------------------------------------------------------------
+# Simulated runs: the live listener, recorded trajectories and their replay
+# --------------------------------------------------------------------------------------------------
+
+
+def _sim_robot(**kwargs: Any) -> Any:
+    """A simulated robot (perfect tracker) in the open arena, the object at the origin."""
+    from tailkit.sim.robot import SimulatedRobot, simulated_primitives
+
+    return SimulatedRobot(
+        World.paper(),
+        (0.0, 0.0, 0.0),
+        (-0.8, 0.3, 0.0),
+        np.random.default_rng(0),
+        simulated_primitives(),
+        tracker_error=0.0,
+        heading_error=0.0,
+        **kwargs,
+    )
+
+
+def _counting_show(view: MeshcatView, monkeypatch: pytest.MonkeyPatch) -> list[Frame]:
+    """Record every frame the view is asked to show (and still show it)."""
+    shown: list[Frame] = []
+    show = view.show
+
+    def recording(frame: Frame) -> None:
+        shown.append(frame)
+        show(frame)
+
+    monkeypatch.setattr(view, "show", recording)
+    return shown
+
+
+def test_live_view_follows_a_simulated_run_and_replays_it(monkeypatch: pytest.MonkeyPatch, tmp_path: Path) -> None:
+    robot = _sim_robot()
+    with MeshcatView(World.paper(), robot.primitives.system, robot.scene.config.n_links) as v:
+        pid = v.server_pid
+        shown = _counting_show(v, monkeypatch)
+        robot.subscribe(v.live(fps=1000))
+        t0 = time.perf_counter()
+        robot.execute("U2", 0.3, 1)
+        wall = time.perf_counter() - t0
+        traj = robot.trajectory
+        assert 0 < len(shown) <= min(len(traj), wall * 1000 + 1)
+        # Every shown frame is one of the recorded samples, in order, the first sample among them.
+        times = list(traj.times)
+        assert shown[0].t == times[0]
+        idx = [times.index(f.t) for f in shown]
+        assert idx == sorted(set(idx))
+        k = idx[-1]
+        np.testing.assert_array_equal(shown[-1].obj, traj.obj[k])
+        np.testing.assert_array_equal(shown[-1].links, traj.links[k])
+
+        frames = mv.trajectory_frames(traj)
+        assert len(frames) == len(traj) and all(f.n_links == robot.scene.config.n_links for f in frames)
+        t = np.array([f.t for f in frames])
+        assert np.all(np.diff(t) > 0)
+        np.testing.assert_array_equal(frames[-1].robot, traj.robot[-1])
+        n = v.animate(frames, fps=20, play=False)
+        assert n == math.floor((t[-1] - t[0]) * 20 + 1e-9) + 1 > 20  # a U2 takes about 4 s
+        out = v.export_html(tmp_path / "r.html")
+        html = out.read_text(encoding="utf-8")
+        assert "<html" in html.lower()
+        anims = [c for c in _commands(html) if c["type"] == "set_animation"]
+        assert len(anims) == 1
+    assert v.closed and pid not in _servers()
+
+
+def test_live_view_redraws_at_most_fps_times_a_second(monkeypatch: pytest.MonkeyPatch) -> None:
+    robot = _sim_robot()
+    with MeshcatView(World.paper(), robot.primitives.system, robot.scene.config.n_links) as v:
+        shown = _counting_show(v, monkeypatch)
+        robot.subscribe(v.live(fps=4.0))
+        t0 = time.perf_counter()
+        robot.execute("U2", -1.0, -1)
+        wall = time.perf_counter() - t0
+        assert 1 <= len(shown) <= wall * 4.0 + 1
+        assert len(shown) < len(robot.trajectory)
+        gaps = np.diff([f.t for f in shown])
+        assert np.all(gaps > 0)
+
+
+def test_live_view_paces_simulated_time() -> None:
+    robot = _sim_robot()
+    seen: list[float] = []
+    with MeshcatView(World.paper(), robot.primitives.system, robot.scene.config.n_links) as v:
+        live = v.live(fps=1e6, speedup=10.0)
+
+        def listener(scene: Any) -> None:
+            live(scene)
+            seen.append(time.perf_counter())
+
+        robot.subscribe(listener)
+        robot.execute("U2", 0.3, 1)
+    times = robot.trajectory.times
+    # Simulated time runs at most 10 times as fast as wall-clock time (a U2 takes about 4 s simulated).
+    assert times[-1] - times[0] > 3.0
+    assert seen[-1] - seen[0] >= (times[-1] - times[0]) / 10.0 - 0.01
+
+
+def test_live_view_of_a_scene_with_other_links_raises(view: MeshcatView) -> None:
+    robot = _sim_robot()
+    robot.subscribe(view.live())
+    with pytest.raises(GeometryError, match=r"has 20 links but this view was made with n_links=6"):
+        robot.execute("U2", 0.3, 1)
+
+
+def test_frame_of_a_scene() -> None:
+    robot = _sim_robot()
+    f = mv.frame_of(robot.scene)
+    assert f.t == robot.scene.time == 0.0
+    np.testing.assert_array_equal(f.robot, robot.scene.robot_pose)
+    np.testing.assert_array_equal(f.links, robot.scene.link_poses)
+    np.testing.assert_array_equal(f.obj, robot.scene.object_pose)
+
+
+@pytest.mark.parametrize(("kwargs", "message"), [({"fps": 0}, "fps must be"), ({"speedup": -1.0}, "speedup must be")])
+def test_bad_live_settings_raise(view: MeshcatView, kwargs: dict[str, Any], message: str) -> None:
+    with pytest.raises(GeometryError, match=message):
+        view.live(**kwargs)
+
+
+def test_an_empty_trajectory_has_no_frames() -> None:
+    from tailkit.errors import TailkitError
+
+    with pytest.raises(TailkitError, match="holds no samples"):
+        mv.trajectory_frames(_sim_robot().trajectory)

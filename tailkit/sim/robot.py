@@ -16,13 +16,15 @@ Units: m, s, rad.
 
 from __future__ import annotations
 
+import os
 from collections.abc import Callable
+from pathlib import Path
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from tailkit.errors import TailkitError
-from tailkit.motion_models import MotionModels, Primitive
+from tailkit.motion_models import MotionModels, Primitive, data_dir, load_models
 from tailkit.primitives import Primitives
 from tailkit.robot import TRACKER_ERROR, TRACKER_HEADING_ERROR, Observation
 from tailkit.sim.physical_primitives import ExecutionConfig, PhysicalPrimitives, PrimitiveRun, Trajectory
@@ -57,6 +59,11 @@ def simulated_primitives(models: MotionModels | None = None, system: TailSystem 
         strike_turns=SIM_STRIKE_TURNS,
         strike_reach=SIM_STRIKE_REACH,
     )
+
+
+def load_sim_models(path: str | os.PathLike | None = None) -> MotionModels:
+    """The models fitted to the simulated robot (default ``data/sim_models.json``, see `tailkit calibrate`)."""
+    return load_models(Path(path) if path is not None else data_dir() / "sim_models.json", simulated_system())
 
 
 class SimulatedRobot:
