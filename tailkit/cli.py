@@ -341,20 +341,25 @@ def _tree_options(p: argparse.ArgumentParser, nodes: int) -> None:
     p.add_argument("--out", default="out", help="folder for figures and JSON (default ./out)")
 
 
+def _alpha_option(p: argparse.ArgumentParser, flag: str, default: list[float], what: str) -> None:
+    p.add_argument(
+        flag,
+        type=float,
+        nargs="+",
+        default=default,
+        metavar="A",
+        help=f"{what}: alpha1 alpha2 [alpha3] (time, accuracy, safety); alpha3 = 1 - alpha1 - alpha2 "
+        f"(default {' '.join(map(str, default))})",
+    )
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of ``python -m tailkit``."""
     parser = argparse.ArgumentParser(prog="tailkit", description=__doc__.splitlines()[0])
     sub = parser.add_subparsers(dest="command", required=True)
     demo = sub.add_parser("demo", help="primitives and the Fig. 8 plans for the paper's scenario")
     _tree_options(demo, 250_000)
-    demo.add_argument(
-        "--execute-alpha",
-        type=float,
-        nargs="+",
-        default=[0.0002, 0.9998],
-        metavar="A",
-        help="preferences of the plan executed in the simulation (default 0.0002 0.9998)",
-    )
+    _alpha_option(demo, "--execute-alpha", [0.0002, 0.9998], "preferences of the plan executed in the simulation")
     demo.add_argument(
         "--planner", choices=PLANNERS, default="replanning", help="closed-loop planner (default replanning)"
     )
@@ -382,14 +387,7 @@ def build_parser() -> argparse.ArgumentParser:
             metavar=("X", "Y", "THETA"),
             help=f"object {name} pose (m, m, rad); default the paper's {shown}",
         )
-    plan.add_argument(
-        "--alpha",
-        type=float,
-        nargs="+",
-        default=[0.0001, 0.9999],
-        metavar="A",
-        help="preferences alpha1 alpha2 [alpha3] (time, accuracy, safety); alpha3 = 1 - alpha1 - alpha2",
-    )
+    _alpha_option(plan, "--alpha", [0.0001, 0.9999], "preferences of the plan")
     _tree_options(plan, 50_000)
     plan.set_defaults(func=_plan)
     return parser

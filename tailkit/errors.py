@@ -7,6 +7,8 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
+
 
 class TailkitError(ValueError):
     """Base class of every error tailkit raises on bad input or bad data."""
@@ -37,3 +39,10 @@ def positive_number(value: object, name: str, unit: str = "m", error: type[Tailk
     if not math.isfinite(x) or x <= 0.0:
         raise (error or GeometryError)(f"{name} must be a finite number > 0 ({unit}), got {value!r}")
     return x
+
+
+def integer_at_least(value: object, name: str, low: int, error: type[TailkitError] | None = None) -> int:
+    """``value`` as an int if it is an integer (not a bool) >= ``low``, else raise ``error`` (default TailkitError)."""
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < low:
+        raise (error or TailkitError)(f"{name} must be an integer >= {low}, got {value!r}")
+    return int(value)

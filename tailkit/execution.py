@@ -18,7 +18,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from tailkit.errors import PlanningError, TailkitError
+from tailkit.errors import PlanningError, TailkitError, integer_at_least
 from tailkit.motion_models import Primitive, aim
 from tailkit.planning.rrt import PlannerConfig, grow_tree
 from tailkit.planning.search import GOAL_REGION, Plan, Search
@@ -56,9 +56,7 @@ class ExecutionSettings:
             if not np.isfinite(v) or v <= 0:
                 raise TailkitError(f"{name} must be > 0 m, got {v!r}")
         for name, low in (("max_replans", 0), ("replan_nodes", 2), ("replan_particles", 1), ("max_steps", 1)):
-            v = getattr(self, name)
-            if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < low:
-                raise TailkitError(f"{name} must be an integer >= {low}, got {v!r}")
+            integer_at_least(getattr(self, name), name, low)
 
 
 @dataclass(frozen=True, eq=False)

@@ -177,6 +177,26 @@ def make_plan(
     return Search(tree, goal).plan(alpha)
 
 
+def _expand(
+    scenario: str,
+    plans: dict[str, tuple[Plan, PlannerConfig]],
+    primitives: Primitives,
+    world: World,
+    planners: list[str],
+    trials: int,
+    seed: int,
+    settings: ExecutionSettings | None,
+) -> list[Trial]:
+    """Every plan x planner x trial as a `Trial` (trial t of every case has the same seed)."""
+    settings = settings or ExecutionSettings()
+    return [
+        Trial(scenario, label, planner, seed * 1000 + t, plan, primitives, world, config, settings)
+        for label, (plan, config) in plans.items()
+        for planner in planners
+        for t in range(trials)
+    ]
+
+
 def fig9_trials(
     primitives: Primitives,
     n_nodes: int = 250_000,
@@ -188,17 +208,11 @@ def fig9_trials(
 ) -> list[Trial]:
     """The trials of Figs. 9-11: each preference's plan (its own tree) x planners x ``trials``."""
     planners = _check_planners(planners)
-    settings = settings or ExecutionSettings()
-    out = []
+    plans = {}
     for k, (label, (alpha, prims)) in enumerate(PREFERENCES.items()):
         config = PlannerConfig(n_nodes=n_nodes, primitives=prims, directions=(-1,))
-        plan = make_plan(primitives, alpha, World.paper(), config, seed + k, progress=progress)
-        out += [
-            Trial("open", label, planner, seed * 1000 + t, plan, primitives, World.paper(), config, settings)
-            for planner in planners
-            for t in range(trials)
-        ]
-    return out
+        plans[label] = (make_plan(primitives, alpha, World.paper(), config, seed + k, progress=progress), config)
+    return _expand("open", plans, primitives, World.paper(), planners, trials, seed, settings)
 
 
 def fig12_trials(
@@ -212,22 +226,14 @@ def fig12_trials(
 ) -> list[Trial]:
     """The trials of Fig. 12: one tree in the obstacle world, the three paths x planners x ``trials``."""
     planners = _check_planners(planners)
-    settings = settings or ExecutionSettings()
     world = World.fig12()
     config = PlannerConfig(n_nodes=n_nodes, directions=(-1,))
     tree = grow_tree(
         START, world, primitives, config, np.random.default_rng(seed), robot_start=ROBOT_START, progress=progress
     )
     search = Search(tree, GOAL)
-    out = []
-    for label, alpha in FIG12_PREFERENCES.items():
-        plan = search.plan(alpha)
-        out += [
-            Trial("obstacle", label, planner, seed * 1000 + t, plan, primitives, world, config, settings)
-            for planner in planners
-            for t in range(trials)
-        ]
-    return out
+    plans = {label: (search.plan(alpha), config) for label, alpha in FIG12_PREFERENCES.items()}
+    return _expand("obstacle", plans, primitives, world, planners, trials, seed, settings)
 
 
 def _check_planners(planners: Iterable[str]) -> list[str]:

@@ -113,7 +113,7 @@ def test_another_seed_records_other_runs(calibrated, tmp_path):
 
 @pytest.mark.parametrize("n_runs", [0, -3, 2.5, True])
 def test_bad_run_counts_raise(tmp_path, n_runs):
-    with pytest.raises(TailkitError, match="n_runs must be a positive integer"):
+    with pytest.raises(TailkitError, match="n_runs must be an integer >= 1"):
         cr.calibrate(tmp_path, n_runs=n_runs, progress=False)
     assert list(tmp_path.iterdir()) == []
 

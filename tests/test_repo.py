@@ -53,10 +53,33 @@ def test_demo_writes_figures(tmp_path, capsys):
     assert [p["alpha"][0] for p in plans] == [0.00001, 0.0001, 0.0002, 0.0003]
     text = capsys.readouterr().out
     assert "U0" in text and "Fig. 8" in text
+    # Plan and execute in the simulation: the executed path and a self-contained 3-D replay.
+    assert "executed (replanning)" in text and "from the goal" in text
+    assert (tmp_path / "execution.png").stat().st_size > 10_000
+    assert "<html" in (tmp_path / "replay.html").read_text()[:2000].lower()
+
+
+def test_calibrate_command_records_runs_and_prints_the_table(tmp_path, capsys):
+    assert main(["calibrate", "--runs", "10", "--out", str(tmp_path)]) == 0
+    for p in ("U0", "U1", "U2"):
+        assert len((tmp_path / f"sim_{p}.csv").read_text().splitlines()) == 6 + 10  # header lines + runs
+    models = json.loads((tmp_path / "sim_models.json").read_text())
+    assert models["models"]["U0"]["gain"] is not None
+    text = capsys.readouterr().out
+    assert text.count("paper") == 3 and text.count("simulated") == 3
 
 
 @pytest.mark.parametrize(
-    "argv", [["demo", "--samples", "-3"], ["demo", "--direction", "0"], ["demo", "--phi", "x"], []]
+    "argv",
+    [
+        ["demo", "--samples", "-3"],
+        ["demo", "--direction", "0"],
+        ["demo", "--phi", "x"],
+        ["demo", "--planner", "bogus"],
+        ["calibrate", "--runs", "0"],
+        ["experiments", "--trials", "x"],
+        [],
+    ],
 )
 def test_cli_bad_arguments_exit_2(argv, capsys):
     with pytest.raises(SystemExit) as exc:

@@ -43,7 +43,7 @@ from scipy.spatial import cKDTree
 from tqdm.auto import tqdm
 
 from tailkit.angles import TWO_PI, wrap_to_pi
-from tailkit.errors import PlanningError, TailkitError
+from tailkit.errors import PlanningError, TailkitError, integer_at_least
 from tailkit.motion_models import Primitive, aim, frame_to_world
 from tailkit.planning.tree import Tree
 from tailkit.primitives import Primitives
@@ -96,9 +96,7 @@ class PlannerConfig:
 
     def __post_init__(self) -> None:
         for name, low in (("n_nodes", 2), ("n_particles", 1), ("path_samples", 2), ("max_batch", 1), ("chunks", 1)):
-            v = getattr(self, name)
-            if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < low:
-                raise TailkitError(f"{name} must be an integer >= {low}, got {v!r}")
+            integer_at_least(getattr(self, name), name, low)
         if self.mode not in MODES:
             raise TailkitError(f"mode must be one of {MODES}, got {self.mode!r}")
         prims = tuple(Primitive.parse(p) for p in self.primitives)

@@ -23,7 +23,7 @@ from numpy.typing import NDArray
 from tqdm.auto import tqdm
 
 from tailkit.calibration import MIN_RUNS, append_run, read_runs
-from tailkit.errors import TailkitError
+from tailkit.errors import TailkitError, integer_at_least
 from tailkit.motion_models import MotionModels, Primitive, PulleyDragModel, save_models
 from tailkit.primitives import Primitives
 from tailkit.sim.physical_primitives import ExecutionConfig, PhysicalPrimitives, PrimitiveRun
@@ -111,8 +111,7 @@ def calibrate(
     Returns:
         The run file of every calibrated primitive.
     """
-    if isinstance(n_runs, bool) or not isinstance(n_runs, (int, np.integer)) or n_runs < 1:
-        raise TailkitError(f"n_runs must be a positive integer, got {n_runs!r}")
+    integer_at_least(n_runs, "n_runs", 1)
     setup = setup or CalibrationSetup(simulated_primitives(), World.paper(), SimConfig(), ExecutionConfig())
     prims = [Primitive.parse(p) for p in primitives_to_run]
     files = {p: runs_file(directory, p) for p in prims}

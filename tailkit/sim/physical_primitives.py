@@ -27,7 +27,7 @@ from numpy.typing import ArrayLike, NDArray
 from tailkit import dubins
 from tailkit.angles import wrap_to_pi
 from tailkit.calibration import to_model_frame
-from tailkit.errors import TailkitError, positive_number
+from tailkit.errors import TailkitError, integer_at_least, positive_number
 from tailkit.motion_models import Primitive, check_direction
 from tailkit.paths import RobotPath
 from tailkit.primitives import PrimitiveMotions, Primitives
@@ -66,8 +66,7 @@ class ExecutionConfig:
             ("robot_radius", "m"),
         ):
             positive_number(getattr(self, name), name, unit, TailkitError)
-        if isinstance(self.record_every, bool) or not isinstance(self.record_every, int) or self.record_every < 1:
-            raise TailkitError(f"record_every must be a positive integer, got {self.record_every!r}")
+        integer_at_least(self.record_every, "record_every", 1)
 
 
 @dataclass

@@ -25,7 +25,7 @@ import pymunk
 from numpy.typing import ArrayLike, NDArray
 
 from tailkit.angles import wrap_to_pi
-from tailkit.errors import GeometryError, TailkitError
+from tailkit.errors import GeometryError, TailkitError, integer_at_least
 from tailkit.paths import RobotPath
 from tailkit.system import G, TailSystem
 from tailkit.world import Circle, Polygon, Rectangle, World
@@ -97,9 +97,7 @@ class SimConfig:
 
     def __post_init__(self) -> None:
         for name in ("n_links", "substeps", "iterations"):
-            v = getattr(self, name)
-            if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < 1:
-                raise TailkitError(f"{name} must be a positive integer, got {v!r}")
+            integer_at_least(getattr(self, name), name, 1)
         if not (np.isfinite(self.dt) and 0 < self.dt <= 0.05):
             raise TailkitError(f"dt must lie in (0, 0.05] s, got {self.dt!r}")
         if self.object_shape not in OBJECT_SHAPES:
