@@ -209,11 +209,11 @@ def _execute(args: argparse.Namespace, out: Path) -> None:
 
     from tailkit.execution import execute_plan, final_error
     from tailkit.experiments import GOAL, ROBOT_START, START
-    from tailkit.sim.robot import SimulatedRobot, load_sim_models, simulated_primitives
+    from tailkit.sim.robot import SimulatedRobot
     from tailkit.viz import plots
     from tailkit.viz.meshcat_view import MeshcatView, trajectory_frames
 
-    primitives = simulated_primitives(load_sim_models())
+    primitives = robot_primitives("simulated")
     world = scenario(args.scenario)
     alpha = check_alpha(args.execute_alpha)
     config = PlannerConfig(n_nodes=args.nodes, n_particles=args.particles, directions=tuple(args.directions))
@@ -260,10 +260,9 @@ def _experiments(args: argparse.Namespace) -> int:
     import matplotlib.pyplot as plt
 
     from tailkit import experiments as ex
-    from tailkit.sim.robot import load_sim_models, simulated_primitives
     from tailkit.viz import plots
 
-    primitives = simulated_primitives(load_sim_models())
+    primitives = robot_primitives("simulated")
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     parts = {
@@ -291,8 +290,28 @@ def _experiments(args: argparse.Namespace) -> int:
     return 0
 
 
+def robot_primitives(robot: str, models_path: str | None = None) -> Primitives:
+    """The primitives of the ``paper``'s robot or the ``simulated`` one, with models from ``models_path``.
+
+    Default models: the paper's (``data/paper_models.json``) for the paper's robot, the fitted ones
+    (``data/sim_models.json``) for the simulated robot; any model file (e.g. fitted to a real car's runs)
+    can take their place.
+    """
+    from tailkit.motion_models import load_models
+    from tailkit.sim.robot import load_sim_models, simulated_primitives, simulated_system
+    from tailkit.system import TailSystem
+
+    if robot == "paper":
+        system = TailSystem.paper()
+        return Primitives.paper() if models_path is None else Primitives(system, load_models(models_path, system))
+    if robot == "simulated":
+        models = load_sim_models() if models_path is None else load_models(models_path, simulated_system())
+        return simulated_primitives(models)
+    raise TailkitError(f"robot must be 'paper' or 'simulated', got {robot!r}")
+
+
 def _plan(args: argparse.Namespace) -> int:
-    primitives = Primitives.paper()
+    primitives = robot_primitives(args.robot, args.models)
     world = scenario(args.scenario)
     alpha = check_alpha(args.alpha)
     start = check_pose_free(world, args.start, primitives.system.r, "start")
@@ -388,6 +407,15 @@ def build_parser() -> argparse.ArgumentParser:
             help=f"object {name} pose (m, m, rad); default the paper's {shown}",
         )
     _alpha_option(plan, "--alpha", [0.0001, 0.9999], "preferences of the plan")
+    plan.add_argument(
+        "--robot",
+        choices=("paper", "simulated"),
+        default="paper",
+        help="whose geometry and models: the paper's robot (default) or the simulated one",
+    )
+    plan.add_argument(
+        "--models", default=None, help="motion-model file to plan with (e.g. fitted ones); default the robot's own"
+    )
     _tree_options(plan, 50_000)
     plan.set_defaults(func=_plan)
     return parser

@@ -7,6 +7,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from tailkit.cli import main
@@ -118,3 +119,21 @@ def test_plan_unknown_primitive_exit_2(capsys):
         main(["plan", "--primitives", "U0,U7"])
     assert exc.value.code == 2
     assert "unknown primitive 'U7'" in capsys.readouterr().err
+
+
+def test_plan_with_fitted_models(tmp_path, capsys):
+    """The planner takes the paper's models or fitted ones: the simulated robot's plans move by its fits."""
+    out = tmp_path / "o"
+    argv = ["plan", "--robot", "simulated", "--nodes", "4000", "--particles", "16", "--alpha", "0.0003", "0.9997"]
+    assert main([*argv, "--out", str(out)]) == 0
+    plan = json.loads((out / "plan.json").read_text())
+    from tailkit.motion_models import frame_to_world
+    from tailkit.sim.robot import load_sim_models
+
+    first, states = plan["primitives"][0], np.array(plan["states"])
+    d = plan["u0_distance_m"][0] if first == "U0" else None
+    mean = load_sim_models().model(first, d).mean
+    step = frame_to_world(mean, plan["phi_rad"][0], plan["direction"][0])
+    np.testing.assert_allclose(states[1, :2] - states[0, :2], step[:2], atol=1e-9)
+    assert main([*argv, "--models", str(tmp_path / "missing.json"), "--out", str(out)]) == 2
+    assert "cannot read motion-model file" in capsys.readouterr().err
