@@ -27,11 +27,22 @@ from numpy.typing import ArrayLike, NDArray
 
 from tailkit.angles import TWO_PI, wrap_to_pi
 from tailkit.errors import ModelDataError
-from tailkit.motion_models import GaussianMotionModel, MotionModels, Primitive, check_direction, frame_to_world
+from tailkit.motion_models import (
+    GaussianMotionModel,
+    MotionModels,
+    Primitive,
+    PulleyDragModel,
+    check_direction,
+    frame_to_world,
+    u0_robot_offset,
+)
+from tailkit.system import TailSystem
 
 FloatArray = NDArray[np.float64]
 
 RUN_COLUMNS = ("dx_m", "dy_m", "dtheta_rad", "robot_dx_m", "robot_dy_m", "robot_dtheta_rad")
+#: The extra column of U0 runs: the commanded drag distance d (m).
+DRAG_COLUMN = "d_m"
 #: Smallest number of runs `fit_gaussian` accepts by default (the paper recorded "over 20").
 MIN_RUNS = 10
 
@@ -91,12 +102,14 @@ class RecordedRuns:
         object_delta: (n, 3) object pose changes (m, m, rad).
         robot_relative: (n, 3) robot pose relative to the object's new position (m, m, rad).
         source: free text (who, where, simulated or real).
+        d: (n,) commanded drag distances of U0 runs (m), or None.
     """
 
     primitive: Primitive
     object_delta: FloatArray
     robot_relative: FloatArray
     source: str = ""
+    d: FloatArray | None = None
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "primitive", Primitive.parse(self.primitive))
@@ -109,6 +122,11 @@ class RecordedRuns:
             )
         object.__setattr__(self, "object_delta", obj)
         object.__setattr__(self, "robot_relative", rob)
+        if self.d is not None:
+            d = np.asarray(self.d, dtype=float).reshape(-1)
+            if self.primitive is not Primitive.U0 or d.shape != (len(obj),) or not np.all(np.isfinite(d) & (d > 0)):
+                raise ModelDataError(f"d must be {len(obj)} positive drag distances (m) of U0 runs, got {self.d!r}")
+            object.__setattr__(self, "d", d)
 
     def __len__(self) -> int:
         return len(self.object_delta)
@@ -137,22 +155,25 @@ def to_model_frame(world_delta: ArrayLike, phi: ArrayLike, direction: ArrayLike 
     return local
 
 
-def _header(primitive: Primitive, source: str) -> str:
+def _header(primitive: Primitive, source: str, with_d: bool) -> str:
+    columns = RUN_COLUMNS + ((DRAG_COLUMN,) if with_d else ())
     return (
         "# tailkit recorded runs, format tailkit.runs/1\n"
         f"# primitive: {primitive.name}\n"
         f"# source: {source.replace(chr(10), ' ')}\n"
         "# frame: model frame (phi = 0, direction +1); robot pose relative to the object's new position\n"
-        "# units: m, m, rad\n" + ",".join(RUN_COLUMNS) + "\n"
+        "# units: m, m, rad\n" + ",".join(columns) + "\n"
     )
 
 
-def _row(object_delta: ArrayLike, robot_relative: ArrayLike) -> str:
+def _row(object_delta: ArrayLike, robot_relative: ArrayLike, d: float | None = None) -> str:
     vals = np.concatenate(
         [np.asarray(object_delta, dtype=float).ravel(), np.asarray(robot_relative, dtype=float).ravel()]
     )
     if vals.shape != (6,):
         raise ModelDataError(f"a run needs 3 object and 3 robot values, got {vals.size} values")
+    if d is not None:
+        vals = np.r_[vals, float(d)]
     return ",".join(repr(float(v)) for v in vals) + "\n"
 
 
@@ -160,8 +181,9 @@ def write_runs(path: str | os.PathLike, runs: RecordedRuns) -> Path:
     """Write all runs to a CSV file (replacing it)."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    body = "".join(_row(o, r) for o, r in zip(runs.object_delta, runs.robot_relative, strict=True))
-    path.write_text(_header(runs.primitive, runs.source) + body)
+    ds = [None] * len(runs) if runs.d is None else runs.d
+    body = "".join(_row(o, r, d) for o, r, d in zip(runs.object_delta, runs.robot_relative, ds, strict=True))
+    path.write_text(_header(runs.primitive, runs.source, runs.d is not None) + body)
     return path
 
 
@@ -171,19 +193,27 @@ def append_run(
     object_delta: ArrayLike,
     robot_relative: ArrayLike,
     source: str = "",
+    d: float | None = None,
 ) -> Path:
-    """Append one run to a CSV file, writing the header if the file is new; flushed and closed at return."""
+    """Append one run to a CSV file, writing the header if the file is new; flushed and closed at return.
+
+    ``d`` is a U0 run's commanded drag distance (m); a file records it for all its runs or for none.
+    """
     path = Path(path)
     p = Primitive.parse(primitive)
-    row = _row(object_delta, robot_relative)
+    if d is not None and p is not Primitive.U0:
+        raise ModelDataError(f"only U0 runs have a drag distance d; got d={d!r} for a {p.name} run")
+    row = _row(object_delta, robot_relative, d)
     if path.exists() and path.stat().st_size > 0:
         existing = read_runs(path)
         if existing.primitive is not p:
             raise ModelDataError(f"{path} records {existing.primitive.name} runs; cannot append a {p.name} run")
+        if (existing.d is not None) != (d is not None):
+            raise ModelDataError(f"{path}: its runs {'have' if existing.d is not None else 'lack'} a d_m column")
         text = row
     else:
         path.parent.mkdir(parents=True, exist_ok=True)
-        text = _header(p, source) + row
+        text = _header(p, source, d is not None) + row
     with open(path, "a", encoding="utf-8") as fh:
         fh.write(text)
         fh.flush()
@@ -210,17 +240,49 @@ def read_runs(path: str | os.PathLike) -> RecordedRuns:
         raise ModelDataError(f"{path}: missing '# primitive:' or '# units: m, m, rad' header line")
     reader = csv.reader(io.StringIO("\n".join(lines)))
     header = next(reader, None)
-    if header is None or tuple(header) != RUN_COLUMNS:
-        raise ModelDataError(f"{path}: column header must be {','.join(RUN_COLUMNS)}, got {header}")
+    allowed = (RUN_COLUMNS, RUN_COLUMNS + (DRAG_COLUMN,))
+    if header is None or tuple(header) not in allowed:
+        raise ModelDataError(
+            f"{path}: column header must be {','.join(RUN_COLUMNS)} (U0: plus {DRAG_COLUMN}), got {header}"
+        )
+    k = len(header)
     rows = list(reader)
     for i, row in enumerate(rows, start=1):
-        if len(row) != 6:
-            raise ModelDataError(f"{path}: data row {i} has {len(row)} values; a run has 6 ({','.join(RUN_COLUMNS)})")
+        if len(row) != k:
+            raise ModelDataError(f"{path}: data row {i} has {len(row)} values; a run has {k} ({','.join(header)})")
     try:
-        values = np.array([[float(v) for v in row] for row in rows], dtype=float).reshape(-1, 6)
+        values = np.array([[float(v) for v in row] for row in rows], dtype=float).reshape(-1, k)
     except ValueError as exc:
-        raise ModelDataError(f"{path}: a row is not 6 numbers ({exc})") from exc
-    return RecordedRuns(Primitive.parse(meta["primitive"]), values[:, :3], values[:, 3:], meta.get("source", ""))
+        raise ModelDataError(f"{path}: a row is not {k} numbers ({exc})") from exc
+    d = values[:, 6] if k == 7 else None
+    return RecordedRuns(Primitive.parse(meta["primitive"]), values[:, :3], values[:, 3:6], meta.get("source", ""), d)
+
+
+def fit_drag_model(runs: RecordedRuns, system: TailSystem, min_runs: int = MIN_RUNS) -> PulleyDragModel:
+    """The U0 model of runs at several drag distances: mean pose change = offset + gain * d (least squares).
+
+    The wrap before the drag moves the object too, so the fit keeps an offset; with runs all at one d the
+    mean is taken as proportional to d (no offset). The covariance of the residuals is the model's noise,
+    the same for every d. The robot's path is fixed by d, so its mean pose follows from the object's
+    (`tailkit.motion_models.PulleyDragModel`); its covariance is that of the recorded residuals.
+    """
+    if runs.primitive is not Primitive.U0 or runs.d is None:
+        raise ModelDataError("fit_drag_model needs U0 runs recorded with their drag distance d (column d_m)")
+    obj = _check_runs(runs.object_delta, "object_delta", max(int(min_runs), 4))
+    d = runs.d
+    if np.ptp(d) <= 1e-9 * max(d.max(), 1.0):
+        offset, gain = np.zeros(3), obj.mean(axis=0) / d[0]
+    else:
+        A = np.column_stack([np.ones_like(d), d])
+        (offset, gain), *_ = np.linalg.lstsq(A, obj, rcond=None)
+    res = obj - (offset + d[:, None] * gain)
+    noise = res.T @ res / (len(d) - 2)
+    rob_res = runs.robot_relative - (u0_robot_offset(system, d) - np.column_stack([obj[:, :2] - res[:, :2], 0 * d]))
+    robot_cov = rob_res.T @ rob_res / (len(d) - 2)
+    note = f"fitted from {len(d)} recorded runs at d in [{d.min():.3f}, {d.max():.3f}] m" + (
+        f" ({runs.source})" if runs.source else ""
+    )
+    return PulleyDragModel(system, noise, robot_cov, source=note, gain=gain, offset=offset)
 
 
 def model_table(models: Mapping[str, MotionModels], d: float | None = None) -> str:

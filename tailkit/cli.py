@@ -127,7 +127,16 @@ def _tree(args: argparse.Namespace, world: World, primitives: Primitives, start:
         directions=tuple(args.directions),
     )
     path = Path(args.tree) if args.tree else None
-    want = {"config": config.to_dict(), "start": start.tolist(), "seed": args.seed, "scenario": args.scenario}
+    # A tree holds its models' predictions: it is only reused for the same robot and models.
+    want = {
+        "config": config.to_dict(),
+        "start": start.tolist(),
+        "seed": args.seed,
+        "scenario": args.scenario,
+        "robot": getattr(args, "robot", "paper"),
+        "models": getattr(args, "models", None),
+        "turning_radius": primitives.system.turning_radius,
+    }
     if path is not None and path.exists():
         tree = Tree.load(path)
         if all(tree.meta.get(k) == v for k, v in want.items()):
@@ -135,7 +144,7 @@ def _tree(args: argparse.Namespace, world: World, primitives: Primitives, start:
             return tree
         print(f"{path} was grown with other settings; growing a new tree")
     tree = grow_tree(start, world, primitives, config, np.random.default_rng(args.seed))
-    tree.meta.update({"seed": args.seed, "scenario": args.scenario})
+    tree.meta.update({k: want[k] for k in ("seed", "scenario", "robot", "models", "turning_radius")})
     if path is not None:
         tree.save(path)
         print(f"tree saved to {path}")
@@ -207,9 +216,8 @@ def _execute(args: argparse.Namespace, out: Path) -> None:
     """Plan for the simulated robot with its fitted models and execute the plan in the simulation."""
     import matplotlib.pyplot as plt
 
-    from tailkit.execution import execute_plan, final_error
-    from tailkit.experiments import GOAL, ROBOT_START, START
-    from tailkit.sim.robot import SimulatedRobot
+    from tailkit.execution import ExecutionSettings, final_error
+    from tailkit.experiments import GOAL, ROBOT_START, START, Trial, execute_trial, trial_robot
     from tailkit.viz import plots
     from tailkit.viz.meshcat_view import MeshcatView, trajectory_frames
 
@@ -221,10 +229,9 @@ def _execute(args: argparse.Namespace, out: Path) -> None:
     tree = grow_tree(START, world, primitives, config, np.random.default_rng(args.seed), robot_start=ROBOT_START)
     plan = Search(tree, GOAL).plan(alpha)
     _print_plans([plan])
-    trackers = np.random.SeedSequence(args.seed).spawn(2)
-    robot = SimulatedRobot(world, START, ROBOT_START, np.random.default_rng(trackers[0]), primitives)
-    rng = np.random.default_rng(trackers[1])
-    result = execute_plan(robot, plan, primitives, args.planner, world, rng, goal=GOAL)
+    trial = Trial(args.scenario, "demo", args.planner, args.seed, plan, primitives, world, config, ExecutionSettings())
+    robot = trial_robot(trial)
+    result = execute_trial(trial, robot)
     final = robot.scene.object_pose
     print(
         f"executed ({args.planner}): {result.counts} in {result.time:.1f} s simulated, {result.replans} replans; "
@@ -235,7 +242,8 @@ def _execute(args: argparse.Namespace, out: Path) -> None:
     ax.set_title(f"{args.planner}: {final_error(result, final):.2f} m from the goal in {result.time:.0f} s")
     fig.savefig(out / "execution.png", dpi=100, bbox_inches="tight")
     plt.close(fig)
-    with MeshcatView(world, primitives.system, robot.scene.config.n_links) as view:
+    cfg = robot.scene.config
+    with MeshcatView(world, primitives.system, cfg.n_links, robot_size=(*cfg.robot_size, 0.08)) as view:
         view.animate(trajectory_frames(robot.trajectory), fps=20, play=False)
         view.export_html(out / "replay.html")
     print(f"figure written to {out / 'execution.png'}, 3-D replay to {out / 'replay.html'}")
@@ -270,23 +278,22 @@ def _experiments(args: argparse.Namespace) -> int:
         "fig12": ex.fig12_trials(primitives, args.nodes, args.trials, args.seed),
     }
     record = {}
+    records = [out / "experiments.json"] + ([Path(args.record)] if args.record else [])
     for name, trials in parts.items():
         results = ex.run_trials(trials, max_workers=args.workers)
         summaries = ex.summarize(trials, results)
         print(f"\n{name}:\n{ex.summary_table(summaries)}")
         record[name] = ex.results_to_dict(summaries, results)
+        for path in records:  # after each part, so a later failure keeps the finished one
+            path.parent.mkdir(parents=True, exist_ok=True)
+            path.write_text(json.dumps(record, indent=1))
         fig = plots.plot_trials(trials, results, primitives, ex.GOAL)
         fig.savefig(out / f"{name}_trials.png", dpi=80, bbox_inches="tight")
         plt.close(fig)
         fig = plots.plot_summary(summaries)
         fig.savefig(out / f"{name}_summary.png", dpi=90, bbox_inches="tight")
         plt.close(fig)
-    (out / "experiments.json").write_text(json.dumps(record, indent=1))
-    print(f"\nfigures and experiments.json written to {out}")
-    if args.record:
-        Path(args.record).parent.mkdir(parents=True, exist_ok=True)
-        Path(args.record).write_text(json.dumps(record, indent=1))
-        print(f"record written to {args.record}")
+    print(f"\nfigures and the record written to {', '.join(map(str, [out, *records[1:]]))}")
     return 0
 
 

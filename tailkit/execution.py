@@ -19,11 +19,11 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from tailkit.errors import PlanningError, TailkitError, integer_at_least
-from tailkit.motion_models import Primitive, aim
+from tailkit.motion_models import Primitive, ToleranceRegion, aim
 from tailkit.planning.rrt import PlannerConfig, grow_tree
 from tailkit.planning.search import GOAL_REGION, Plan, Search
 from tailkit.primitives import Primitives
-from tailkit.robot import TRACKER_ERROR, Robot
+from tailkit.robot import TRACKER_ERROR, Observation, Robot
 from tailkit.world import World
 
 FloatArray = NDArray[np.float64]
@@ -37,7 +37,7 @@ class ExecutionSettings:
 
     Attributes:
         replan_distance: replan when the observed object is this far from the predicted state (m).
-        max_replans: most replans a run.
+        max_replans: most replanning attempts a run.
         replan_nodes, replan_particles: size of a replanning tree (vertices, particles a vertex).
         start_tolerance: largest distance (m) between the plan's start and the observed object.
         max_steps: most primitives a run executes (a guard against endless replanning).
@@ -81,7 +81,8 @@ class ExecutionResult:
         goal: goal pose (3,).
         steps: the executed primitives in order.
         final_observed: the object's observed pose at the end (3,).
-        replans: how many new plans were made; planning_time: wall-clock seconds spent making them.
+        replans: how many new plans were made (a replanning attempt whose tree cannot reach the goal makes
+            none, but counts towards ``max_replans``); planning_time: wall-clock seconds spent replanning.
         plans: the plan executed first and every replacement.
     """
 
@@ -102,6 +103,14 @@ class ExecutionResult:
     def counts(self) -> dict[str, int]:
         """Executed primitives by name."""
         return {p.name: sum(s.primitive is p for s in self.steps) for p in Primitive}
+
+
+class ExecutionInterrupted(TailkitError):
+    """Execution failed part-way; ``result`` holds what was executed up to then (the cause is chained)."""
+
+    def __init__(self, message: str, result: ExecutionResult) -> None:
+        super().__init__(message)
+        self.result = result
 
 
 def _check_plan(plan: Plan, world: World, primitives: Primitives) -> None:
@@ -134,7 +143,7 @@ def execute_plan(
     world: World | None = None,
     rng: np.random.Generator | None = None,
     settings: ExecutionSettings | None = None,
-    goal_region=GOAL_REGION,
+    goal_region: ToleranceRegion = GOAL_REGION,
     replan_config: PlannerConfig | None = None,
     goal: ArrayLike | None = None,
 ) -> ExecutionResult:
@@ -171,7 +180,7 @@ def execute_plan(
             f"the plan starts at {plan.states[0, :2].round(3).tolist()} m but the object is observed at "
             f"{obs.object_pose[:2].round(3).tolist()} m ({gap:.3f} m away; at most {settings.start_tolerance} m)"
         )
-    plans, steps, replans, planning_time = [plan], [], 0, 0.0
+    plans, steps, attempts, planning_time = [plan], [], 0, 0.0
     i = 0
     try:
         while len(steps) < settings.max_steps:
@@ -179,11 +188,11 @@ def execute_plan(
                 i < len(plan) and np.hypot(*(obs.object_pose[:2] - plan.states[i, :2])) > settings.replan_distance
             )
             unfinished = i >= len(plan) and not goal_region.contains(obs.object_pose[None], goal)[0]
-            if planner == "replanning" and (off_plan or unfinished) and replans < settings.max_replans:
+            if planner == "replanning" and (off_plan or unfinished) and attempts < settings.max_replans:
                 t0 = _time.perf_counter()
                 new = _replan(obs, goal, plan, world, primitives, rng, settings, goal_region, replan_config)
                 planning_time += _time.perf_counter() - t0
-                replans += 1
+                attempts += 1
                 if new is not None:
                     plan, i = new, 0
                     plans.append(new)
@@ -202,21 +211,28 @@ def execute_plan(
             )
             i += 1
             obs = robot.observe()
-    except BaseException:
+    except BaseException as exc:
         robot.stop()
-        raise
-    return ExecutionResult(planner, goal, tuple(steps), obs.object_pose, replans, planning_time, tuple(plans))
+        if not isinstance(exc, Exception):  # KeyboardInterrupt and the like pass through unchanged
+            raise
+        partial = ExecutionResult(
+            planner, goal, tuple(steps), obs.object_pose, len(plans) - 1, planning_time, tuple(plans)
+        )
+        raise ExecutionInterrupted(
+            f"execution stopped after {len(steps)} primitive(s): {type(exc).__name__}: {exc}", partial
+        ) from exc
+    return ExecutionResult(planner, goal, tuple(steps), obs.object_pose, len(plans) - 1, planning_time, tuple(plans))
 
 
 def _replan(
-    obs,
+    obs: Observation,
     goal: FloatArray,
     plan: Plan,
     world: World,
     primitives: Primitives,
     rng: np.random.Generator,
     settings: ExecutionSettings,
-    goal_region,
+    goal_region: ToleranceRegion,
     base: PlannerConfig | None,
 ) -> Plan | None:
     """A new plan from the observed state, or None when the new tree cannot reach the goal."""

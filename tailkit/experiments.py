@@ -25,11 +25,18 @@ from concurrent.futures import Executor, ProcessPoolExecutor, as_completed
 from dataclasses import asdict, dataclass
 
 import numpy as np
-from numpy.typing import NDArray
+from numpy.typing import ArrayLike, NDArray
 from tqdm.auto import tqdm
 
 from tailkit.errors import TailkitError
-from tailkit.execution import PLANNERS, ExecutionSettings, execute_plan, final_error
+from tailkit.execution import (
+    PLANNERS,
+    ExecutionInterrupted,
+    ExecutionResult,
+    ExecutionSettings,
+    execute_plan,
+    final_error,
+)
 from tailkit.motion_models import Primitive
 from tailkit.planning.rrt import PlannerConfig, grow_tree
 from tailkit.planning.search import Plan, Search
@@ -88,6 +95,8 @@ class TrialResult:
         time: execution time of all primitives (s); steps: primitives executed; counts: by primitive.
         replans: new plans made; planning_time: their wall-clock seconds.
         collided: whether the object or robot hit a wall or obstacle; wall_time: the trial's own seconds.
+        failure: None, or why the trial stopped part-way (its numbers are then those of the partial run)
+            or could not run (its numbers are NaN).
     """
 
     scenario: str
@@ -98,19 +107,24 @@ class TrialResult:
     error: float
     time: float
     steps: int
-    counts: dict
+    counts: dict[str, int]
     replans: int
     planning_time: float
     collided: bool
     wall_time: float
+    failure: str | None = None
 
 
-def run_trial(trial: Trial) -> TrialResult:
-    """Execute one trial on a fresh simulated robot (tracker and replanning seeded from ``trial.seed``)."""
-    t0 = time.perf_counter()
-    tracker, planner_rng = (np.random.default_rng(s) for s in np.random.SeedSequence(trial.seed).spawn(2))
-    robot = SimulatedRobot(trial.world, trial.plan.states[0], trial.robot_start, tracker, trial.primitives)
-    result = execute_plan(
+def trial_robot(trial: Trial) -> SimulatedRobot:
+    """A fresh simulated robot for ``trial``, its tracker seeded from ``trial.seed``."""
+    tracker = np.random.default_rng(np.random.SeedSequence(trial.seed).spawn(2)[0])
+    return SimulatedRobot(trial.world, trial.plan.states[0], trial.robot_start, tracker, trial.primitives)
+
+
+def execute_trial(trial: Trial, robot: SimulatedRobot) -> ExecutionResult:
+    """Execute ``trial``'s plan on ``robot`` (replanning trees seeded from ``trial.seed``)."""
+    planner_rng = np.random.default_rng(np.random.SeedSequence(trial.seed).spawn(2)[1])
+    return execute_plan(
         robot,
         trial.plan,
         trial.primitives,
@@ -121,6 +135,16 @@ def run_trial(trial: Trial) -> TrialResult:
         replan_config=trial.replan_config,
         goal=trial.goal,
     )
+
+
+def run_trial(trial: Trial) -> TrialResult:
+    """Execute one trial on a fresh simulated robot; a failure part-way is recorded in ``failure``."""
+    t0 = time.perf_counter()
+    robot = trial_robot(trial)
+    try:
+        result, failure = execute_trial(trial, robot), None
+    except ExecutionInterrupted as exc:
+        result, failure = exc.result, str(exc)
     final = robot.scene.object_pose
     return TrialResult(
         trial.scenario,
@@ -136,6 +160,28 @@ def run_trial(trial: Trial) -> TrialResult:
         result.planning_time,
         any(r.collided for r in robot.runs),
         time.perf_counter() - t0,
+        failure,
+    )
+
+
+def _failed(trial: Trial, exc: BaseException) -> TrialResult:
+    """The result of a trial that could not run at all (NaN numbers, the error in ``failure``)."""
+    nan = float("nan")
+    return TrialResult(
+        trial.scenario,
+        trial.preference,
+        trial.planner,
+        trial.seed,
+        (nan, nan, nan),
+        nan,
+        nan,
+        0,
+        {},
+        0,
+        0.0,
+        False,
+        0.0,
+        f"{type(exc).__name__}: {exc}",
     )
 
 
@@ -152,7 +198,11 @@ def run_trials(
         futures = {pool.submit(run_trial, t): i for i, t in enumerate(trials)}
         out: list[TrialResult | None] = [None] * len(trials)
         for fut in tqdm(as_completed(futures), total=len(futures), desc="trials", unit="trial", disable=not progress):
-            out[futures[fut]] = fut.result()
+            i = futures[fut]
+            try:
+                out[i] = fut.result()
+            except Exception as exc:  # one broken trial (or worker) must not lose the others
+                out[i] = _failed(trials[i], exc)
     finally:
         if own:
             pool.shutdown(cancel_futures=True)
@@ -165,12 +215,13 @@ def make_plan(
     world: World,
     config: PlannerConfig,
     seed: int,
-    start=START,
-    goal=GOAL,
-    robot_start=ROBOT_START,
+    start: ArrayLike = START,
+    goal: ArrayLike = GOAL,
+    robot_start: ArrayLike = ROBOT_START,
     progress: bool = True,
 ) -> Plan:
-    """Grow a tree from ``start`` and search the plan to ``goal`` for ``alpha``."""
+    """Grow a tree from the object pose ``start`` (3,) and search the plan to ``goal`` (3,) for ``alpha``;
+    the robot starts at ``robot_start`` (3,). Poses in m, m, rad."""
     tree = grow_tree(
         start, world, primitives, config, np.random.default_rng(seed), robot_start=robot_start, progress=progress
     )
@@ -249,6 +300,7 @@ class Summary:
     """Trials of one (scenario, preference, planner) summarized.
 
     Attributes:
+        n: trials in the numbers (trials that could not run at all are only counted in ``failures``).
         precision: RMS distance of the final positions from their mean (m): how consistent the trials are.
         accuracy: distance of the mean final position from the goal (m).
         mean_error, min_error, max_error: distances of the final positions from the goal (m), as Fig. 11(b).
@@ -257,6 +309,7 @@ class Summary:
             plan's collision likelihood (J3 of its edges combined), for comparison.
         arrivals: trials ending within `ARRIVAL_RADIUS` of the goal.
         replans: mean number of new plans a trial.
+        failures: trials that failed (see `TrialResult.failure`).
     """
 
     scenario: str
@@ -275,18 +328,25 @@ class Summary:
     arrivals: int
     replans: float
     predicted_collision: float = float("nan")
+    failures: int = 0
 
 
-def summarize(trials: Sequence[Trial], results: Sequence[TrialResult], goal=GOAL) -> list[Summary]:
-    """One `Summary` per (scenario, preference, planner), in the order they first appear."""
+def summarize(trials: Sequence[Trial], results: Sequence[TrialResult]) -> list[Summary]:
+    """One `Summary` per (scenario, preference, planner), in the order they first appear.
+
+    Distances are from each trial's goal. Trials that could not run at all (NaN results) are left out of
+    the numbers and counted in ``failures``, as are trials that stopped part-way (those keep their numbers).
+    """
     if len(trials) != len(results):
         raise TailkitError(f"{len(trials)} trials but {len(results)} results")
     groups: dict[tuple[str, str, str], list[int]] = {}
     for i, r in enumerate(results):
         groups.setdefault((r.scenario, r.preference, r.planner), []).append(i)
-    g = np.asarray(goal, dtype=float)
     out = []
-    for (scenario, pref, planner), idx in groups.items():
+    for (scenario, pref, planner), every in groups.items():
+        failures = sum(results[i].failure is not None for i in every)
+        idx = [i for i in every if np.all(np.isfinite(results[i].final))] or every
+        g = np.asarray(trials[idx[0]].goal, dtype=float)
         final = np.array([results[i].final for i in idx])[:, :2]
         err = np.hypot(*(final - g[:2]).T)
         times = np.array([results[i].time for i in idx])
@@ -309,6 +369,7 @@ def summarize(trials: Sequence[Trial], results: Sequence[TrialResult], goal=GOAL
                 int(np.sum(err <= ARRIVAL_RADIUS)),
                 float(np.mean([results[i].replans for i in idx])),
                 float(trials[idx[0]].plan.collision_likelihood),
+                failures,
             )
         )
     return out

@@ -373,6 +373,11 @@ class GaussianMotionModel:
         }
 
 
+#: U0's release u+ reverses d on a steering-lock arc of this turn (times the rotation direction): it swings
+#: the robot, which drags on the object's right for direction +1, away from the object.
+U0_RELEASE_TURN = -1.0
+
+
 def u0_robot_offset(system: TailSystem, d: ArrayLike) -> FloatArray:
     """The robot's pose (n, 3) once U0 is complete, relative to the object's start, in the model frame.
 
@@ -382,7 +387,7 @@ def u0_robot_offset(system: TailSystem, d: ArrayLike) -> FloatArray:
     """
     dd = np.atleast_1d(np.asarray(d, dtype=float))
     rho = system.turning_radius
-    x, y, th = advance(2 * dd, -rho, 0.0, -1.0, -dd, rho)
+    x, y, th = advance(2 * dd, -rho, 0.0, U0_RELEASE_TURN, -dd, rho)
     return np.column_stack([x, np.broadcast_to(y, dd.shape), th])
 
 
@@ -396,8 +401,8 @@ class PulleyDragModel:
         robot_cov: (3, 3) robot pose error, as Sigma2.
         source: where the numbers come from.
         gain: (3,) fitted mean pose change per metre of d (m/m, m/m, rad/m), or None for Eq. 8's (1, 0, 2/r).
-            The pulley is linear in d, so a fit at one drag distance scales to the others
-            (`PulleyDragModel.calibrated`).
+        offset: (3,) fitted mean pose change at d = 0 (m, m, rad): what the wrap itself does; None for 0.
+            `tailkit.calibration.fit_drag_model` fits both from runs.
 
     The robot's path is fixed by d (`u0_robot_offset`), so its mean pose relative to the object's new
     position is that offset minus the object's mean displacement.
@@ -408,25 +413,23 @@ class PulleyDragModel:
     robot_cov: FloatArray
     source: str = ""
     gain: FloatArray | None = None
+    offset: FloatArray | None = None
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "noise_cov", _check_cov(self.noise_cov, "U0.noise_cov", definite=True))
         object.__setattr__(self, "robot_cov", _check_cov(self.robot_cov, "U0.robot_cov", definite=False))
-        if self.gain is not None:
-            object.__setattr__(self, "gain", _check_vec(self.gain, "U0.gain"))
-
-    @classmethod
-    def calibrated(cls, system: TailSystem, fit: GaussianMotionModel, d: float) -> PulleyDragModel:
-        """A U0 model from a Gaussian fitted to runs at drag distance d (m): mean / d is the gain."""
-        d = float(check_drag_distance(system, d))
-        return cls(system, fit.cov, fit.robot_cov, source=fit.source, gain=fit.mean / d)
+        for name in ("gain", "offset"):
+            if getattr(self, name) is not None:
+                object.__setattr__(self, name, _check_vec(getattr(self, name), f"U0.{name}"))
+        if self.offset is not None and self.gain is None:
+            raise TailkitError("U0.offset is part of a fitted model: give the gain too")
 
     def local_means(self, d: ArrayLike) -> FloatArray:
         """Mean object pose changes (n, 3) in the model frame for drag distances d (n,) in m."""
         dd = check_drag_distance(self.system, np.atleast_1d(np.asarray(d, dtype=float)))
         if self.gain is None:
             return np.atleast_2d(u0_displacement(self.system, dd))
-        return dd[:, None] * self.gain
+        return (0.0 if self.offset is None else self.offset) + dd[:, None] * self.gain
 
     def at(self, d: float | None = None) -> GaussianMotionModel:
         """The U0 transition for drag distance d (m) as a Gaussian model; default d = (L - L_min) / 2."""
@@ -511,6 +514,7 @@ def load_models(path: str | os.PathLike, system: TailSystem | None = None) -> Mo
             _to_si(u0["robot_cov"], k),
             source=u0.get("note", source),
             gain=None if u0.get("gain") is None else np.asarray(u0["gain"], dtype=float) * np.array([1.0, 1.0, 1 / k]),
+            offset=None if u0.get("offset") is None else np.asarray(u0["offset"], dtype=float) * vec,
         )
         gauss = {
             name: GaussianMotionModel(
@@ -547,6 +551,7 @@ def save_models(path: str | os.PathLike, models: MotionModels, source: str) -> P
                 "noise_cov": u0.noise_cov.tolist(),
                 "robot_cov": u0.robot_cov.tolist(),
                 "gain": None if u0.gain is None else u0.gain.tolist(),
+                "offset": None if u0.offset is None else u0.offset.tolist(),
                 "note": u0.source,
             },
             "U1": models.u1.to_dict(),

@@ -31,13 +31,23 @@ from numpy.typing import ArrayLike, NDArray
 
 from tailkit import dubins
 from tailkit.errors import TailkitError, positive_number
-from tailkit.motion_models import GaussianMotionModel, MotionModels, Primitive, check_direction, frame_to_world
+from tailkit.motion_models import (
+    U0_RELEASE_TURN,
+    GaussianMotionModel,
+    MotionModels,
+    Primitive,
+    check_direction,
+    frame_to_world,
+)
 from tailkit.paths import PathBatch, RobotPath, advance
 from tailkit.system import TailSystem
 
 FloatArray = NDArray[np.float64]
 
-__all__ = ["Primitive", "PrimitiveMotions", "Primitives"]
+__all__ = ["ROBOT_RADIUS", "Primitive", "PrimitiveMotions", "Primitives"]
+
+#: Radius (m) of the disc the robot occupies in collision checks, planned and executed.
+ROBOT_RADIUS = 0.12
 
 
 @dataclass(frozen=True, eq=False)
@@ -223,7 +233,7 @@ class Primitives:
             if p is Primitive.U0:
                 dd = np.broadcast_to(self.system.max_drag_distance if d is None else d, (n,))
                 # The robot drags 2d (Eq. 8), then reverses d on an arc away from the object (u0_robot_offset).
-                pieces += [fixed(0.0, 2 * dd), fixed(-sign, -dd)]
+                pieces += [fixed(0.0, 2 * dd), fixed(U0_RELEASE_TURN * sign, -dd)]
                 parts = (slice(0, 4), slice(4, 5), slice(5, 6))
             else:
                 pieces.append(dubins_to(grasp, robot_after))

@@ -126,3 +126,34 @@ def test_runs_must_be_n_by_3_and_rows_6_values(tmp_path):
     path.write_text(path.read_text() + "1,2,3\n")
     with pytest.raises(ModelDataError, match="data row 4 has 3 values"):
         read_runs(path)
+
+
+def test_u0_fit_recovers_offset_and_gain_and_the_d_column_round_trips(tmp_path):
+    """U0 runs at several drag distances: the fit is offset + gain * d, with the residual covariance."""
+    from tailkit.calibration import fit_drag_model
+    from tailkit.motion_models import u0_robot_offset
+    from tailkit.system import TailSystem
+
+    system = TailSystem.paper()
+    rng = np.random.default_rng(3)
+    d = rng.uniform(0.05, system.max_drag_distance, 200)
+    offset, gain = np.array([-0.1, 0.02, 0.4]), np.array([0.8, -0.3, 12.0])
+    noise = rng.normal(0.0, [0.01, 0.005, 0.1], (200, 3))
+    obj = offset + d[:, None] * gain + noise
+    rob = u0_robot_offset(system, d) - np.column_stack([obj[:, :2], np.zeros(200)])
+    path = tmp_path / "u0.csv"
+    for o, r, dd in zip(obj, rob, d, strict=True):
+        append_run(path, "U0", o, r, source="synthetic", d=dd)
+    runs = read_runs(path)
+    np.testing.assert_array_equal(runs.d, d)
+    assert path.read_text().splitlines()[5].endswith(",d_m")
+    model = fit_drag_model(runs, system)
+    assert np.all(np.abs(model.offset - offset) < [0.006, 0.003, 0.06])  # about 2 standard errors
+    assert np.all(np.abs(model.gain - gain) < [0.04, 0.02, 0.4])  # about 2 standard errors
+    np.testing.assert_allclose(np.sqrt(np.diag(model.noise_cov)), [0.01, 0.005, 0.1], rtol=0.15)
+    with pytest.raises(ModelDataError, match="have a d_m column"):
+        append_run(path, "U0", obj[0], rob[0])
+    with pytest.raises(ModelDataError, match="only U0 runs"):
+        append_run(tmp_path / "u1.csv", "U1", obj[0], rob[0], d=0.1)
+    with pytest.raises(ModelDataError, match="drag distance"):
+        fit_drag_model(RecordedRuns("U0", obj, rob), system)

@@ -66,15 +66,19 @@ def test_calibration_writes_one_file_a_primitive(calibrated):
         assert f"# primitive: {p.name}\n" in text and "# units: m, m, rad\n" in text
         assert "seed 0" in text and "turning radius 0.2 m" in text
         rows = _data_rows(path)
-        assert len(rows) == N_RUNS and all(len(r.split(",")) == 6 for r in rows)
+        columns = 7 if p is Primitive.U0 else 6  # U0 runs also record their drag distance d
+        assert len(rows) == N_RUNS and all(len(r.split(",")) == columns for r in rows)
         runs = read_runs(path)
         assert runs.primitive is p and len(runs) == N_RUNS
         assert np.all(np.isfinite(runs.object_delta)) and np.all(np.isfinite(runs.robot_relative))
         # Runs move the object forward along phi (model frame) and differ from each other. A strike can
-        # miss altogether (run 6 of U2 here, one in 30 of data/sim_U2.csv): the object then stays put.
+        # miss altogether (one in 30 of data/sim_U2.csv): the object then stays put. The wrap alone pulls
+        # the object back a little, so a short U0 drag can end behind the start; longer drags go further.
         dx = runs.object_delta[:, 0]
         if p is Primitive.U2:
             assert np.all(dx > -1e-9) and np.median(dx) > 0.3, dx
+        elif p is Primitive.U0:
+            assert np.corrcoef(runs.d, dx)[0, 1] > 0.5 and np.all(dx[runs.d > 0.2] > 0), (runs.d, dx)
         else:
             assert np.all(dx > 0), dx
         assert np.all(np.std(runs.object_delta[:, :2], axis=0) > 1e-4)
@@ -141,19 +145,23 @@ def test_random_tail_is_smooth_clear_and_attached():
 
 def test_fitted_models_are_the_recorded_means(calibrated, fitted):
     system = simulated_system()
-    for p, path in calibrated.items():
-        runs = read_runs(path)
-        model = fitted.model(p)  # U0 at its calibration distance d = (L - L_min) / 2
+    for p in (Primitive.U1, Primitive.U2):
+        runs = read_runs(calibrated[p])
+        model = fitted.model(p)
         recorded = runs.object_delta.mean(axis=0)
         np.testing.assert_allclose(model.mean[:2], recorded[:2], rtol=1e-12, atol=1e-15)
         # The heading is fitted as a circular quantity, reported within pi of the arithmetic mean.
         assert abs(model.mean[2] - recorded[2]) < np.pi
         np.testing.assert_allclose(model.robot_mean[:2], runs.robot_relative.mean(axis=0)[:2], atol=1e-12)
         assert np.all(np.linalg.eigvalsh(model.cov) > 0)
-    # U0 became a gain per metre of d: half the distance, half the displacement.
-    d = system.max_drag_distance
-    np.testing.assert_allclose(fitted.u0.gain, fitted.model(Primitive.U0).mean / d, rtol=1e-12)
-    np.testing.assert_allclose(fitted.model(Primitive.U0, 0.5 * d).mean, 0.5 * fitted.model(Primitive.U0).mean)
+    # U0 is offset + gain * d by least squares: over the recorded d its predictions average to the runs'
+    # mean, and its residuals are uncorrelated with d.
+    runs = read_runs(calibrated[Primitive.U0])
+    assert runs.d is not None and np.all((runs.d >= 0.05) & (runs.d <= system.max_drag_distance))
+    predicted = fitted.u0.local_means(runs.d)
+    np.testing.assert_allclose(predicted.mean(axis=0), runs.object_delta.mean(axis=0), atol=1e-12)
+    np.testing.assert_allclose(((runs.object_delta - predicted) * runs.d[:, None]).sum(axis=0), 0.0, atol=1e-12)
+    assert np.all(np.linalg.eigvalsh(fitted.u0.noise_cov) > 0)
     assert "simulated" in fitted.source
 
 
@@ -161,6 +169,7 @@ def test_saved_models_load_back(fitted, tmp_path):
     path = save_models(tmp_path / "sim_models.json", fitted, "test round trip")
     back = load_models(path, simulated_system())
     np.testing.assert_allclose(back.u0.gain, fitted.u0.gain, rtol=1e-15)
+    np.testing.assert_allclose(back.u0.offset, fitted.u0.offset, rtol=1e-15)
     np.testing.assert_allclose(back.u0.noise_cov, fitted.u0.noise_cov, rtol=1e-15)
     for p in Primitive:
         a, b = fitted.model(p), back.model(p)

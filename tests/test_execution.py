@@ -12,7 +12,14 @@ import pytest
 from tailkit import TailkitError
 from tailkit.angles import wrap_to_pi
 from tailkit.errors import PlanningError
-from tailkit.execution import PLANNERS, ExecutionResult, ExecutionSettings, execute_plan, final_error
+from tailkit.execution import (
+    PLANNERS,
+    ExecutionInterrupted,
+    ExecutionResult,
+    ExecutionSettings,
+    execute_plan,
+    final_error,
+)
 from tailkit.experiments import GOAL, ROBOT_START, START
 from tailkit.motion_models import Primitive, aim
 from tailkit.planning.rrt import PlannerConfig, grow_tree
@@ -322,8 +329,13 @@ def test_a_failure_mid_plan_stops_the_robot_and_keeps_the_runs(plan, monkeypatch
 
     monkeypatch.setattr(robot.executor, "execute", failing)
     monkeypatch.setattr(robot, "stop", lambda: (stops.append(1), real_stop()))
-    with pytest.raises(error, match="motor fault"):
+    # An error comes back as ExecutionInterrupted holding the steps done; an interrupt passes unchanged.
+    expected = error if error is KeyboardInterrupt else ExecutionInterrupted
+    with pytest.raises(expected, match="motor fault") as info:
         execute_plan(robot, plan, PRIMS, "simple", WORLD)
+    if expected is ExecutionInterrupted:
+        assert isinstance(info.value.__cause__, RuntimeError)
+        assert len(info.value.result.steps) == 1 and info.value.result.steps[0].phi == plan.phis[0]
     assert len(calls) == 2 and stops == [1]
     assert tuple(robot.scene.robot.velocity) == (0.0, 0.0) and robot.scene.robot.angular_velocity == 0.0
     assert len(robot.runs) == 1  # the finished first primitive is kept

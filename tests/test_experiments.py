@@ -15,7 +15,6 @@ import pytest
 
 from tailkit import TailkitError
 from tailkit import experiments as ex
-from tailkit.errors import PlanningError
 from tailkit.execution import ExecutionSettings
 from tailkit.motion_models import Primitive
 from tailkit.planning.rrt import PlannerConfig
@@ -113,12 +112,17 @@ def test_seeds_matter(process_results):
     assert a.final != b.final
 
 
-def test_a_failing_trial_raises_and_leaves_no_worker(trials):
+def test_a_failing_trial_is_recorded_not_lost_and_leaves_no_worker(trials):
     bad = replace(trials[0], world=World(width=1.5, height=1.5))  # the plan does not fit this world
     before = _python_children()
-    with pytest.raises(PlanningError, match="does not fit this world"):
-        ex.run_trials([trials[0], bad], max_workers=2, progress=False)
+    good, failed = ex.run_trials([trials[0], bad], max_workers=2, progress=False)
     assert _python_children() - before == set()
+    assert good.failure is None and np.isfinite(good.error)  # the other trial's result is kept
+    assert "PlanningError" in failed.failure and "does not fit this world" in failed.failure
+    assert np.isnan(failed.error) and failed.steps == 0
+    summary = ex.summarize([trials[0], bad], [good, failed])
+    assert [s.failures for s in summary] == [1] and summary[0].n == 1  # n: the trials in the numbers
+    assert summary[0].mean_error == pytest.approx(good.error)  # NaN results stay out of the numbers
 
 
 def test_no_trials_no_results():

@@ -161,14 +161,17 @@ def test_replace_with_fitted_model():
     assert MODELS.replace("U1", new).u1 is new
     with pytest.raises(TailkitError, match="U0's model must be a PulleyDragModel"):
         MODELS.replace("U0", new)
-    # A U0 fit at one drag distance scales linearly with d (the pulley), its robot mean follows the path.
-    fit = GaussianMotionModel([0.1, -0.02, 2.0], np.eye(3) * 1e-4, [0.0, -0.3, 0.0], np.eye(3) * 1e-4, name="U0")
-    u0 = PulleyDragModel.calibrated(MODELS.u0.system, fit, 0.2)
+    # A fitted U0: mean = offset + gain * d; its robot mean follows the robot's path (u0_robot_offset).
+    u0 = PulleyDragModel(
+        MODELS.u0.system, np.eye(3) * 1e-4, np.eye(3) * 1e-4, gain=[0.5, -0.1, 10.0], offset=[-0.1, 0.0, 0.5]
+    )
     models = MODELS.replace("U0", u0)
-    np.testing.assert_allclose(models.model("U0", 0.1).mean, [0.05, -0.01, 1.0])
-    np.testing.assert_allclose(models.model("U0", 0.2).cov, fit.cov)
-    off = u0_robot_offset(MODELS.u0.system, 0.1)[0]
-    np.testing.assert_allclose(models.model("U0", 0.1).robot_mean, off - [0.05, -0.01, 0.0])
+    np.testing.assert_allclose(models.model("U0", 0.2).mean, [0.0, -0.02, 2.5])
+    np.testing.assert_allclose(models.model("U0", 0.2).cov, np.eye(3) * 1e-4)
+    off = u0_robot_offset(MODELS.u0.system, 0.2)[0]
+    np.testing.assert_allclose(models.model("U0", 0.2).robot_mean, off - [0.0, -0.02, 0.0])
+    with pytest.raises(TailkitError, match="give the gain too"):
+        PulleyDragModel(MODELS.u0.system, np.eye(3), np.eye(3), offset=[0.0, 0.0, 0.0])
 
 
 def test_bad_inputs_have_clear_errors(tmp_path):

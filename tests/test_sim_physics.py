@@ -181,20 +181,20 @@ def test_u0_release_keeps_the_robot_off_the_object():
     keep = SYSTEM.r + cfg.robot_radius
     for obj, robot, phi, direction in STARTS + [((0.1, 0.1, 0.5), (0.9, -0.4, -2.5), 2.5, -1)]:
         ex = _executor(obj, robot, cfg)
-        drives, marks = _tag_drives(ex)  # u-, the slack drag, the 2d drag, the release
+        drives, marks = _tag_drives(ex)  # u-, the 2d drag, the release
         gaps: list[float] = []
 
         def on_sample(s, _drives=drives, _gaps=gaps):
-            if _drives[0] == 4:
+            if _drives[0] == 3:
                 _gaps.append(float(np.hypot(*(s.robot_pose[:2] - s.object_pose[:2]))))
 
         ex.subscribe(on_sample)
         run = ex.execute(Primitive.U0, phi, direction)
-        assert drives[0] == 4 and len(gaps) > 5
+        assert drives[0] == 3 and len(gaps) > 5
         # measured >= 0.28 m
         assert min(gaps) > keep, f"robot disc within {min(gaps):.3f} m of the object (keep {keep} m)"
-        released = np.hypot(*(run.object_after[:2] - marks[4][:2]))
-        dragged = np.hypot(*(marks[4][:2] - run.object_before[:2]))
+        released = np.hypot(*(run.object_after[:2] - marks[3][:2]))
+        dragged = np.hypot(*(marks[3][:2] - run.object_before[:2]))
         assert released < 0.02, released  # measured <= 0.012 m
         assert dragged > 4 * released
         assert not run.robot_hit

@@ -46,7 +46,7 @@ from tailkit.angles import TWO_PI, wrap_to_pi
 from tailkit.errors import PlanningError, TailkitError, integer_at_least
 from tailkit.motion_models import Primitive, aim, frame_to_world
 from tailkit.planning.tree import Tree
-from tailkit.primitives import Primitives
+from tailkit.primitives import ROBOT_RADIUS, Primitives
 from tailkit.world import World
 
 FloatArray = NDArray[np.float64]
@@ -87,7 +87,7 @@ class PlannerConfig:
     directions: tuple[int, ...] = (1, -1)
     u0_min_distance: float = 0.05
     theta_weight: float = 0.1
-    robot_radius: float = 0.12
+    robot_radius: float = ROBOT_RADIUS
     path_samples: int = 40
     batch_fraction: float = 0.125
     max_batch: int = 8192
@@ -345,7 +345,8 @@ def _extend(
     sign = rng.choice(np.array(cfg.directions, float), size)
     phi = rng.uniform(0.0, TWO_PI, size)
     d = np.where(prim == Primitive.U0, rng.uniform(cfg.u0_min_distance, primitives.system.max_drag_distance, size), 0.0)
-    d = d.astype(np.float32).astype(float)  # the tree stores d as float32: plan with the value it keeps
+    # The tree stores d as float32: plan with the value it keeps (never rounded above the largest d).
+    d = np.minimum(d.astype(np.float32).astype(float), primitives.system.max_drag_distance)
     local = _local_means(primitives, prim, d)
     delta = frame_to_world(local, phi, sign)
     query = _embed(target - delta, cfg.theta_weight)

@@ -8,8 +8,10 @@ its CSV file as soon as it finishes (flushed to disk), so an interrupted or cras
 finished run, and calling `calibrate` again resumes where it stopped: run k always uses the k-th child
 of the seed, so a resumed calibration records what an uninterrupted one would have.
 
-U0 runs use the largest drag distance d = (L - L_min) / 2; its fit becomes a gain per metre of d
-(`tailkit.motion_models.PulleyDragModel.calibrated`). Units: m, s, rad.
+U0 runs draw the drag distance d uniformly from the planner's range, [`U0_MIN_DISTANCE`, (L - L_min) / 2],
+and record it; U0's model is then fitted as offset + gain * d (`tailkit.calibration.fit_drag_model`): the
+full-circle wrap alone pulls the object about 10 cm back before the drag begins, so the simulated U0 is
+not proportional to d. Units: m, s, rad.
 """
 
 from __future__ import annotations
@@ -22,9 +24,10 @@ import numpy as np
 from numpy.typing import NDArray
 from tqdm.auto import tqdm
 
-from tailkit.calibration import MIN_RUNS, append_run, read_runs
+from tailkit.calibration import MIN_RUNS, append_run, fit_drag_model, read_runs
 from tailkit.errors import TailkitError, integer_at_least
-from tailkit.motion_models import MotionModels, Primitive, PulleyDragModel, save_models
+from tailkit.motion_models import MotionModels, Primitive, save_models
+from tailkit.planning.rrt import PlannerConfig
 from tailkit.primitives import Primitives
 from tailkit.sim.physical_primitives import ExecutionConfig, PhysicalPrimitives, PrimitiveRun
 from tailkit.sim.robot import simulated_primitives
@@ -39,6 +42,8 @@ OBJECT_BOX = 0.6
 START_DISTANCE = (0.8, 1.2)
 #: Standard deviation of the bend between successive links of a random tail (rad).
 TAIL_BEND = 0.25
+#: Shortest U0 drag distance of a calibration run (m): the planner's (`PlannerConfig.u0_min_distance`).
+U0_MIN_DISTANCE = PlannerConfig().u0_min_distance
 
 
 def runs_file(directory: str | os.PathLike, primitive: Primitive | int | str) -> Path:
@@ -87,7 +92,7 @@ def one_run(setup: CalibrationSetup, primitive: Primitive, rng: np.random.Genera
     scene = Scene(setup.primitives.system, setup.world, obj, robot, tail, setup.sim_config)
     phi = rng.uniform(-np.pi, np.pi)
     direction = int(rng.choice([-1, 1]))
-    d = setup.primitives.system.max_drag_distance if primitive is Primitive.U0 else None
+    d = rng.uniform(U0_MIN_DISTANCE, setup.primitives.system.max_drag_distance) if primitive is Primitive.U0 else None
     return PhysicalPrimitives(scene, setup.primitives, setup.exec_config).execute(primitive, phi, direction, d)
 
 
@@ -115,37 +120,47 @@ def calibrate(
     setup = setup or CalibrationSetup(simulated_primitives(), World.paper(), SimConfig(), ExecutionConfig())
     prims = [Primitive.parse(p) for p in primitives_to_run]
     files = {p: runs_file(directory, p) for p in prims}
-    done = {p: len(read_runs(f)) if f.exists() and f.stat().st_size else 0 for p, f in files.items()}
+    source = f"tailkit simulation (pymunk), seed {seed}, turning radius {setup.primitives.system.turning_radius} m"
+    done = {}
+    for p, f in files.items():
+        existing = read_runs(f) if f.exists() and f.stat().st_size else None
+        if existing is not None and existing.source != source:
+            raise TailkitError(
+                f"{f} holds runs of another calibration ({existing.source!r}); resuming it with {source!r} "
+                "would mix them: use another directory or remove the file"
+            )
+        done[p] = 0 if existing is None else len(existing)
     todo = [(p, k) for p in prims for k in range(done[p], n_runs)]
     children = {p: np.random.SeedSequence([seed, int(p)]).spawn(n_runs) for p in prims}
-    source = f"tailkit simulation (pymunk), seed {seed}, turning radius {setup.primitives.system.turning_radius} m"
     for p, k in tqdm(todo, desc="calibration runs", unit="run", disable=not progress):
         run = one_run(setup, p, np.random.default_rng(children[p][k]))
-        append_run(files[p], p, run.object_delta, run.robot_relative, source=source)
+        d = run.d if p is Primitive.U0 else None
+        append_run(files[p], p, run.object_delta, run.robot_relative, source=source, d=d)
     return files
 
 
 def fit_models(
     files: dict[Primitive, Path], primitives: Primitives | None = None, min_runs: int = MIN_RUNS
 ) -> MotionModels:
-    """Motion models fitted from recorded run files of all three primitives (U0 at d = (L - L_min) / 2)."""
+    """Motion models fitted from recorded run files of all three primitives (U0 as offset + gain * d)."""
     primitives = primitives or simulated_primitives()
     missing = {Primitive.U0, Primitive.U1, Primitive.U2} - set(files)
     if missing:
         raise TailkitError(f"fit_models needs run files of U0, U1 and U2; missing {sorted(p.name for p in missing)}")
-    fits = {p: read_runs(f).fit(min_runs) for p, f in files.items()}
-    system = primitives.system
-    u0 = PulleyDragModel.calibrated(system, fits[Primitive.U0], system.max_drag_distance)
-    return MotionModels(u0, fits[Primitive.U1], fits[Primitive.U2], source="fitted from simulated runs")
+    runs = {p: read_runs(f) for p, f in files.items()}
+    u0 = fit_drag_model(runs[Primitive.U0], primitives.system, min_runs)
+    u1, u2 = (runs[p].fit(min_runs) for p in (Primitive.U1, Primitive.U2))
+    counts = ", ".join(f"{p.name} {len(r)}" for p, r in runs.items())
+    return MotionModels(u0, u1, u2, source=f"fitted from simulated runs ({counts})")
 
 
 def calibrate_and_fit(
     directory: str | os.PathLike, n_runs: int = MIN_RUNS, seed: int = 0, progress: bool = True
 ) -> tuple[MotionModels, Path]:
     """`calibrate` all three primitives, `fit_models`, and save them as ``<directory>/sim_models.json``."""
+    if integer_at_least(n_runs, "n_runs", 1) < MIN_RUNS:
+        raise TailkitError(f"n_runs must be at least {MIN_RUNS} to fit the models, got {n_runs}")
     files = calibrate(directory, n_runs, seed, progress=progress)
     models = fit_models(files)
-    path = save_models(
-        Path(directory) / "sim_models.json", models, f"fitted from {n_runs} simulated runs a primitive, seed {seed}"
-    )
+    path = save_models(Path(directory) / "sim_models.json", models, f"{models.source}, seed {seed}")
     return models, path

@@ -3,8 +3,9 @@
 The robot drives the same motions <u-, u, u+> that the planner costs (`tailkit.primitives`), computed
 from the object pose the robot *believes* (an observation), with these physical rules:
 
-* U0: u- (Dubins path to the hairpin entry and the half circle that wraps the tail round the object),
-  the straight drag of 2d, a stop, then u+: reverse d over the tail to release it.
+* U0: u- (Dubins path to the wrap entry and ``wrap_turns`` rounds of the circle round the object that lay
+  the tail round it), the straight drag of 2d, a stop, then u+: reverse d over the tail on an arc away from
+  the object to release it.
 * U1: u- as for U0, then the drag continues along phi until the object has come to rest (speed below
   ``ExecutionConfig.rest_speed`` for ``rest_time``); the robot stops there. u+ is empty.
 * U2: u- (Dubins path to the circle at steering lock) and the strike circle at 1.5 m/s; the robot then
@@ -30,7 +31,7 @@ from tailkit.calibration import to_model_frame
 from tailkit.errors import TailkitError, integer_at_least, positive_number
 from tailkit.motion_models import Primitive, check_direction
 from tailkit.paths import RobotPath
-from tailkit.primitives import PrimitiveMotions, Primitives
+from tailkit.primitives import ROBOT_RADIUS, PrimitiveMotions, Primitives
 from tailkit.pulley import check_drag_distance
 from tailkit.sim.scene import Scene
 
@@ -54,7 +55,7 @@ class ExecutionConfig:
     rest_time: float = 0.3
     max_drag: float = 2.0
     max_wait: float = 4.0
-    robot_radius: float = 0.12
+    robot_radius: float = ROBOT_RADIUS
     record_every: int = 6
 
     def __post_init__(self) -> None:
@@ -84,11 +85,6 @@ class Trajectory:
         self.robot.append(scene.robot_pose)
         self.links.append(scene.link_poses)
         self.obj.append(scene.object_pose)
-
-    def extend(self, other: Trajectory) -> None:
-        """Append another trajectory's samples (later in time)."""
-        for name in ("times", "robot", "links", "obj"):
-            getattr(self, name).extend(getattr(other, name))
 
     def __len__(self) -> int:
         return len(self.times)
@@ -185,7 +181,7 @@ class PhysicalPrimitives:
 
         return check
 
-    def _drive(self, path: RobotPath | None, speed: float, until=None) -> float:
+    def _drive(self, path: RobotPath | None, speed: float, until: Callable[[Scene], bool] | None = None) -> float:
         if path is None or path.length == 0.0:
             return 0.0
         start = self.scene.robot_pose
@@ -202,25 +198,29 @@ class PhysicalPrimitives:
         The planner costs u- with the shortest Dubins approach; the robot drives the shortest of the six
         Dubins words that keeps its disc (``robot_radius``) off the believed object and off walls and
         obstacles, so that it does not run the object over on its way (the same path when the shortest is
-        clear; the shortest when none is).
+        clear; the shortest when none is). U2's stand-off motion u+ is chosen the same way.
         """
         m = self.primitives.motions(primitive, believed_object, self.scene.robot_pose, phi, direction, d)
         init = m.init
         approach_end = init.pose_at(np.abs(init.lengths[:3]).sum())[0]
         rest = RobotPath(approach_end, init.turns[3:], init.lengths[3:], init.radii[3:])
+        approach = self._clear_dubins(init.start, approach_end, believed_object)
+        return replace(m, init=approach.then(rest, atol=1e-6))
+
+    def _clear_dubins(self, start: ArrayLike, goal: ArrayLike, obj: ArrayLike) -> RobotPath:
+        """The shortest Dubins path from start to goal (3,) whose robot disc stays off the object at ``obj``
+        and off walls and obstacles; the shortest of all when none does."""
         keep = self.primitives.system.r + self.config.robot_radius
-        obj = np.asarray(believed_object, dtype=float)[:2]
+        xy_obj = np.asarray(obj, dtype=float)[:2]
         rho = self.primitives.system.turning_radius
-        words = sorted(dubins.all_paths(init.start, approach_end, rho).values(), key=lambda w: w.length)
+        words = sorted(dubins.all_paths(start, goal, rho).values(), key=lambda w: w.length)
         world = self.scene.world
         for word in words:
             path = RobotPath.from_dubins(word)
             xy = path.sample(0.01)[:, :2]
-            if np.min(np.hypot(*(xy - obj).T)) >= keep and np.all(world.points_free(xy, self.config.robot_radius)):
-                break
-        else:
-            path = RobotPath.from_dubins(words[0])
-        return replace(m, init=path.then(rest, atol=1e-6))
+            if np.min(np.hypot(*(xy - xy_obj).T)) >= keep and np.all(world.points_free(xy, self.config.robot_radius)):
+                return path
+        return RobotPath.from_dubins(words[0])
 
     def execute(
         self,
@@ -250,23 +250,19 @@ class PhysicalPrimitives:
         speed = m.speed
         travel = self._drive(m.init, speed)
         if p is Primitive.U0:
-            # Take up the slack first: drag until the object starts to move, then drag 2d from there.
-            travel += self._drive(RobotPath.straight(m.move.start, self.config.max_drag), speed, self._moved(obj0))
-            travel += self._drive(RobotPath.straight(scene.robot_pose, 2 * d), speed)
+            travel += self._drive(m.move, speed)  # the drag of 2d (Eq. 8)
             scene.settle(self.config.max_wait, self._on_step, self._at_rest())
-            travel += self._drive(m.term, speed)
+            # u+ from where the robot is (the planned path's own start is the same pose, to rounding).
+            travel += self._drive(RobotPath(scene.robot_pose, m.term.turns, m.term.lengths, m.term.radii), speed)
         elif p is Primitive.U1:
-            start = m.move.start
-            drag = RobotPath.straight(start, self.config.max_drag)
-            travel += self._drive(drag, speed, self._drag_done(obj0))
+            drag = RobotPath.straight(scene.robot_pose, self.config.max_drag)
+            travel += self._drive(drag, speed, self._drag_done(scene.object_pose))
         else:
             travel += self._drive(m.move, speed)
             scene.settle(self.config.max_wait, self._on_step, self._at_rest())
             after = scene.object_pose
             goal = self.primitives.model(p).robot_poses(after, phi, None, direction)[0]
-            rho = self.primitives.system.turning_radius
-            path = RobotPath.from_dubins(dubins.shortest_path(scene.robot_pose, goal, rho))
-            travel += self._drive(path, speed)
+            travel += self._drive(self._clear_dubins(scene.robot_pose, goal, after), speed)
         return PrimitiveRun(
             p,
             float(phi),
@@ -282,12 +278,9 @@ class PhysicalPrimitives:
             self._hits[1],
         )
 
-    def _moved(self, obj0: FloatArray, distance: float = 0.01) -> Callable[[Scene], bool]:
-        """A stop condition: the object has moved ``distance`` m from ``obj0``."""
-        return lambda scene: bool(np.hypot(*(scene.object_pose[:2] - obj0[:2])) > distance)
-
     def _drag_done(self, obj0: FloatArray) -> Callable[[Scene], bool]:
-        """U1's stop rule: the object has moved (2 cm) and then come to rest."""
+        """U1's stop rule: the object has moved 2 cm from ``obj0`` (its pose when the drag began) and then
+        come to rest."""
         rest = self._at_rest()
 
         def check(scene: Scene) -> bool:

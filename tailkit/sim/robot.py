@@ -69,6 +69,10 @@ def load_sim_models(path: str | os.PathLike | None = None) -> MotionModels:
 class SimulatedRobot:
     """A `tailkit.robot.Robot` on a pymunk `Scene`, with a tracker that errs like the paper's.
 
+    The robot plans each primitive's motions from the *observed* object pose and its own true pose (it
+    follows its paths exactly, as if by perfect odometry); the observed robot pose is what execution sees,
+    e.g. as the robot start of a replanning tree.
+
     Args:
         world: arena and obstacles.
         object_pose, robot_pose: true start poses (3,).
@@ -126,7 +130,7 @@ class SimulatedRobot:
     def execute(
         self, primitive: Primitive | int | str, phi: float, direction: int = 1, d: float | None = None
     ) -> float:
-        """Run one primitive planned from the latest observation; returns its simulated time (s)."""
+        """Run one primitive planned from the latest observed object pose; returns its simulated time (s)."""
         believed = (self._last or self.observe()).object_pose
         run = self.executor.execute(primitive, phi, direction, d, believed_object=believed)
         self.runs.append(run)

@@ -18,6 +18,7 @@ the same run. Units: m, kg, s, rad.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -268,7 +269,13 @@ class Scene:
             self.space.step(h)
         self.time += self.config.dt
 
-    def drive(self, path: RobotPath, speed: float, on_step=None, until=None) -> bool:
+    def drive(
+        self,
+        path: RobotPath,
+        speed: float,
+        on_step: Callable[[Scene], None] | None = None,
+        until: Callable[[Scene], bool] | None = None,
+    ) -> bool:
         """Drive the robot along ``path`` at ``speed`` (m/s), then stop; ``on_step(scene)`` after each step.
 
         The kinematic robot's velocity is set every step to reach the path's next pose, so it tracks the
@@ -295,7 +302,12 @@ class Scene:
         self.robot.velocity, self.robot.angular_velocity = (0.0, 0.0), 0.0
         return True
 
-    def settle(self, seconds: float, on_step=None, until=None) -> bool:
+    def settle(
+        self,
+        seconds: float,
+        on_step: Callable[[Scene], None] | None = None,
+        until: Callable[[Scene], bool] | None = None,
+    ) -> bool:
         """Let the scene run with the robot stopped for up to ``seconds`` (s); ``until`` as in `drive`."""
         for _ in range(max(int(round(seconds / self.config.dt)), 0)):
             self.step()

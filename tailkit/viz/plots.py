@@ -8,6 +8,7 @@ initialization motion u-, purple for the moving motion u, orange for the termina
 from __future__ import annotations
 
 from collections.abc import Iterable, Sequence
+from typing import TYPE_CHECKING
 
 import matplotlib.pyplot as plt
 import numpy as np
@@ -19,16 +20,18 @@ from matplotlib.patches import Polygon as PolygonPatch
 from matplotlib.patches import Rectangle as RectanglePatch
 from numpy.typing import ArrayLike
 
-from tailkit.experiments import Summary, Trial, TrialResult
 from tailkit.motion_models import Primitive
 from tailkit.planning.search import Plan
 from tailkit.planning.tree import Tree
 from tailkit.primitives import PrimitiveMotions, Primitives
 from tailkit.pulley import DragProfile, tensions
-from tailkit.sim.free_body import PulleyRun
-from tailkit.sim.physical_primitives import Trajectory
 from tailkit.system import TailSystem
 from tailkit.world import Circle, Polygon, Rectangle, World
+
+if TYPE_CHECKING:  # only for hints: importing the plots does not pull in the simulation
+    from tailkit.experiments import Summary, Trial, TrialResult
+    from tailkit.sim.free_body import PulleyRun
+    from tailkit.sim.physical_primitives import Trajectory
 
 MOTION_COLOURS = {"init": "tab:green", "move": "tab:purple", "term": "tab:orange"}
 PRIMITIVE_COLOURS = {"U0": "0.45", "U1": "tab:green", "U2": "tab:pink"}
@@ -358,12 +361,12 @@ def plot_summary(summaries: Sequence[Summary]) -> plt.Figure:
     predicted = [next(s.predicted_time for s in summaries if s.preference == p) for p in prefs]
     a.bar(x, predicted, width, color="tab:blue", label="model")
     for j, planner in enumerate(planners):
-        rows = [next((s for s in summaries if s.preference == p and s.planner == planner), None) for p in prefs]
-        pos = x + (j + 1) * width
+        rows = [next(s for s in summaries if s.preference == p and s.planner == planner) for p in prefs]
         c = colours.get(planner, None)
-        a.bar(pos, [s.time_mean for s in rows], width, yerr=[s.time_std for s in rows], color=c, label=planner)
+        times = [s.time_mean for s in rows]
+        a.bar(x + (j + 1) * width, times, width, yerr=[s.time_std for s in rows], color=c, label=planner)
         err = np.array([[s.mean_error - s.min_error, s.max_error - s.mean_error] for s in rows]).T
-        b.bar(pos, [s.mean_error for s in rows], width, yerr=err, color=c, label=planner)
+        b.bar(x + (j + 0.5) * width, [s.mean_error for s in rows], width, yerr=err, color=c, label=planner)
     for ax, label in ((a, "execution time (s)"), (b, "distance from goal (m)")):
         ax.set_xticks(x + 0.4 - width / 2, prefs)
         ax.set_ylabel(label)
