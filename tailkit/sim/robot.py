@@ -4,11 +4,13 @@ Setup (`simulated_primitives`). The physics decides how a car-like robot can lay
 7.5 cm cylinder, and it rules out the planner's default geometry (0.30 m turning radius, half-circle
 hairpin): measured in this scene, such a hairpin moves the object about 1 cm for a 0.5 m drag and a full
 circle at 0.30 m about 9 cm (the chain slides off). The simulated car therefore turns at 0.20 m and wraps
-the object with a full circle (``wrap_turns = 1``), where a U0 drag of 0.5 m moves it about 11 cm and U1
-about 12 cm. At 0.20 m the tail of the strike circle curls inside the circle and misses, so the strike
-drives a 0.40 m circle (below full lock) for 1.25 rounds with the object 0.20 m outside it: about 0.7 m
-a strike, close to the paper's 0.8 m. These are the settings plans for the simulated robot are made with;
-its motion models come from calibration runs (`tailkit.sim.calibration_runs`), as in the paper.
+the object with a full circle (``wrap_turns = 1``). The wrap itself pulls the object back about 11 cm;
+the drag then moves it at about 0.45 of the robot's travel (the pulley's 1/2), so a U0 of d = 0.25 m moves
+it about 11 cm in all, and U1 about 13 cm. At 0.20 m the tail of the strike circle curls inside the
+circle and misses, so the strike drives a 0.40 m circle (below full lock) for 1.25 rounds with the object
+0.20 m outside it: about 0.6 m a strike (the paper's: 0.8 m). These are the settings plans for the
+simulated robot are made with; its motion models come from calibration runs
+(`tailkit.sim.calibration_runs`), as in the paper.
 The free-body check of the pulley itself, independent of the wrap, is `tailkit.sim.free_body`.
 
 Units: m, s, rad.
