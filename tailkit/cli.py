@@ -217,7 +217,7 @@ def _execute(args: argparse.Namespace, out: Path) -> None:
     import matplotlib.pyplot as plt
 
     from tailkit.execution import ExecutionSettings, final_error
-    from tailkit.experiments import GOAL, ROBOT_START, START, Trial, execute_trial, trial_robot
+    from tailkit.experiments import GOAL, Trial, execute_trial, make_plan, trial_robot
     from tailkit.viz import plots
     from tailkit.viz.meshcat_view import MeshcatView, trajectory_frames
 
@@ -226,8 +226,7 @@ def _execute(args: argparse.Namespace, out: Path) -> None:
     alpha = check_alpha(args.execute_alpha)
     config = PlannerConfig(n_nodes=args.nodes, n_particles=args.particles, directions=tuple(args.directions))
     print(f"\nSimulated robot: a tree of {args.nodes} vertices with its fitted models (data/sim_models.json)")
-    tree = grow_tree(START, world, primitives, config, np.random.default_rng(args.seed), robot_start=ROBOT_START)
-    plan = Search(tree, GOAL).plan(alpha)
+    plan = make_plan(primitives, alpha, world, config, args.seed)
     _print_plans([plan])
     trial = Trial(args.scenario, "demo", args.planner, args.seed, plan, primitives, world, config, ExecutionSettings())
     robot = trial_robot(trial)

@@ -182,6 +182,12 @@ def execute_plan(
         )
     plans, steps, attempts, planning_time = [plan], [], 0, 0.0
     i = 0
+
+    def result() -> ExecutionResult:
+        return ExecutionResult(
+            planner, goal, tuple(steps), obs.object_pose, len(plans) - 1, planning_time, tuple(plans)
+        )
+
     try:
         while len(steps) < settings.max_steps:
             off_plan = (
@@ -215,13 +221,10 @@ def execute_plan(
         robot.stop()
         if not isinstance(exc, Exception):  # KeyboardInterrupt and the like pass through unchanged
             raise
-        partial = ExecutionResult(
-            planner, goal, tuple(steps), obs.object_pose, len(plans) - 1, planning_time, tuple(plans)
-        )
         raise ExecutionInterrupted(
-            f"execution stopped after {len(steps)} primitive(s): {type(exc).__name__}: {exc}", partial
+            f"execution stopped after {len(steps)} primitive(s): {type(exc).__name__}: {exc}", result()
         ) from exc
-    return ExecutionResult(planner, goal, tuple(steps), obs.object_pose, len(plans) - 1, planning_time, tuple(plans))
+    return result()
 
 
 def _replan(

@@ -115,15 +115,20 @@ class TrialResult:
     failure: str | None = None
 
 
+def _rng(trial: Trial, stream: int) -> np.random.Generator:
+    """Generator ``stream`` of a trial: 0 for the tracker, 1 for the replanning trees."""
+    return np.random.default_rng(np.random.SeedSequence(trial.seed).spawn(2)[stream])
+
+
 def trial_robot(trial: Trial) -> SimulatedRobot:
     """A fresh simulated robot for ``trial``, its tracker seeded from ``trial.seed``."""
-    tracker = np.random.default_rng(np.random.SeedSequence(trial.seed).spawn(2)[0])
+    tracker = _rng(trial, 0)
     return SimulatedRobot(trial.world, trial.plan.states[0], trial.robot_start, tracker, trial.primitives)
 
 
 def execute_trial(trial: Trial, robot: SimulatedRobot) -> ExecutionResult:
     """Execute ``trial``'s plan on ``robot`` (replanning trees seeded from ``trial.seed``)."""
-    planner_rng = np.random.default_rng(np.random.SeedSequence(trial.seed).spawn(2)[1])
+    planner_rng = _rng(trial, 1)
     return execute_plan(
         robot,
         trial.plan,
@@ -222,10 +227,24 @@ def make_plan(
 ) -> Plan:
     """Grow a tree from the object pose ``start`` (3,) and search the plan to ``goal`` (3,) for ``alpha``;
     the robot starts at ``robot_start`` (3,). Poses in m, m, rad."""
+    return make_search(primitives, world, config, seed, start, goal, robot_start, progress).plan(alpha)
+
+
+def make_search(
+    primitives: Primitives,
+    world: World,
+    config: PlannerConfig,
+    seed: int,
+    start: ArrayLike = START,
+    goal: ArrayLike = GOAL,
+    robot_start: ArrayLike = ROBOT_START,
+    progress: bool = True,
+) -> Search:
+    """A `Search` to ``goal`` on a tree grown from ``start`` with seed ``seed`` (for plans of several alphas)."""
     tree = grow_tree(
         start, world, primitives, config, np.random.default_rng(seed), robot_start=robot_start, progress=progress
     )
-    return Search(tree, goal).plan(alpha)
+    return Search(tree, goal)
 
 
 def _expand(
@@ -279,10 +298,7 @@ def fig12_trials(
     planners = _check_planners(planners)
     world = World.fig12()
     config = PlannerConfig(n_nodes=n_nodes, directions=(-1,))
-    tree = grow_tree(
-        START, world, primitives, config, np.random.default_rng(seed), robot_start=ROBOT_START, progress=progress
-    )
-    search = Search(tree, GOAL)
+    search = make_search(primitives, world, config, seed, progress=progress)
     plans = {label: (search.plan(alpha), config) for label, alpha in FIG12_PREFERENCES.items()}
     return _expand("obstacle", plans, primitives, world, planners, trials, seed, settings)
 

@@ -141,4 +141,4 @@ class SimulatedRobot:
 
     def stop(self) -> None:
         """Stop the robot (it is stopped between primitives already)."""
-        self.scene.robot.velocity, self.scene.robot.angular_velocity = (0.0, 0.0), 0.0
+        self.scene.stop_robot()

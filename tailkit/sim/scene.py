@@ -287,20 +287,16 @@ class Scene:
         dt = self.config.dt
         steps = max(int(np.ceil(path.length / (speed * dt))), 1)
         targets = path.pose_at(np.linspace(0.0, path.length, steps + 1)[1:])
+        stopped = False
         for target in targets:
             here = self.robot_pose
             self.robot.velocity = tuple((target[:2] - here[:2]) / dt)
             self.robot.angular_velocity = float(wrap_to_pi(target[2] - here[2]) / dt)
-            self.step()
-            if on_step is not None:
-                on_step(self)
-            if until is not None and until(self):
+            if self._tick(on_step, until):
+                stopped = True
                 break
-        else:
-            self.robot.velocity, self.robot.angular_velocity = (0.0, 0.0), 0.0
-            return False
-        self.robot.velocity, self.robot.angular_velocity = (0.0, 0.0), 0.0
-        return True
+        self.stop_robot()
+        return stopped
 
     def settle(
         self,
@@ -309,13 +305,18 @@ class Scene:
         until: Callable[[Scene], bool] | None = None,
     ) -> bool:
         """Let the scene run with the robot stopped for up to ``seconds`` (s); ``until`` as in `drive`."""
-        for _ in range(max(int(round(seconds / self.config.dt)), 0)):
-            self.step()
-            if on_step is not None:
-                on_step(self)
-            if until is not None and until(self):
-                return True
-        return False
+        return any(self._tick(on_step, until) for _ in range(max(int(round(seconds / self.config.dt)), 0)))
+
+    def _tick(self, on_step: Callable[[Scene], None] | None, until: Callable[[Scene], bool] | None) -> bool:
+        """One control step, then ``on_step``; returns whether ``until`` asks to stop."""
+        self.step()
+        if on_step is not None:
+            on_step(self)
+        return until is not None and bool(until(self))
+
+    def stop_robot(self) -> None:
+        """Stop the robot where it is."""
+        self.robot.velocity, self.robot.angular_velocity = (0.0, 0.0), 0.0
 
     @property
     def object_speed(self) -> float:
