@@ -5,8 +5,13 @@ pose change (dx, dy, dtheta) and the robot's final pose relative to the object's
 the model frame of `tailkit.motion_models`. Runs recorded at another phi or direction are mapped into that
 frame with `to_model_frame` first.
 
-Files are plain CSV with a commented header (units, primitive, source). `append_run` writes one run and
-closes the file, so a calibration that crashes or is interrupted keeps every run recorded before.
+Files are plain CSV with a commented header (units, primitive, source). `append_run` writes one run in
+one write call, flushed and fsynced, so a calibration that crashes or is interrupted keeps every run
+recorded before. A write cut short (a full disk, a crash mid-write) leaves at most a torn final row, a
+last line without its newline: `read_runs` reports it (`TornRowWarning`) and leaves it out, and the next
+`append_run` drops it from the file before appending, so resuming loses nothing else. A run that is not
+finite is refused when it is recorded, and with a ``system`` given, runs whose sizes are implausible for
+it (`tailkit.motion_models.scale_problem`: a file in cm labelled m) are refused on reading and recording.
 
 Angles: dtheta may be recorded unwrapped (total rotation, e.g. 4.9 rad) or wrapped to [-pi, pi). The fit
 treats it as circular: deviations are taken about the circular mean, and the mean is reported in the 2*pi
@@ -18,6 +23,7 @@ from __future__ import annotations
 import csv
 import io
 import os
+import warnings
 from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
@@ -28,14 +34,17 @@ from numpy.typing import ArrayLike, NDArray
 from tailkit.angles import TWO_PI, wrap_to_pi
 from tailkit.errors import ModelDataError
 from tailkit.motion_models import (
+    SCALE_HINT,
     GaussianMotionModel,
     MotionModels,
     Primitive,
     PulleyDragModel,
     check_direction,
     frame_to_world,
+    scale_problem,
     u0_robot_offset,
 )
+from tailkit.storage import atomic_write
 from tailkit.system import TailSystem
 
 FloatArray = NDArray[np.float64]
@@ -45,6 +54,10 @@ RUN_COLUMNS = ("dx_m", "dy_m", "dtheta_rad", "robot_dx_m", "robot_dy_m", "robot_
 DRAG_COLUMN = "d_m"
 #: Smallest number of runs `fit_gaussian` accepts by default (the paper recorded "over 20").
 MIN_RUNS = 10
+
+
+class TornRowWarning(UserWarning):
+    """A run file ends in a row without its newline: a write cut short. The row is left out."""
 
 
 @dataclass(frozen=True)
@@ -167,24 +180,59 @@ def _header(primitive: Primitive, source: str, with_d: bool) -> str:
 
 
 def _row(object_delta: ArrayLike, robot_relative: ArrayLike, d: float | None = None) -> str:
-    vals = np.concatenate(
-        [np.asarray(object_delta, dtype=float).ravel(), np.asarray(robot_relative, dtype=float).ravel()]
-    )
+    try:
+        vals = np.concatenate(
+            [np.asarray(object_delta, dtype=float).ravel(), np.asarray(robot_relative, dtype=float).ravel()]
+        )
+    except (TypeError, ValueError) as exc:
+        raise ModelDataError(
+            f"a run is 3 object and 3 robot numbers, got {object_delta!r}, {robot_relative!r}"
+        ) from exc
     if vals.shape != (6,):
         raise ModelDataError(f"a run needs 3 object and 3 robot values, got {vals.size} values")
+    if not np.all(np.isfinite(vals)):
+        raise ModelDataError(f"a run must be finite numbers; got NaN or infinity in {vals.tolist()}")
     if d is not None:
-        vals = np.r_[vals, float(d)]
+        try:
+            dd = float(d)
+        except (TypeError, ValueError):
+            dd = np.nan
+        if not (np.isfinite(dd) and dd > 0):
+            raise ModelDataError(f"d (a U0 run's drag distance) must be a finite number > 0 m, got {d!r}")
+        vals = np.r_[vals, dd]
     return ",".join(repr(float(v)) for v in vals) + "\n"
 
 
-def write_runs(path: str | os.PathLike, runs: RecordedRuns) -> Path:
-    """Write all runs to a CSV file (replacing it)."""
+def _check_scale(runs: RecordedRuns, system: TailSystem, where: str) -> None:
+    """Refuse runs whose sizes are implausible for ``system`` (see the module docstring)."""
+    for i in range(len(runs)):
+        obj, rob = runs.object_delta[i], runs.robot_relative[i]
+        problem = scale_problem(system, [np.hypot(*obj[:2]), np.hypot(*rob[:2])], [obj[2]])
+        if problem:
+            raise ModelDataError(f"{where}: run {i + 1} moves by {problem}; the header says m: {SCALE_HINT}")
+
+
+def drop_torn_row(path: str | os.PathLike) -> str | None:
+    """Cut a torn final row (no newline, see the module docstring) from a run file; returns it, or None."""
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
+    with open(path, "rb+") as fh:
+        data = fh.read()
+        if not data or data.endswith(b"\n"):
+            return None
+        keep = data.rfind(b"\n") + 1
+        fh.truncate(keep)
+        fh.flush()
+        os.fsync(fh.fileno())
+    torn = data[keep:].decode("utf-8", "replace")
+    warnings.warn(f"{path}: dropped a torn final row (a write cut short): {torn!r}", TornRowWarning, stacklevel=2)
+    return torn
+
+
+def write_runs(path: str | os.PathLike, runs: RecordedRuns) -> Path:
+    """Write all runs to a CSV file, replacing it atomically (`tailkit.storage.atomic_write`)."""
     ds = [None] * len(runs) if runs.d is None else runs.d
     body = "".join(_row(o, r, d) for o, r, d in zip(runs.object_delta, runs.robot_relative, ds, strict=True))
-    path.write_text(_header(runs.primitive, runs.source, runs.d is not None) + body)
-    return path
+    return atomic_write(path, _header(runs.primitive, runs.source, runs.d is not None) + body)
 
 
 def append_run(
@@ -194,18 +242,25 @@ def append_run(
     robot_relative: ArrayLike,
     source: str = "",
     d: float | None = None,
+    system: TailSystem | None = None,
 ) -> Path:
-    """Append one run to a CSV file, writing the header if the file is new; flushed and closed at return.
+    """Append one run to a CSV file, writing the header if the file is new, in one write call, fsynced.
 
-    ``d`` is a U0 run's commanded drag distance (m); a file records it for all its runs or for none.
+    ``d`` is a U0 run's commanded drag distance (m); a file records it for all its runs or for none. A
+    torn final row already in the file is dropped first (`drop_torn_row`). The run must be finite and,
+    with ``system``, of plausible size for it (see the module docstring); else ModelDataError and the
+    file is left as it was.
     """
     path = Path(path)
     p = Primitive.parse(primitive)
     if d is not None and p is not Primitive.U0:
         raise ModelDataError(f"only U0 runs have a drag distance d; got d={d!r} for a {p.name} run")
     row = _row(object_delta, robot_relative, d)
+    if system is not None:
+        _check_scale(RecordedRuns(p, object_delta, robot_relative), system, f"a {p.name} run for {path}")
     if path.exists() and path.stat().st_size > 0:
-        existing = read_runs(path)
+        drop_torn_row(path)
+        existing = read_runs(path, system)
         if existing.primitive is not p:
             raise ModelDataError(f"{path} records {existing.primitive.name} runs; cannot append a {p.name} run")
         if (existing.d is not None) != (d is not None):
@@ -214,20 +269,39 @@ def append_run(
     else:
         path.parent.mkdir(parents=True, exist_ok=True)
         text = _header(p, source, d is not None) + row
-    with open(path, "a", encoding="utf-8") as fh:
-        fh.write(text)
-        fh.flush()
-        os.fsync(fh.fileno())
+    data = text.encode("utf-8")
+    fd = os.open(path, os.O_WRONLY | os.O_APPEND | os.O_CREAT, 0o644)
+    try:
+        # One write: a failure leaves at most a torn last row, which the next append drops.
+        written = os.write(fd, data)
+        if written != len(data):
+            raise OSError(f"only {written} of {len(data)} bytes of a run were written to {path} (disk full?)")
+        os.fsync(fd)
+    finally:
+        os.close(fd)
     return path
 
 
-def read_runs(path: str | os.PathLike) -> RecordedRuns:
-    """Read a CSV of recorded runs (as written by `write_runs` / `append_run`)."""
+def read_runs(path: str | os.PathLike, system: TailSystem | None = None) -> RecordedRuns:
+    """Read a CSV of recorded runs (as written by `write_runs` / `append_run`).
+
+    A torn final row (no newline) is left out with a `TornRowWarning`. With ``system``, runs of
+    implausible size for it are refused (ModelDataError naming the likely unit error).
+    """
     path = Path(path)
     try:
         text = path.read_text(encoding="utf-8")
-    except OSError as exc:
+    except (OSError, UnicodeDecodeError) as exc:
         raise ModelDataError(f"cannot read recorded runs {path}: {exc}") from exc
+    if text and not text.endswith("\n"):
+        keep = text.rfind("\n") + 1
+        warnings.warn(
+            f"{path}: its final row {text[keep:]!r} is torn (no newline: a write cut short); it is left out "
+            "(the next append_run or calibrate drops it from the file)",
+            TornRowWarning,
+            stacklevel=2,
+        )
+        text = text[:keep]
     meta: dict[str, str] = {}
     lines = []
     for line in text.splitlines():
@@ -255,7 +329,10 @@ def read_runs(path: str | os.PathLike) -> RecordedRuns:
     except ValueError as exc:
         raise ModelDataError(f"{path}: a row is not {k} numbers ({exc})") from exc
     d = values[:, 6] if k == 7 else None
-    return RecordedRuns(Primitive.parse(meta["primitive"]), values[:, :3], values[:, 3:6], meta.get("source", ""), d)
+    runs = RecordedRuns(Primitive.parse(meta["primitive"]), values[:, :3], values[:, 3:6], meta.get("source", ""), d)
+    if system is not None:
+        _check_scale(runs, system, str(path))
+    return runs
 
 
 def fit_drag_model(runs: RecordedRuns, system: TailSystem, min_runs: int = MIN_RUNS) -> PulleyDragModel:

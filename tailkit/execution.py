@@ -7,20 +7,27 @@
   state the plan predicted (or the plan is used up outside the goal region), a new tree is grown from the
   observed state and a new plan searched with the same preferences.
 
-The robot is anything with the `tailkit.robot.Robot` interface. Units: m, s, rad.
+The robot is anything with the `tailkit.robot.Robot` interface, and nothing it reports is trusted: every
+observation must hold finite poses inside the arena and every duration must be a finite number of
+seconds >= 0. On a bad report, or any error while executing, the robot is stopped at once and
+`ExecutionInterrupted` carries what was executed up to then (the fault is its ``__cause__``; a ``stop()``
+that fails too is kept as its ``stop_error``). Units: m, s, rad.
 """
 
 from __future__ import annotations
 
+import math
+import numbers
 import time as _time
 from dataclasses import dataclass, replace
+from typing import NoReturn
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from tailkit.errors import PlanningError, TailkitError, integer_at_least
 from tailkit.motion_models import Primitive, ToleranceRegion, aim
-from tailkit.planning.rrt import PlannerConfig, grow_tree
+from tailkit.planning.rrt import PlannerConfig, check_pose_free, check_robot_clear, grow_tree
 from tailkit.planning.search import GOAL_REGION, Plan, Search
 from tailkit.primitives import Primitives
 from tailkit.robot import TRACKER_ERROR, Observation, Robot
@@ -106,11 +113,73 @@ class ExecutionResult:
 
 
 class ExecutionInterrupted(TailkitError):
-    """Execution failed part-way; ``result`` holds what was executed up to then (the cause is chained)."""
+    """Execution failed part-way; ``result`` holds what was executed up to then (the cause is chained).
 
-    def __init__(self, message: str, result: ExecutionResult) -> None:
+    ``stop_error`` is the exception the robot's ``stop()`` raised while handling the fault, or None.
+    """
+
+    def __init__(self, message: str, result: ExecutionResult, stop_error: BaseException | None = None) -> None:
         super().__init__(message)
         self.result = result
+        self.stop_error = stop_error
+
+
+class RobotReportError(TailkitError):
+    """The robot reported something impossible: a pose that is not finite or outside the arena, a bad duration."""
+
+
+def _observe(robot: Robot, world: World) -> Observation:
+    """The robot's observation, checked: object and robot poses (3,), finite, inside the arena."""
+    obs = robot.observe()
+    xmin, ymin, xmax, ymax = world.bounds
+    poses = []
+    for name in ("object", "robot"):
+        value = getattr(obs, f"{name}_pose", None)
+        try:
+            q = np.asarray(value, dtype=float)
+        except (TypeError, ValueError):
+            q = np.full(0, np.nan)
+        if q.shape != (3,):
+            raise RobotReportError(
+                f"the robot observed a {name} pose of shape {q.shape}: {value!r}; a pose is (x, y, theta)"
+            )
+        if not np.all(np.isfinite(q)):
+            raise RobotReportError(f"the robot observed a {name} pose that is not finite: {q.tolist()}")
+        if not (xmin <= q[0] <= xmax and ymin <= q[1] <= ymax):
+            raise RobotReportError(
+                f"the robot observed the {name} at {q[:2].round(3).tolist()} m, outside the arena x in "
+                f"[{xmin}, {xmax}], y in [{ymin}, {ymax}]"
+            )
+        poses.append(q)
+    return Observation(poses[0], poses[1], getattr(obs, "time", math.nan))
+
+
+def _duration(value: object, primitive: Primitive, step: int) -> float:
+    """A primitive's reported execution time, checked: a finite real number of seconds >= 0."""
+    ok = not isinstance(value, bool) and isinstance(value, numbers.Real) and math.isfinite(value) and value >= 0
+    if not ok:
+        raise RobotReportError(
+            f"the robot reported duration {value!r} for step {step + 1} ({primitive.name}); a duration is a finite "
+            "number of seconds >= 0"
+        )
+    return float(value)
+
+
+def _interrupt(robot: Robot, fault: BaseException, result: ExecutionResult) -> NoReturn:
+    """Stop the robot and raise ExecutionInterrupted from ``fault`` (KeyboardInterrupt and the like pass on)."""
+    stop_error = None
+    try:
+        robot.stop()
+    except Exception as exc:  # the original fault matters more; keep this one beside it
+        stop_error = exc
+    if not isinstance(fault, Exception):
+        if stop_error is not None and hasattr(fault, "add_note"):
+            fault.add_note(f"stopping the robot failed too: {type(stop_error).__name__}: {stop_error}")
+        raise fault
+    message = f"execution stopped after {len(result.steps)} primitive(s): {type(fault).__name__}: {fault}"
+    if stop_error is not None:
+        message += f"; stopping the robot failed too: {type(stop_error).__name__}: {stop_error}"
+    raise ExecutionInterrupted(message, result, stop_error) from fault
 
 
 def _check_plan(plan: Plan, world: World, primitives: Primitives) -> None:
@@ -173,19 +242,23 @@ def execute_plan(
     goal = plan.states[-1].copy() if goal is None else np.asarray(goal, dtype=float).reshape(3).copy()
     if not np.all(np.isfinite(goal)):
         raise TailkitError(f"goal must be a finite pose (x, y, theta), got {goal!r}")
-    obs = robot.observe()
+    plans, steps, attempts, planning_time = [plan], [], 0, 0.0
+    obs: Observation | None = None  # the latest valid observation
+    i = 0
+
+    def result() -> ExecutionResult:
+        final = np.full(3, np.nan) if obs is None else obs.object_pose
+        return ExecutionResult(planner, goal, tuple(steps), final, len(plans) - 1, planning_time, tuple(plans))
+
+    try:
+        obs = _observe(robot, world)
+    except Exception as exc:
+        _interrupt(robot, exc, result())
     gap = float(np.hypot(*(obs.object_pose[:2] - plan.states[0, :2])))
     if gap > settings.start_tolerance:
         raise PlanningError(
             f"the plan starts at {plan.states[0, :2].round(3).tolist()} m but the object is observed at "
             f"{obs.object_pose[:2].round(3).tolist()} m ({gap:.3f} m away; at most {settings.start_tolerance} m)"
-        )
-    plans, steps, attempts, planning_time = [plan], [], 0, 0.0
-    i = 0
-
-    def result() -> ExecutionResult:
-        return ExecutionResult(
-            planner, goal, tuple(steps), obs.object_pose, len(plans) - 1, planning_time, tuple(plans)
         )
 
     try:
@@ -211,19 +284,14 @@ def execute_plan(
             if planner != "simple":
                 local = primitives.model(p, d).mean
                 phi = float(aim(local, direction, obs.object_pose[:2], plan.states[i + 1, :2]))
-            duration = robot.execute(p, phi, direction, d)
+            duration = _duration(robot.execute(p, phi, direction, d), p, len(steps))
             steps.append(
                 Step(p, phi, direction, np.nan if d is None else d, obs.object_pose, plan.states[i].copy(), duration)
             )
             i += 1
-            obs = robot.observe()
+            obs = _observe(robot, world)
     except BaseException as exc:
-        robot.stop()
-        if not isinstance(exc, Exception):  # KeyboardInterrupt and the like pass through unchanged
-            raise
-        raise ExecutionInterrupted(
-            f"execution stopped after {len(steps)} primitive(s): {type(exc).__name__}: {exc}", result()
-        ) from exc
+        _interrupt(robot, exc, result())
     return result()
 
 
@@ -242,7 +310,11 @@ def _replan(
     base = base or PlannerConfig(directions=tuple(sorted({int(x) for x in plan.directions})) or (1, -1))
     config = replace(base, n_nodes=settings.replan_nodes, n_particles=settings.replan_particles)
     obj, robot_pose = obs.object_pose, obs.robot_pose
-    if not world.discs_free(obj[:2], primitives.system.r) or not world.discs_free(robot_pose[:2], config.robot_radius):
+    try:  # an observed state the tree cannot start from (tracker error near a wall or the object): no new plan
+        check_pose_free(world, obj, primitives.system.r, "observed object")
+        check_pose_free(world, robot_pose, config.robot_radius, "observed robot")
+        check_robot_clear(obj, robot_pose, config.robot_radius)
+    except TailkitError:
         return None
     try:
         tree = grow_tree(obj, world, primitives, config, rng, robot_start=robot_pose, progress=False)

@@ -31,6 +31,7 @@ from tailkit.angles import TWO_PI, wrap_to_pi
 from tailkit.errors import ModelDataError, TailkitError
 from tailkit.paths import advance
 from tailkit.pulley import check_drag_distance, u0_displacement
+from tailkit.storage import write_json
 from tailkit.system import TailSystem
 
 FloatArray = NDArray[np.float64]
@@ -488,8 +489,10 @@ def load_models(path: str | os.PathLike, system: TailSystem | None = None) -> Mo
     path = Path(path)
     try:
         doc = json.loads(path.read_text())
-    except (OSError, json.JSONDecodeError) as exc:
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
         raise ModelDataError(f"cannot read motion-model file {path}: {exc}") from exc
+    if not isinstance(doc, dict):
+        raise ModelDataError(f"{path}: a motion-model file is a JSON object, got a {type(doc).__name__}")
     if doc.get("format") != MODEL_FORMAT:
         raise ModelDataError(f"{path}: format must be {MODEL_FORMAT!r}, got {doc.get('format')!r}")
     unit = doc.get("length_unit")
@@ -501,10 +504,15 @@ def load_models(path: str | os.PathLike, system: TailSystem | None = None) -> Mo
     k = _LENGTH_SCALE[unit]
     vec = np.array([k, k, 1.0])
     system = system or TailSystem.paper()
-    models: Mapping = doc.get("models", {})
+    models = doc.get("models")
+    if not isinstance(models, Mapping):
+        raise ModelDataError(f"{path}: 'models' must be an object with entries U0, U1, U2, got {models!r:.60}")
     missing = {"U0", "U1", "U2"} - set(models)
     if missing:
         raise ModelDataError(f"{path}: models {sorted(missing)} missing; a model file holds U0, U1 and U2")
+    wrong = [name for name in ("U0", "U1", "U2") if not isinstance(models[name], Mapping)]
+    if wrong:
+        raise ModelDataError(f"{path}: model entries {wrong} must be JSON objects")
     source = doc.get("source", "")
     try:
         u0 = models["U0"]
@@ -531,12 +539,56 @@ def load_models(path: str | os.PathLike, system: TailSystem | None = None) -> Mo
         if isinstance(exc, ModelDataError):
             raise
         raise ModelDataError(f"{path}: malformed model entry ({exc!r})") from exc
-    return MotionModels(pulley, gauss["U1"], gauss["U2"], source=source)
+    loaded = MotionModels(pulley, gauss["U1"], gauss["U2"], source=source)
+    problem = models_scale_problem(loaded)
+    if problem:
+        raise ModelDataError(f"{path}: {problem}; the file says length_unit {unit!r}: {SCALE_HINT}")
+    return loaded
+
+
+#: Farthest (m, in tail lengths L) one primitive can plausibly move the object, or leave the robot from it.
+#: The tail only pushes or drags the object while the robot drives it, and the paper's longest move, the
+#: U2 strike, is about 0.8 m with L = 0.7 m: five tail lengths is implausible on any such system.
+PLAUSIBLE_TAILS = 5.0
+#: What an implausibly large value most likely means.
+SCALE_HINT = "is it in cm but labelled m, or are its values 100x too large?"
+
+
+def scale_problem(system: TailSystem, lengths: ArrayLike, angles: ArrayLike = ()) -> str | None:
+    """Why ``lengths`` (m) or ``angles`` (rad) are implausible for one primitive of ``system``, or None.
+
+    A length may be at most `PLAUSIBLE_TAILS` tail lengths; an angle at most what an object rolling that
+    far along the tail turns (that length over the object's radius).
+    """
+    reach = PLAUSIBLE_TAILS * system.L
+    size, turn = np.abs(np.asarray(lengths, dtype=float)), np.abs(np.asarray(angles, dtype=float))
+    if size.size and size.max() > reach:
+        return f"{size.max():.4g} m, more than {PLAUSIBLE_TAILS:g} tail lengths ({reach:.3g} m)"
+    if turn.size and turn.max() > reach / system.r:
+        return f"{turn.max():.4g} rad, more than the object turns rolling {reach:.3g} m ({reach / system.r:.3g} rad)"
+    return None
+
+
+def models_scale_problem(models: MotionModels) -> str | None:
+    """Which model value is implausible for the models' system (`scale_problem`), or None."""
+    system = models.u0.system
+    for name in ("U0", "U1", "U2"):
+        g = models.model(name)  # U0 at its largest drag distance
+        sd, rsd = np.sqrt(np.diag(g.cov)), np.sqrt(np.diag(g.robot_cov))
+        for what, lengths, angles in (
+            ("mean step", [np.hypot(*g.mean[:2])], [g.mean[2]]),
+            ("step standard deviation", sd[:2], sd[2:]),
+            ("robot mean distance from the object", [np.hypot(*g.robot_mean[:2])], []),
+            ("robot standard deviation", rsd[:2], []),
+        ):
+            problem = scale_problem(system, lengths, angles)
+            if problem:
+                return f"{name}'s {what} is {problem}"
+    return None
 
 
 def save_models(path: str | os.PathLike, models: MotionModels, source: str) -> Path:
-    """Write `MotionModels` as a JSON model file in SI units (``length_unit`` 'm'); returns the path."""
-    path = Path(path)
+    """Write `MotionModels` as a JSON model file in SI units (``length_unit`` 'm'), atomically; returns the path."""
     u0 = models.u0
     doc = {
         "format": MODEL_FORMAT,
@@ -558,9 +610,7 @@ def save_models(path: str | os.PathLike, models: MotionModels, source: str) -> P
             "U2": models.u2.to_dict(),
         },
     }
-    path.parent.mkdir(parents=True, exist_ok=True)
-    path.write_text(json.dumps(doc, indent=2) + "\n")
-    return path
+    return write_json(path, doc, indent=2)
 
 
 def _check_count(n: int) -> int:

@@ -8,6 +8,7 @@ minimum turning radius, which the Dubins paths need. All values are SI: kg, m, d
 from __future__ import annotations
 
 import math
+import numbers
 from dataclasses import dataclass, fields, replace
 
 from tailkit.errors import ParameterError
@@ -53,7 +54,8 @@ class TailSystem:
     def __post_init__(self) -> None:
         for f in fields(self):
             value = getattr(self, f.name)
-            if isinstance(value, bool) or not isinstance(value, (int, float)):
+            # numpy scalars (float32, int64, ...) are real numbers too; booleans are not.
+            if isinstance(value, bool) or not isinstance(value, numbers.Real):
                 raise ParameterError(f"{f.name} must be a real number, got {value!r}")
             if not math.isfinite(value):
                 raise ParameterError(f"{f.name} must be finite, got {value!r}")

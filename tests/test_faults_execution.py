@@ -127,7 +127,8 @@ def test_bad_observation_stops_the_robot_and_keeps_the_partial_result(plan, plan
     assert robot.stops == 1 and robot.executed == k  # stopped at once: no primitive after it
     result = info.value.result
     assert len(result.steps) == k
-    assert np.all(np.isfinite(result.final_observed))  # the last good observation
+    # The last good observation, or NaN when there was none.
+    assert np.all(np.isfinite(result.final_observed)) == (k > 0)
 
 
 @pytest.mark.parametrize("bad", [-90.0, math.nan, math.inf, "2.5", None, True], ids=repr)
@@ -178,7 +179,7 @@ def test_simulated_robot_with_an_injected_nan_stops_at_once():
     tree = grow_tree(START, WORLD, prims, CONFIG, np.random.default_rng(0), robot_start=ROBOT_START, progress=False)
     p = Search(tree, GOAL).plan(ALPHA)
     sim = SimulatedRobot(WORLD, START, ROBOT_START, np.random.default_rng(0), prims)
-    robot = Faulty(sim, observation=at(2, object_pose=(np.nan, 0.0, 0.0)))
+    robot = Faulty(sim, observation=at(1, object_pose=(np.nan, 0.0, 0.0)))
     with pytest.raises(ExecutionInterrupted, match="finite") as info:
         execute_plan(robot, p, prims, "simple", WORLD)
     assert len(sim.runs) == 1 and len(info.value.result.steps) == 1
@@ -196,7 +197,7 @@ def test_simulated_robot_with_an_injected_nan_stops_at_once():
         (WORLD, (2.57, 0.0, 0.0), (-1.6, 1.0, 0.0), r"object.*arena"),  # its disc crosses the wall
         (WORLD.with_obstacles(Circle((0.0, 0.0), 0.3)), (0.1, 0.0, 0.0), (-1.6, 1.0, 0.0), r"object.*obstacle"),
         (WORLD, (-1.0, 1.0, 0.0), (-1.05, 1.0, 0.0), r"overlap"),
-        (WORLD, (-1.0, 1.0, 0.0), (-1.0, 1.2, 1.57), r"overlap"),
+        (WORLD, (-1.0, 1.0, 0.0), (-1.0, 1.18, -1.57), r"overlap"),
         (WORLD, (-1.0, 1.0, 0.0), (3.0, 1.0, 0.0), r"robot.*arena"),
     ],
     ids=["object-out", "object-crosses-wall", "object-in-obstacle", "robot-on-object", "robot-touches", "robot-out"],
@@ -208,7 +209,7 @@ def test_impossible_simulated_states_are_refused(world, obj, robot, message):
 
 def test_robot_clear_of_the_object_is_fine():
     SimulatedRobot(WORLD, START, ROBOT_START, np.random.default_rng(0))
-    SimulatedRobot(WORLD, (-1.0, 1.0, 0.0), (-1.0, 1.24, 1.57), np.random.default_rng(0))
+    SimulatedRobot(WORLD, (-1.0, 1.0, 0.0), (-1.0, 1.24, -1.57), np.random.default_rng(0))
 
 
 @pytest.mark.parametrize(

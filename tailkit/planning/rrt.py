@@ -45,7 +45,7 @@ from tqdm.auto import tqdm
 from tailkit.angles import TWO_PI, wrap_to_pi
 from tailkit.errors import PlanningError, TailkitError, integer_at_least
 from tailkit.motion_models import Primitive, aim, frame_to_world
-from tailkit.planning.tree import Tree
+from tailkit.planning.tree import Tree, check_tree_memory, inputs_digest
 from tailkit.primitives import ROBOT_RADIUS, Primitives
 from tailkit.world import World
 
@@ -103,8 +103,10 @@ class PlannerConfig:
         if not prims or len(set(prims)) != len(prims):
             raise TailkitError(f"primitives must name at least one of U0, U1, U2, each once; got {self.primitives!r}")
         object.__setattr__(self, "primitives", prims)
-        dirs = tuple(int(d) for d in self.directions)
-        if not dirs or not set(dirs) <= {1, -1} or len(set(dirs)) != len(dirs):
+        # Each exactly +1 or -1 (1.0 and numpy integers are fine; 1.9, True or "1" are not silently coerced).
+        exact = all(not isinstance(d, (bool, np.bool_, str)) and d in (1, -1) for d in self.directions)
+        dirs = tuple(int(d) for d in self.directions) if exact else ()
+        if not dirs or len(set(dirs)) != len(dirs):
             raise TailkitError(f"directions must be (1,), (-1,) or (1, -1); got {self.directions!r}")
         object.__setattr__(self, "directions", dirs)
         for name in ("u0_min_distance", "theta_weight", "robot_radius"):
@@ -181,6 +183,16 @@ def check_pose_free(world: World, pose: ArrayLike, radius: float, name: str) -> 
     return q
 
 
+def check_robot_clear(obj: FloatArray, robot: FloatArray, robot_radius: float) -> None:
+    """Refuse a robot pose (3,) on the object (3,): the object's centre within the robot's disc."""
+    gap = float(np.hypot(*(obj[:2] - robot[:2])))
+    if gap < robot_radius:
+        raise TailkitError(
+            f"robot start {robot[:2].tolist()} lies on the object at {obj[:2].tolist()}: {gap:.3f} m apart, "
+            f"closer than the robot's radius {robot_radius} m"
+        )
+
+
 @dataclass
 class _Batch:
     """Candidate edges of one batch (arrays over the candidates)."""
@@ -235,6 +247,8 @@ def grow_tree(
     if robot_start is None:
         robot_start = q0 - np.array([0.6 * np.cos(q0[2]), 0.6 * np.sin(q0[2]), 0.0])
     robot0 = check_pose_free(world, robot_start, cfg.robot_radius, "robot start")
+    check_robot_clear(q0, robot0, cfg.robot_radius)
+    check_tree_memory(cfg.n_nodes, cfg.n_particles)
 
     if Primitive.U0 in cfg.primitives and cfg.u0_min_distance >= primitives.system.max_drag_distance:
         raise TailkitError(
@@ -305,6 +319,7 @@ def grow_tree(
         "start": q0.tolist(),
         "robot_start": robot0.tolist(),
         "world": {"width": world.width, "height": world.height, "obstacles": len(world.obstacles)},
+        "inputs": inputs_digest(primitives, world),
     }
     return Tree(states, robots, parents, prims, phis, dirs, dists, particles, weights, e_time, e_coll, meta)
 

@@ -180,8 +180,8 @@ class Search:
         self.accuracy = accumulate(tree.parents, np.where(tree.parents >= 0, 1.0 - reliable, 0.0))
         self.collision = accumulate(tree.parents, tree.edge_collision)
         self.goal_miss = 1.0 - goal_region.fraction(tree.particles, g, tree.weights)
+        # The root is a candidate too: an object that starts in the goal region needs the empty plan.
         self.candidates = np.flatnonzero(goal_region.contains(tree.states, g))
-        self.candidates = self.candidates[self.candidates > 0]
 
     def objectives(self, nodes: ArrayLike | None = None) -> FloatArray:
         """(m, 3) objectives J1 (time units), J2, J3 of the plans ending at ``nodes`` (default: the candidates)."""

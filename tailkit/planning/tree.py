@@ -5,21 +5,27 @@ the label of the edge that reaches it from ``parents[i]`` (primitive, phi, rotat
 distance) together with that edge's objective terms. The root is vertex 0 and every parent index is
 smaller than its child's, so insertion order is a topological order.
 
-Trees are saved as ``.npz`` archives of plain arrays plus a JSON string of metadata (no pickle).
+Trees are saved as ``.npz`` archives of plain arrays plus a JSON string of metadata (no pickle), atomically;
+`Tree.load` validates a file completely before anything uses it (a corrupt or hostile file could
+otherwise make the search loop forever or allocate terabytes).
 """
 
 from __future__ import annotations
 
+import hashlib
 import json
 import os
 import zipfile
-from dataclasses import dataclass, field, fields
+from collections.abc import Iterator
+from contextlib import contextmanager
+from dataclasses import dataclass, field, fields, is_dataclass
 from pathlib import Path
 
 import numpy as np
 from numpy.typing import NDArray
 
 from tailkit.errors import TailkitError
+from tailkit.storage import atomic_write
 
 TREE_FORMAT = "tailkit.tree/1"
 
@@ -99,27 +105,245 @@ class Tree:
         """Memory held by the arrays (bytes)."""
         return sum(getattr(self, f.name).nbytes for f in fields(self) if f.name != "meta")
 
+    @classmethod
+    def array_names(cls) -> tuple[str, ...]:
+        """Names of the array attributes, in file order."""
+        return tuple(f.name for f in fields(cls) if f.name != "meta")
+
     def save(self, path: str | os.PathLike) -> Path:
-        """Write the tree to an ``.npz`` file (uncompressed, no pickle); returns the path."""
-        path = Path(path)
-        path.parent.mkdir(parents=True, exist_ok=True)
-        arrays = {f.name: getattr(self, f.name) for f in fields(self) if f.name != "meta"}
+        """Write the tree to an ``.npz`` file (uncompressed, no pickle) atomically; returns the path.
+
+        The archive goes to a temporary file that replaces ``path`` only once complete
+        (`tailkit.storage.atomic_write`), so a full disk or a crash leaves any previous file intact.
+        """
+        arrays = {name: getattr(self, name) for name in self.array_names()}
         meta = json.dumps({"format": TREE_FORMAT, **self.meta})
-        with open(path, "wb") as fh:
-            np.savez(fh, meta=np.array(meta), **arrays)
-        return path
+        return atomic_write(path, lambda fh: np.savez(fh, meta=np.array(meta), **arrays))
+
+    @classmethod
+    def read_meta(cls, path: str | os.PathLike) -> dict:
+        """The metadata of a tree file (without its format key), read without loading the arrays."""
+        with _open_tree(path) as (zf, headers):
+            return _read_meta(zf, headers, path)
 
     @classmethod
     def load(cls, path: str | os.PathLike) -> Tree:
-        """Read a tree written by `save`."""
+        """Read a tree written by `save`, validated before use (TailkitError naming what is wrong).
+
+        Checked before anything is allocated: every array is there with the dtype kind and the shape of
+        an n-vertex, P-particle tree, and its size agrees with the bytes the file holds (a header that
+        claims more is refused, not allocated). Checked on the values: parents[0] = -1 and
+        0 <= parents[i] < i (so the parent links are a tree: no cycle, no dangling index), primitive
+        codes in {0, 1, 2} and directions in {+1, -1} (the root's -1 and 0), every float finite, edge
+        times and U0 distances >= 0, collision likelihoods in [0, 1], weights >= 0 summing to 1 a vertex.
+        """
+        with _open_tree(path) as (zf, headers):
+            meta = _read_meta(zf, headers, path)
+            _check_headers(headers, path)
+            try:
+                arrays = {name: _read_array(zf, name) for name in cls.array_names()}
+            except (OSError, ValueError, EOFError, zipfile.BadZipFile) as exc:
+                raise TailkitError(f"cannot read tree {path}: {exc}") from exc
+        arrays = {name: a.astype(_DTYPES[name], copy=False) for name, a in arrays.items()}
+        _check_values(arrays, path)
+        return cls(meta=meta, **arrays)
+
+
+#: The dtype each array is kept in, and the shape of each as (vertices, particles, ...) placeholders.
+_DTYPES = {
+    "states": np.float64,
+    "robots": np.float64,
+    "parents": np.int32,
+    "primitives": np.int8,
+    "phis": np.float64,
+    "directions": np.int8,
+    "distances": np.float32,
+    "particles": np.float32,
+    "weights": np.float32,
+    "edge_time": np.float64,
+    "edge_collision": np.float64,
+}
+_SHAPES = {
+    "states": ("n", 3),
+    "robots": ("n", 3),
+    "particles": ("n", "P", 3),
+    "weights": ("n", "P"),
+}
+
+
+def tree_nbytes(n_nodes: int, n_particles: int) -> int:
+    """Bytes the arrays of a tree with ``n_nodes`` vertices and ``n_particles`` particles a vertex hold."""
+    per_vertex = 0
+    for name, dtype in _DTYPES.items():
+        shape = _SHAPES.get(name, ("n",))
+        size = int(np.prod([n_particles if s == "P" else s for s in shape[1:]], dtype=np.int64))
+        per_vertex += size * np.dtype(dtype).itemsize
+    return int(n_nodes) * per_vertex
+
+
+def physical_memory() -> int | None:
+    """Bytes of physical memory of this machine, or None where the platform does not say."""
+    try:
+        return int(os.sysconf("SC_PAGE_SIZE")) * int(os.sysconf("SC_PHYS_PAGES"))
+    except (AttributeError, ValueError, OSError):
+        return None
+
+
+def check_tree_memory(n_nodes: int, n_particles: int) -> int:
+    """Raise TailkitError if a tree of this size could not fit in this machine's memory; returns its bytes."""
+    need, have = tree_nbytes(n_nodes, n_particles), physical_memory()
+    if have is not None and need > have:
+        raise TailkitError(
+            f"a tree of {n_nodes} vertices with {n_particles} particles needs at least {need / 1e9:.3g} GB of "
+            f"memory; this machine has {have / 1e9:.3g} GB: use fewer vertices or particles"
+        )
+    return need
+
+
+@contextmanager
+def _open_tree(path: str | os.PathLike) -> Iterator[tuple[zipfile.ZipFile, dict]]:
+    """The tree archive and every member's npy header (shape, dtype), checked against the file's bytes."""
+    path = Path(path)
+    try:
+        size = path.stat().st_size
+        zf = zipfile.ZipFile(path)
+    except (OSError, zipfile.BadZipFile, ValueError) as exc:
+        raise TailkitError(f"cannot read tree {path}: {exc}") from exc
+    with zf:
         try:
-            with np.load(Path(path), allow_pickle=False) as data:
-                meta = json.loads(str(data["meta"]))
-                if meta.pop("format", None) != TREE_FORMAT:
-                    raise TailkitError(f"{path} is not a tailkit tree (format {TREE_FORMAT})")
-                arrays = {f.name: data[f.name] for f in fields(cls) if f.name != "meta"}
-        except (OSError, KeyError, ValueError, EOFError, zipfile.BadZipFile) as exc:
+            headers = _headers(zf, path, size)
+        except (OSError, ValueError, EOFError, zipfile.BadZipFile) as exc:
             if isinstance(exc, TailkitError):
                 raise
             raise TailkitError(f"cannot read tree {path}: {exc}") from exc
-        return cls(meta=meta, **arrays)
+        yield zf, headers
+
+
+def _headers(zf: zipfile.ZipFile, path: Path, size: int) -> dict:
+    headers, stored = {}, 0
+    for info in zf.infolist():
+        name = info.filename.removesuffix(".npy")
+        if info.compress_type != zipfile.ZIP_STORED:
+            raise TailkitError(f"cannot read tree {path}: {info.filename} is compressed; tailkit trees are not")
+        stored += info.compress_size
+        with zf.open(info) as fh:
+            version = np.lib.format.read_magic(fh)
+            read_header = (
+                np.lib.format.read_array_header_1_0 if version == (1, 0) else np.lib.format.read_array_header_2_0
+            )
+            shape, _, dtype = read_header(fh)
+            data = info.file_size - fh.tell()
+        if dtype.hasobject:
+            raise TailkitError(f"cannot read tree {path}: {info.filename} holds Python objects")
+        claimed = int(np.prod(shape, dtype=object)) * dtype.itemsize
+        if claimed != data:
+            raise TailkitError(
+                f"cannot read tree {path}: {name} claims {claimed} bytes (shape {shape}, {dtype}) but the file "
+                f"holds {data} bytes for it"
+            )
+        headers[name] = (shape, dtype)
+    if stored > size:
+        raise TailkitError(f"cannot read tree {path}: its members claim {stored} bytes; the file has {size}")
+    return headers
+
+
+def _read_array(zf: zipfile.ZipFile, name: str) -> NDArray:
+    with zf.open(f"{name}.npy") as fh:
+        return np.lib.format.read_array(fh, allow_pickle=False)
+
+
+def _read_meta(zf: zipfile.ZipFile, headers: dict, path: str | os.PathLike) -> dict:
+    if "meta" not in headers or headers["meta"][0] != () or headers["meta"][1].kind != "U":
+        raise TailkitError(f"{path} is not a tailkit tree (format {TREE_FORMAT}): no metadata string")
+    try:
+        meta = json.loads(str(_read_array(zf, "meta")))
+    except (OSError, ValueError, EOFError, zipfile.BadZipFile) as exc:
+        raise TailkitError(f"cannot read tree {path}: its metadata is not JSON ({exc})") from exc
+    if not isinstance(meta, dict):
+        raise TailkitError(f"{path}: tree metadata must be a JSON object, got a {type(meta).__name__}")
+    if meta.pop("format", None) != TREE_FORMAT:
+        raise TailkitError(f"{path} is not a tailkit tree (format {TREE_FORMAT})")
+    return meta
+
+
+def _check_headers(headers: dict, path: str | os.PathLike) -> None:
+    """Every array present, of its dtype kind, with the shapes of one n-vertex, P-particle tree."""
+    missing = [name for name in _DTYPES if name not in headers]
+    if missing:
+        raise TailkitError(f"cannot read tree {path}: arrays {missing} missing")
+    n = headers["parents"][0][0] if len(headers["parents"][0]) == 1 else -1
+    P = headers["weights"][0][1] if len(headers["weights"][0]) == 2 else -1
+    if n < 1 or P < 1:
+        raise TailkitError(f"{path}: parents must have shape (n,) and weights (n, P) with n, P >= 1")
+    for name, dtype in _DTYPES.items():
+        shape, have = headers[name]
+        want = tuple(n if s == "n" else P if s == "P" else s for s in _SHAPES.get(name, ("n",)))
+        if shape != want:
+            raise TailkitError(f"{path}: {name} has shape {shape}; a tree of {n} vertices and {P} particles has {want}")
+        if have.kind != np.dtype(dtype).kind:
+            raise TailkitError(f"{path}: {name} has dtype {have}; it must be of the type of {np.dtype(dtype)}")
+
+
+def _check_values(a: dict, path: str | os.PathLike) -> None:
+    """The value checks of `Tree.load`, vectorized."""
+
+    def fail(what: str, bad: NDArray[np.bool_]) -> None:
+        idx = np.flatnonzero(bad.reshape(len(bad), -1).any(axis=1)) if bad.ndim else np.array([0])
+        raise TailkitError(f"{path}: corrupt tree: {what} (vertex {int(idx[0])}, {idx.size} vertices in all)")
+
+    n = len(a["parents"])
+    parents = a["parents"].astype(np.int64)
+    if parents[0] != -1 or a["primitives"][0] != -1 or a["directions"][0] != 0:
+        fail("the root (vertex 0) must have parent -1, primitive -1 and direction 0", np.ones(1, bool))
+    bad = (parents < 0) | (parents >= np.arange(n))
+    bad[0] = False
+    if bad.any():
+        fail("every parent index must be >= 0 and smaller than its vertex's (parents[i] < i)", bad)
+    for name, allowed in (("primitives", (0, 1, 2)), ("directions", (1, -1))):
+        bad = ~np.isin(a[name], allowed)
+        bad[0] = False
+        if bad.any():
+            fail(f"{name} codes must be in {allowed}", bad)
+    for name in ("states", "robots", "phis", "distances", "particles", "weights", "edge_time", "edge_collision"):
+        bad = ~np.isfinite(a[name])
+        if bad.any():
+            fail(f"{name} must be finite", bad)
+    for name, ok in (
+        ("edge_time", a["edge_time"] >= 0),
+        ("distances", a["distances"] >= 0),
+        ("edge_collision", (a["edge_collision"] >= 0) & (a["edge_collision"] <= 1)),
+        ("weights", a["weights"] >= 0),
+    ):
+        if not ok.all():
+            fail(f"{name} out of range (edge_time, distances >= 0; edge_collision in [0, 1]; weights >= 0)", ~ok)
+    total = a["weights"].sum(axis=1, dtype=np.float64)
+    bad = np.abs(total - 1.0) > 1e-3
+    if bad.any():
+        fail("each vertex's weights must sum to 1", bad)
+
+
+def inputs_digest(primitives: object, world: object) -> str:
+    """SHA-256 of what a tree's predictions depend on: the models' values, the system, the robot's
+    primitive settings and the world (text such as a model's source is left out).
+
+    Stored in a grown tree's metadata as ``inputs``; a tree file whose digest differs was grown for
+    something else, whatever its file names say.
+    """
+    doc = json.dumps({"primitives": _canonical(primitives), "world": _canonical(world)}, sort_keys=True)
+    return hashlib.sha256(doc.encode()).hexdigest()
+
+
+def _canonical(x: object) -> object:
+    """A JSON-ready description of dataclasses, arrays and numbers (floats written exactly)."""
+    if is_dataclass(x) and not isinstance(x, type):
+        out = {f.name: _canonical(getattr(x, f.name)) for f in fields(x) if f.name not in ("name", "source")}
+        return {"type": type(x).__name__, **out}
+    if isinstance(x, np.ndarray):
+        return x.tolist()
+    if isinstance(x, (tuple, list)):
+        return [_canonical(v) for v in x]
+    if isinstance(x, np.generic):
+        return x.item()
+    if x is None or isinstance(x, (bool, int, float, str)):
+        return x
+    raise TailkitError(f"cannot describe a {type(x).__name__} for a tree's inputs digest")

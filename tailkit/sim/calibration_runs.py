@@ -6,7 +6,10 @@ drag direction phi and rotation direction, and records the object's pose change 
 pose relative to the object, both in the model frame (`tailkit.calibration`). Every run is appended to
 its CSV file as soon as it finishes (flushed to disk), so an interrupted or crashed calibration loses no
 finished run, and calling `calibrate` again resumes where it stopped: run k always uses the k-th child
-of the seed, so a resumed calibration records what an uninterrupted one would have.
+of the seed, so a resumed calibration records what an uninterrupted one would have. A torn final row
+(a write cut short) is dropped before resuming (`tailkit.calibration.drop_torn_row`), and a calibration
+holds an exclusive lock on its folder (`tailkit.storage.FolderLock`): a second one started on the same
+folder is refused at once instead of recording duplicate runs.
 
 U0 runs draw the drag distance d uniformly from the planner's range, [`U0_MIN_DISTANCE`, (L - L_min) / 2],
 and record it; U0's model is then fitted as offset + gain * d (`tailkit.calibration.fit_drag_model`): the
@@ -24,7 +27,7 @@ import numpy as np
 from numpy.typing import NDArray
 from tqdm.auto import tqdm
 
-from tailkit.calibration import MIN_RUNS, append_run, fit_drag_model, read_runs
+from tailkit.calibration import MIN_RUNS, append_run, drop_torn_row, fit_drag_model, read_runs
 from tailkit.errors import TailkitError, integer_at_least
 from tailkit.motion_models import MotionModels, Primitive, save_models
 from tailkit.planning.rrt import PlannerConfig
@@ -32,6 +35,7 @@ from tailkit.primitives import Primitives
 from tailkit.sim.physical_primitives import ExecutionConfig, PhysicalPrimitives, PrimitiveRun
 from tailkit.sim.robot import simulated_primitives
 from tailkit.sim.scene import Scene, SimConfig
+from tailkit.storage import FolderLock
 from tailkit.world import World
 
 FloatArray = NDArray[np.float64]
@@ -115,15 +119,33 @@ def calibrate(
         progress: show a progress bar over the runs.
     Returns:
         The run file of every calibrated primitive.
+    Raises:
+        FolderInUseError: another calibration holds ``directory``.
     """
     integer_at_least(n_runs, "n_runs", 1)
+    with FolderLock(directory):
+        return _record(directory, n_runs, seed, primitives_to_run, setup, progress)
+
+
+def _record(
+    directory: str | os.PathLike,
+    n_runs: int,
+    seed: int,
+    primitives_to_run: tuple[Primitive | int | str, ...],
+    setup: CalibrationSetup | None,
+    progress: bool,
+) -> dict[Primitive, Path]:
+    """`calibrate`'s work, with the folder's lock held by the caller."""
     setup = setup or CalibrationSetup(simulated_primitives(), World.paper(), SimConfig(), ExecutionConfig())
+    system = setup.primitives.system
     prims = [Primitive.parse(p) for p in primitives_to_run]
     files = {p: runs_file(directory, p) for p in prims}
     source = f"tailkit simulation (pymunk), seed {seed}, turning radius {setup.primitives.system.turning_radius} m"
     done = {}
     for p, f in files.items():
-        existing = read_runs(f) if f.exists() and f.stat().st_size else None
+        if f.exists():
+            drop_torn_row(f)
+        existing = read_runs(f, system) if f.exists() and f.stat().st_size else None
         if existing is not None and existing.source != source:
             raise TailkitError(
                 f"{f} holds runs of another calibration ({existing.source!r}); resuming it with {source!r} "
@@ -135,7 +157,7 @@ def calibrate(
     for p, k in tqdm(todo, desc="calibration runs", unit="run", disable=not progress):
         run = one_run(setup, p, np.random.default_rng(children[p][k]))
         d = run.d if p is Primitive.U0 else None
-        append_run(files[p], p, run.object_delta, run.robot_relative, source=source, d=d)
+        append_run(files[p], p, run.object_delta, run.robot_relative, source=source, d=d, system=system)
     return files
 
 
@@ -147,7 +169,7 @@ def fit_models(
     missing = {Primitive.U0, Primitive.U1, Primitive.U2} - set(files)
     if missing:
         raise TailkitError(f"fit_models needs run files of U0, U1 and U2; missing {sorted(p.name for p in missing)}")
-    runs = {p: read_runs(f) for p, f in files.items()}
+    runs = {p: read_runs(f, primitives.system) for p, f in files.items()}
     u0 = fit_drag_model(runs[Primitive.U0], primitives.system, min_runs)
     u1, u2 = (runs[p].fit(min_runs) for p in (Primitive.U1, Primitive.U2))
     counts = ", ".join(f"{p.name} {len(r)}" for p, r in runs.items())
@@ -157,10 +179,14 @@ def fit_models(
 def calibrate_and_fit(
     directory: str | os.PathLike, n_runs: int = MIN_RUNS, seed: int = 0, progress: bool = True
 ) -> tuple[MotionModels, Path]:
-    """`calibrate` all three primitives, `fit_models`, and save them as ``<directory>/sim_models.json``."""
+    """`calibrate` all three primitives, `fit_models`, and save them as ``<directory>/sim_models.json``.
+
+    The folder stays locked from the first run to the saved models (saved atomically).
+    """
     if integer_at_least(n_runs, "n_runs", 1) < MIN_RUNS:
         raise TailkitError(f"n_runs must be at least {MIN_RUNS} to fit the models, got {n_runs}")
-    files = calibrate(directory, n_runs, seed, progress=progress)
-    models = fit_models(files)
-    path = save_models(Path(directory) / "sim_models.json", models, f"{models.source}, seed {seed}")
+    with FolderLock(directory):
+        files = _record(directory, n_runs, seed, tuple(Primitive), None, progress)
+        models = fit_models(files)
+        path = save_models(Path(directory) / "sim_models.json", models, f"{models.source}, seed {seed}")
     return models, path

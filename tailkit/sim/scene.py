@@ -26,7 +26,7 @@ import pymunk
 from numpy.typing import ArrayLike, NDArray
 
 from tailkit.angles import wrap_to_pi
-from tailkit.errors import GeometryError, TailkitError, integer_at_least
+from tailkit.errors import GeometryError, TailkitError, integer_at_least, positive_number
 from tailkit.paths import RobotPath
 from tailkit.system import G, TailSystem
 from tailkit.world import Circle, Polygon, Rectangle, World
@@ -99,6 +99,12 @@ class SimConfig:
     def __post_init__(self) -> None:
         for name in ("n_links", "substeps", "iterations"):
             integer_at_least(getattr(self, name), name, 1)
+        size = self.robot_size
+        if isinstance(size, str) or not hasattr(size, "__len__") or len(size) != 2:
+            raise TailkitError(f"robot_size must be (length, width) in m, two numbers > 0, got {size!r}")
+        length, width = (positive_number(v, "robot_size (length, width)", "m", TailkitError) for v in size)
+        object.__setattr__(self, "robot_size", (length, width))
+        object.__setattr__(self, "link_radius", positive_number(self.link_radius, "link_radius", "m", TailkitError))
         if not (np.isfinite(self.dt) and 0 < self.dt <= 0.05):
             raise TailkitError(f"dt must lie in (0, 0.05] s, got {self.dt!r}")
         if self.object_shape not in OBJECT_SHAPES:
@@ -110,6 +116,47 @@ def _pose(q: ArrayLike, name: str) -> FloatArray:
     if a.shape != (3,) or not np.all(np.isfinite(a)):
         raise GeometryError(f"{name} must be a finite pose (x, y, theta), got {q!r}")
     return a
+
+
+def _robot_corners(robot: FloatArray, size: tuple[float, float]) -> FloatArray:
+    """Corners (4, 2) of the robot's body at pose ``robot``, counterclockwise."""
+    half = 0.5 * np.array(size)
+    local = half * np.array([[1, 1], [-1, 1], [-1, -1], [1, -1]])
+    c, s = np.cos(robot[2]), np.sin(robot[2])
+    return robot[:2] + local @ np.array([[c, s], [-s, c]])
+
+
+def _check_placement(system: TailSystem, world: World, cfg: SimConfig, obj: FloatArray, robot: FloatArray) -> None:
+    """Refuse physically impossible starts: the object (its outline) or the robot's body outside the arena
+    or in an obstacle, or the two overlapping (the object's disc of radius r against the robot's box)."""
+    xmin, ymin, xmax, ymax = world.bounds
+    outline = object_outline(cfg.object_shape, system.r)
+    if outline is None:
+        ring = obj[:2] + system.r * np.array([[1, 0], [0, 1], [-1, 0], [0, -1]])
+        free = bool(world.discs_free(obj[:2], system.r))
+    else:
+        c, s = np.cos(obj[2]), np.sin(obj[2])
+        ring = obj[:2] + outline @ np.array([[c, s], [-s, c]])
+        free = bool(np.all(world.points_free(ring)) and np.all(world.segments_free(ring, np.roll(ring, -1, axis=0))))
+    corners = _robot_corners(robot, cfg.robot_size)
+    for name, pts in (("object", ring), ("robot", corners)):
+        if np.any((pts[:, 0] < xmin) | (pts[:, 0] > xmax) | (pts[:, 1] < ymin) | (pts[:, 1] > ymax)):
+            raise GeometryError(
+                f"{name}_pose {(obj if name == 'object' else robot).round(4).tolist()} puts the {name} outside the "
+                f"arena x in [{xmin}, {xmax}], y in [{ymin}, {ymax}] m"
+            )
+    if not free:
+        raise GeometryError(f"object_pose {obj.round(4).tolist()} puts the object inside or on an obstacle")
+    if not np.all(world.segments_free(corners, np.roll(corners, -1, axis=0))) or not world.points_free(robot[:2]):
+        raise GeometryError(f"robot_pose {robot.round(4).tolist()} puts the robot's body on an obstacle")
+    c, s = np.cos(robot[2]), np.sin(robot[2])
+    local = np.array([[c, s], [-s, c]]) @ (obj[:2] - robot[:2])
+    gap = np.hypot(*np.maximum(np.abs(local) - 0.5 * np.array(cfg.robot_size), 0.0))
+    if gap < system.r:
+        raise GeometryError(
+            f"object_pose {obj.round(4).tolist()} and robot_pose {robot.round(4).tolist()} overlap: the object's "
+            f"centre is {gap:.3f} m from the robot's body, less than its radius {system.r} m"
+        )
 
 
 def _floor_friction(space: pymunk.Space, body: pymunk.Body, mu: float, mass: float, torque: float) -> None:
@@ -145,6 +192,7 @@ class Scene:
         self.system, self.world, self.config = system, world, config or SimConfig()
         cfg = self.config
         obj, robot = _pose(object_pose, "object_pose"), _pose(robot_pose, "robot_pose")
+        _check_placement(system, world, cfg, obj, robot)
         space = pymunk.Space()
         space.gravity = (0.0, 0.0)
         space.iterations = cfg.iterations
