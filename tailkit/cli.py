@@ -12,16 +12,23 @@
 * ``experiments``: the experiments of Sec. VI-C in the simulation (Figs. 9-12), trials in parallel
   processes; figures, a table and a JSON record.
 
-Bad arguments exit with code 2 and a one-line message, never a traceback.
+Bad arguments exit with code 2 and a one-line message, never a traceback, and are found before any long
+work: seeds, preferences, output folders (created and test-written first), model files, tree files
+(validated, see `tailkit.planning.tree.Tree.load`) and the memory a tree of ``--nodes`` would need.
+A ``--tree`` file is reused only if it was grown with the same settings and for the same models, system
+and world (its content digest, not file names); otherwise a new tree is grown and the file kept, unless
+``--overwrite-tree`` (replace it) or ``--strict-tree`` (exit 2 instead). Every JSON file is written
+atomically. An error of the machine itself (a full disk) exits with code 1 and one line.
 """
 
 from __future__ import annotations
 
 import argparse
-import json
 import sys
+import warnings
 from collections.abc import Sequence
 from pathlib import Path
+from typing import NoReturn
 
 import numpy as np
 
@@ -30,8 +37,9 @@ from tailkit.execution import PLANNERS
 from tailkit.motion_models import Primitive
 from tailkit.planning.rrt import MODES, PlannerConfig, check_pose_free, grow_tree
 from tailkit.planning.search import Plan, Search, check_alpha
-from tailkit.planning.tree import Tree
+from tailkit.planning.tree import Tree, check_tree_memory, inputs_digest
 from tailkit.primitives import Primitives
+from tailkit.storage import check_writable_folder, write_json
 from tailkit.world import SCENARIOS, World, scenario
 
 #: The paper's start and goal (Sec. VI-C), m, m, rad.
@@ -49,6 +57,16 @@ def _positive_int(text: str) -> int:
         raise argparse.ArgumentTypeError(f"expected a positive integer, got {text!r}") from None
     if value < 1:
         raise argparse.ArgumentTypeError(f"expected a positive integer, got {text!r}")
+    return value
+
+
+def _seed(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        value = -1
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"a seed is an integer >= 0, got {text!r}")
     return value
 
 
@@ -117,8 +135,12 @@ def _print_plans(plans: Sequence[Plan], notes: Sequence[str] = ()) -> None:
         )
 
 
-def _tree(args: argparse.Namespace, world: World, primitives: Primitives, start: np.ndarray) -> Tree:
-    """Load ``--tree`` if it exists and was grown with the same settings, else grow (and save) one."""
+def _tree_request(args: argparse.Namespace, world: World, primitives: Primitives, start: np.ndarray) -> dict:
+    """What to do with ``--tree``, decided before any planning: load it, or grow a tree and save it or not.
+
+    A tree holds its models' predictions, so it is reused only for the same settings and the same content
+    of models, system and world (`tailkit.planning.tree.inputs_digest`), whatever the models file is called.
+    """
     config = PlannerConfig(
         n_nodes=args.nodes,
         n_particles=args.particles,
@@ -126,29 +148,65 @@ def _tree(args: argparse.Namespace, world: World, primitives: Primitives, start:
         primitives=args.primitives,
         directions=tuple(args.directions),
     )
-    path = Path(args.tree) if args.tree else None
-    # A tree holds its models' predictions: it is only reused for the same robot and models.
     want = {
         "config": config.to_dict(),
         "start": start.tolist(),
         "seed": args.seed,
         "scenario": args.scenario,
-        "robot": getattr(args, "robot", "paper"),
-        "models": getattr(args, "models", None),
-        "turning_radius": primitives.system.turning_radius,
+        "inputs": inputs_digest(primitives, world),
     }
-    if path is not None and path.exists():
+    request = {"config": config, "want": want, "path": None, "load": False, "save": False}
+    if not args.tree:
+        return request
+    path = request["path"] = Path(args.tree)
+    check_writable_folder(path.parent, "--tree's folder")
+    request["save"] = True
+    if not path.exists():
+        return request
+    try:
+        meta = Tree.read_meta(path)
+    except TailkitError as exc:
+        if not args.overwrite_tree:
+            raise TailkitError(f"{exc} (pass --overwrite-tree to replace the file)") from None
+        print(f"{exc}; growing a new tree to replace it (--overwrite-tree)")
+        return request
+    differ = [k for k, v in want.items() if meta.get(k) != v]
+    if not differ:
+        request.update(load=True, save=False)
+        return request
+    what = f"{path} was grown with other settings ({', '.join(differ)} differ)"
+    if args.strict_tree:
+        raise TailkitError(f"{what}; --strict-tree asks to fail (drop it to grow a new tree)")
+    request["save"] = args.overwrite_tree
+    keep = (
+        "it will be replaced (--overwrite-tree)"
+        if args.overwrite_tree
+        else "the file is kept (--overwrite-tree replaces it)"
+    )
+    print(f"{what}: growing a new tree; {keep}")
+    return request
+
+
+def _tree(args: argparse.Namespace, world: World, primitives: Primitives, start: np.ndarray, request: dict) -> Tree:
+    """The tree `_tree_request` decided on: loaded, or grown (and saved if it said so)."""
+    path = request["path"]
+    if request["load"]:
         tree = Tree.load(path)
-        if all(tree.meta.get(k) == v for k, v in want.items()):
-            print(f"loaded tree {path} ({len(tree)} vertices)")
-            return tree
-        print(f"{path} was grown with other settings; growing a new tree")
-    tree = grow_tree(start, world, primitives, config, np.random.default_rng(args.seed))
-    tree.meta.update({k: want[k] for k in ("seed", "scenario", "robot", "models", "turning_radius")})
-    if path is not None:
+        print(f"loaded tree {path} ({len(tree)} vertices)")
+        return tree
+    tree = grow_tree(start, world, primitives, request["config"], np.random.default_rng(args.seed))
+    tree.meta.update({k: request["want"][k] for k in ("seed", "scenario")})
+    tree.meta.update(robot=getattr(args, "robot", "paper"), models=getattr(args, "models", None))
+    if request["save"]:
         tree.save(path)
         print(f"tree saved to {path}")
     return tree
+
+
+def _check_tree_args(args: argparse.Namespace) -> Path:
+    """The checks every tree-growing command makes first: the output folder and the tree's memory."""
+    check_tree_memory(args.nodes, args.particles)
+    return check_writable_folder(args.out, "--out")
 
 
 def _figure_plans(plans, titles, primitives, world, goal, path: Path) -> None:
@@ -177,9 +235,12 @@ def _demo(args: argparse.Namespace) -> int:
 
     from tailkit.viz import plots
 
-    out = Path(args.out)
+    out = _check_tree_args(args)
+    check_alpha(args.execute_alpha)
     primitives = Primitives.paper()
     world = scenario(args.scenario)
+    start, goal = np.asarray(PAPER_START), np.asarray(PAPER_GOAL)
+    request = _tree_request(args, world, primitives, start)
     rng = np.random.default_rng(args.seed)
     rows = demo_table(primitives, 0.0, -1, 500, rng)
     print(f"Predicted object motion of one primitive from {PAPER_START}, phi = 0, clockwise (500 samples)")
@@ -194,20 +255,18 @@ def _demo(args: argparse.Namespace) -> int:
         ax.set_xlim(-2.0, 1.0)
         ax.set_ylim(-0.2, 2.2)
     axes[0].legend(loc="lower left", fontsize=8)
-    out.mkdir(parents=True, exist_ok=True)
     fig.savefig(out / "primitives.png", dpi=110, bbox_inches="tight")
     plt.close(fig)
     print(f"figure written to {out / 'primitives.png'}\n")
 
-    start, goal = np.asarray(PAPER_START), np.asarray(PAPER_GOAL)
-    tree = _tree(args, world, primitives, start)
+    tree = _tree(args, world, primitives, start, request)
     search = Search(tree, goal)
     plans = [search.plan([a1, 1.0 - a1, 0.0]) for a1 in FIG8_ALPHA1]
     print(f"\nFig. 8: plans from {PAPER_START} to (1, -1, pi) in a tree of {len(tree)} vertices")
     _print_plans(plans, FIG8_PAPER)
     titles = [f"alpha1 = {a}: {p.counts} in {p.time:.0f} s" for a, p in zip(FIG8_ALPHA1, plans, strict=True)]
     _figure_plans(plans, titles, primitives, world, goal, out / "fig8_plans.png")
-    (out / "fig8_plans.json").write_text(json.dumps([p.to_dict() for p in plans], indent=1))
+    write_json(out / "fig8_plans.json", [p.to_dict() for p in plans])
     _execute(args, out)
     return 0
 
@@ -250,11 +309,12 @@ def _execute(args: argparse.Namespace, out: Path) -> None:
 
 def _calibrate(args: argparse.Namespace) -> int:
     from tailkit.calibration import model_table
-    from tailkit.motion_models import MotionModels
+    from tailkit.motion_models import MotionModels, data_dir
     from tailkit.sim.calibration_runs import calibrate_and_fit
     from tailkit.sim.robot import simulated_system
 
-    models, path = calibrate_and_fit(args.out, args.runs, args.seed)
+    out = check_writable_folder(data_dir() if args.out is None else args.out, "--out")
+    models, path = calibrate_and_fit(out, args.runs, args.seed)
     print(f"fitted models written to {path}\n")
     print(model_table({"paper": MotionModels.paper(simulated_system()), "simulated": models}))
     return 0
@@ -269,9 +329,11 @@ def _experiments(args: argparse.Namespace) -> int:
     from tailkit import experiments as ex
     from tailkit.viz import plots
 
+    check_tree_memory(args.nodes, PlannerConfig().n_particles)
+    out = check_writable_folder(args.out, "--out")
+    if args.record:
+        check_writable_folder(Path(args.record).parent, "--record's folder")
     primitives = robot_primitives("simulated")
-    out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
     parts = {
         "fig9": ex.fig9_trials(primitives, args.nodes, args.trials, args.seed),
         "fig12": ex.fig12_trials(primitives, args.nodes, args.trials, args.seed),
@@ -284,8 +346,7 @@ def _experiments(args: argparse.Namespace) -> int:
         print(f"\n{name}:\n{ex.summary_table(summaries)}")
         record[name] = ex.results_to_dict(summaries, results)
         for path in records:  # after each part, so a later failure keeps the finished one
-            path.parent.mkdir(parents=True, exist_ok=True)
-            path.write_text(json.dumps(record, indent=1))
+            write_json(path, record)
         fig = plots.plot_trials(trials, results, primitives, ex.GOAL)
         fig.savefig(out / f"{name}_trials.png", dpi=80, bbox_inches="tight")
         plt.close(fig)
@@ -317,12 +378,13 @@ def robot_primitives(robot: str, models_path: str | None = None) -> Primitives:
 
 
 def _plan(args: argparse.Namespace) -> int:
+    out = _check_tree_args(args)
     primitives = robot_primitives(args.robot, args.models)
     world = scenario(args.scenario)
     alpha = check_alpha(args.alpha)
     start = check_pose_free(world, args.start, primitives.system.r, "start")
     goal = check_pose_free(world, args.goal, primitives.system.r, "goal")
-    tree = _tree(args, world, primitives, start)
+    tree = _tree(args, world, primitives, start, _tree_request(args, world, primitives, start))
     plan = Search(tree, goal).plan(alpha)
     _print_plans([plan])
     print(
@@ -333,11 +395,10 @@ def _plan(args: argparse.Namespace) -> int:
             f"{i + 1:>4} {p.name:>9} {plan.phis[i]:>10.3f} {plan.directions[i]:>4} {plan.times[i]:>9.2f} "
             f"{plan.spread[i + 1]:>11.3f}  {np.round(plan.states[i + 1], 3).tolist()}"
         )
-    out = Path(args.out)
     _figure_plans(
         [plan], [f"alpha = {np.round(alpha, 5).tolist()}: {plan.counts}"], primitives, world, goal, out / "plan.png"
     )
-    (out / "plan.json").write_text(json.dumps(plan.to_dict(), indent=1))
+    write_json(out / "plan.json", plan.to_dict())
     print(f"plan written to {out / 'plan.json'}")
     return 0
 
@@ -361,8 +422,19 @@ def _tree_options(p: argparse.ArgumentParser, nodes: int) -> None:
         default=[-1],
         help="rotation directions: -1 clockwise (the paper's), 1 counterclockwise (default -1)",
     )
-    p.add_argument("--seed", type=int, default=0, help="seed of the random generator (default 0)")
-    p.add_argument("--tree", default=None, help="npz file: load the tree from it if it matches, else save it there")
+    p.add_argument("--seed", type=_seed, default=0, help="seed of the random generator (default 0)")
+    p.add_argument(
+        "--tree",
+        default=None,
+        help="npz file: load the tree from it if it was grown with the same settings, models, system and world; "
+        "else grow one (saved there if the file does not exist yet)",
+    )
+    p.add_argument(
+        "--overwrite-tree", action="store_true", help="replace a --tree file grown with other settings or corrupt"
+    )
+    p.add_argument(
+        "--strict-tree", action="store_true", help="exit (code 2) if the --tree file was grown with other settings"
+    )
     p.add_argument("--out", default="out", help="folder for figures and JSON (default ./out)")
 
 
@@ -378,9 +450,16 @@ def _alpha_option(p: argparse.ArgumentParser, flag: str, default: list[float], w
     )
 
 
+class _Parser(argparse.ArgumentParser):
+    """An argument parser whose errors are one line (no usage block): ``tailkit plan: error: ...``."""
+
+    def error(self, message: str) -> NoReturn:
+        self.exit(2, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of ``python -m tailkit``."""
-    parser = argparse.ArgumentParser(prog="tailkit", description=__doc__.splitlines()[0])
+    parser = _Parser(prog="tailkit", description=__doc__.splitlines()[0])
     sub = parser.add_subparsers(dest="command", required=True)
     demo = sub.add_parser("demo", help="primitives and the Fig. 8 plans for the paper's scenario")
     _tree_options(demo, 250_000)
@@ -391,14 +470,19 @@ def build_parser() -> argparse.ArgumentParser:
     demo.set_defaults(func=_demo)
     cal = sub.add_parser("calibrate", help="calibration runs in the simulation and the fitted models")
     cal.add_argument("--runs", type=_positive_int, default=20, help="runs a primitive (default 20, at least 10)")
-    cal.add_argument("--seed", type=int, default=0, help="seed of the runs (default 0)")
-    cal.add_argument("--out", default="data", help="folder for the run files and sim_models.json (default data)")
+    cal.add_argument("--seed", type=_seed, default=0, help="seed of the runs (default 0)")
+    cal.add_argument(
+        "--out",
+        default=None,
+        help="folder for the run files and sim_models.json (default: the data folder tailkit reads, $TAILKIT_DATA "
+        "or the package's data/)",
+    )
     cal.set_defaults(func=_calibrate)
     exp = sub.add_parser("experiments", help="the experiments of Sec. VI-C (Figs. 9-12) in the simulation")
     exp.add_argument("--trials", type=_positive_int, default=10, help="trials a preference and planner (default 10)")
     exp.add_argument("--nodes", type=_positive_int, default=250_000, help="vertices of each tree (default 250000)")
     exp.add_argument("--workers", type=_positive_int, default=None, help="processes (default: one a core)")
-    exp.add_argument("--seed", type=int, default=0, help="seed (default 0)")
+    exp.add_argument("--seed", type=_seed, default=0, help="seed (default 0)")
     exp.add_argument("--out", default="out/experiments", help="folder for figures and JSON")
     exp.add_argument("--record", default=None, help="also write the JSON record here (e.g. data/sim_experiments.json)")
     exp.set_defaults(func=_experiments)
@@ -431,11 +515,21 @@ def main(argv: Sequence[str] | None = None) -> int:
     """Entry point; returns the exit code (2 for bad arguments or input)."""
     parser = build_parser()
     args = parser.parse_args(argv)
-    try:
-        return args.func(args)
-    except TailkitError as exc:
-        print(f"tailkit: error: {exc}", file=sys.stderr)
-        return 2
+    with warnings.catch_warnings():
+        warnings.showwarning = _one_line_warning
+        try:
+            return args.func(args)
+        except TailkitError as exc:
+            print(f"tailkit: error: {exc}", file=sys.stderr)
+            return 2
+        except OSError as exc:  # the machine's, not the input's: a full disk, a lost mount
+            print(f"tailkit: error: {exc}", file=sys.stderr)
+            return 1
+
+
+def _one_line_warning(message, category, filename, lineno, file=None, line=None) -> None:
+    """Warnings (e.g. a torn run row dropped) as one line each, like the errors."""
+    print(f"tailkit: warning: {message}", file=sys.stderr)
 
 
 if __name__ == "__main__":
