@@ -113,12 +113,13 @@ def test_seeds_matter(process_results):
 
 
 def test_a_failing_trial_is_recorded_not_lost_and_leaves_no_worker(trials):
-    bad = replace(trials[0], world=World(width=1.5, height=1.5))  # the plan does not fit this world
+    bad = replace(trials[0], world=World(width=1.5, height=1.5))  # its start lies outside this world
     before = _python_children()
     good, failed = ex.run_trials([trials[0], bad], max_workers=2, progress=False)
     assert _python_children() - before == set()
     assert good.failure is None and np.isfinite(good.error)  # the other trial's result is kept
-    assert "PlanningError" in failed.failure and "does not fit this world" in failed.failure
+    # The simulated robot refuses the object outside the arena before any plan is executed.
+    assert "GeometryError" in failed.failure and "outside the arena" in failed.failure
     assert np.isnan(failed.error) and failed.steps == 0
     summary = ex.summarize([trials[0], bad], [good, failed])
     assert [s.failures for s in summary] == [1] and summary[0].n == 1  # n: the trials in the numbers
