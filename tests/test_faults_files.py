@@ -302,9 +302,7 @@ def test_model_values_100x_too_large_are_refused(tmp_path):
     models = load_models(DATA / "sim_models.json", simulated_system())
     path = save_models(tmp_path / "m.json", models, "x100")
     doc = json.loads(path.read_text())
-    doc["models"]["U2"]["mean"] = [100 * v for v in doc["models"]["U2"]["mean"][:2]] + [
-        doc["models"]["U2"]["mean"][2]
-    ]
+    doc["models"]["U2"]["mean"] = [100 * v for v in doc["models"]["U2"]["mean"][:2]] + [doc["models"]["U2"]["mean"][2]]
     path.write_text(json.dumps(doc))
     with pytest.raises(ModelDataError, match=r"U2.*(cm|100)"):
         load_models(path, simulated_system())
