@@ -522,8 +522,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         except TailkitError as exc:
             print(f"tailkit: error: {exc}", file=sys.stderr)
             return 2
-        except OSError as exc:  # the machine's, not the input's: a full disk, a lost mount
-            print(f"tailkit: error: {exc}", file=sys.stderr)
+        except (OSError, MemoryError) as exc:  # the machine's, not the input's: a full disk, memory taken by others
+            print(f"tailkit: error: {type(exc).__name__}: {exc}", file=sys.stderr)
             return 1
 
 
