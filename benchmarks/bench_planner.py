@@ -2,7 +2,7 @@
 
 What is measured (wall times with ``time.perf_counter``; one thread each, the machine may be shared):
 
-1. tailkit growth: ``grow_tree`` from (-1, 1, 0) in ``World.paper()`` with ``Primitives.paper()``, clockwise
+1. tailkit growth: ``grow_tree`` from (-1, 1, 0) in ``World.paper()`` with ``PrimitiveSet.paper()``, clockwise
    rotations only, ``--nodes`` vertices of ``--particles`` particles each. Reported: wall time, vertices/s,
    the tree's arrays (``Tree.nbytes()``) and the process's peak RSS (``ru_maxrss``) right after growth,
    next to the RSS before it (imports, world and primitives).
@@ -52,7 +52,7 @@ import numpy as np
 from tailkit.planning.rrt import PlannerConfig, grow_tree
 from tailkit.planning.search import PlanningError, Search
 from tailkit.planning.tree import Tree
-from tailkit.primitives import Primitives
+from tailkit.primitives import PrimitiveSet
 from tailkit.world import World
 
 START = (-1.0, 1.0, 0.0)  # object start pose (m, m, rad)
@@ -118,7 +118,7 @@ def config(nodes: int, particles: int) -> PlannerConfig:
     return PlannerConfig(n_nodes=nodes, n_particles=particles, directions=(-1,))
 
 
-def grow(world: World, primitives: Primitives, nodes: int, particles: int, seed: int) -> Tree:
+def grow(world: World, primitives: PrimitiveSet, nodes: int, particles: int, seed: int) -> Tree:
     return grow_tree(
         start=START,
         world=world,
@@ -129,7 +129,7 @@ def grow(world: World, primitives: Primitives, nodes: int, particles: int, seed:
     )
 
 
-def bench_growth(world: World, primitives: Primitives, nodes: int, particles: int, seed: int) -> tuple[Tree, dict]:
+def bench_growth(world: World, primitives: PrimitiveSet, nodes: int, particles: int, seed: int) -> tuple[Tree, dict]:
     """Timed growth; its wall time, rate, array bytes and RSS figures."""
     gc.collect()
     rss_before = rss_mb()
@@ -146,7 +146,7 @@ def bench_growth(world: World, primitives: Primitives, nodes: int, particles: in
     }
 
 
-def bench_trace(world: World, primitives: Primitives, nodes: int, particles: int, seed: int) -> dict:
+def bench_trace(world: World, primitives: PrimitiveSet, nodes: int, particles: int, seed: int) -> dict:
     """Untimed growth under tracemalloc: peak traced allocations against the tree's own arrays."""
     gc.collect()
     tracemalloc.start()
@@ -308,7 +308,7 @@ def main(argv: list[str] | None = None) -> int:
     if 0 < args.trace_nodes < 2 or 0 < args.ompl_nodes < 2:
         parser.error("--trace-nodes and --ompl-nodes must be 0 (skip) or >= 2")
 
-    world, primitives = World.paper(), Primitives.paper()
+    world, primitives = World.paper(), PrimitiveSet.paper()
     P = args.particles
     print(
         f"Particle RRT benchmark: start {START}, clockwise only, P = {P}, seed {args.seed}, "

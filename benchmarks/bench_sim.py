@@ -1,7 +1,7 @@
 """Benchmark: how much faster than real time the physics runs (one core).
 
 Executes each primitive physically (`tailkit.sim.physical_primitives`) with the simulated robot's setup
-(`tailkit.sim.robot.simulated_primitives`: the paper's masses, frictions and 0.7 m tail, 20 chain links,
+(`tailkit.sim.robot.simulated_primitive_set`: the paper's masses, frictions and 0.7 m tail, 20 chain links,
 dt = 1/120 s with 4 substeps) from the same random starts the calibration uses, and reports simulated
 seconds per wall second. Also times the free-body experiment of `tailkit.sim.free_body`. The issue's
 target is at least 20x real time.
@@ -19,8 +19,8 @@ import numpy as np
 from tailkit.motion_models import Primitive
 from tailkit.sim.calibration_runs import CalibrationSetup, one_run
 from tailkit.sim.free_body import pulley_experiment
-from tailkit.sim.physical_primitives import ExecutionConfig
-from tailkit.sim.robot import simulated_primitives
+from tailkit.sim.physical_primitives import DriveRules
+from tailkit.sim.robot import simulated_primitive_set
 from tailkit.sim.scene import SimConfig
 from tailkit.system import TailSystem
 from tailkit.world import World
@@ -30,7 +30,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--runs", type=int, default=5, help="runs a primitive (default 5)")
     args = parser.parse_args()
-    setup = CalibrationSetup(simulated_primitives(), World.paper(), SimConfig(), ExecutionConfig())
+    setup = CalibrationSetup(simulated_primitive_set(), World.paper(), SimConfig(), DriveRules())
     print(f"{'primitive':<10}{'runs':>5}{'simulated (s)':>15}{'wall (s)':>10}{'x real time':>13}")
     for p in Primitive:
         sim = wall = 0.0

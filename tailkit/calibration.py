@@ -23,7 +23,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-from numpy.typing import ArrayLike, NDArray
+from numpy.typing import ArrayLike
 
 from tailkit.angles import TWO_PI, wrap_to_pi
 from tailkit.errors import ModelDataError
@@ -32,13 +32,10 @@ from tailkit.motion_models import (
     MotionModels,
     Primitive,
     PulleyDragModel,
-    check_direction,
-    frame_to_world,
     u0_robot_offset,
 )
 from tailkit.system import TailSystem
-
-FloatArray = NDArray[np.float64]
+from tailkit.validation import FloatArray
 
 RUN_COLUMNS = ("dx_m", "dy_m", "dtheta_rad", "robot_dx_m", "robot_dy_m", "robot_dtheta_rad")
 #: The extra column of U0 runs: the commanded drag distance d (m).
@@ -144,15 +141,6 @@ class RecordedRuns:
             name=self.primitive.name,
             source=f"fitted from {len(self)} recorded runs" + (f" ({self.source})" if self.source else ""),
         )
-
-
-def to_model_frame(world_delta: ArrayLike, phi: ArrayLike, direction: ArrayLike = 1) -> FloatArray:
-    """Inverse of `frame_to_world`: world-frame pose changes (n, 3) of runs at phi, direction -> model frame."""
-    sign = check_direction(direction)
-    local = frame_to_world(world_delta, -np.asarray(phi, dtype=float), 1)
-    local[..., 1] *= sign
-    local[..., 2] *= sign
-    return local
 
 
 def _header(primitive: Primitive, source: str, with_d: bool) -> str:

@@ -25,21 +25,15 @@ from pathlib import Path
 
 import numpy as np
 
+from tailkit import paper
 from tailkit.errors import TailkitError
 from tailkit.execution import PLANNERS
 from tailkit.motion_models import Primitive
 from tailkit.planning.rrt import MODES, PlannerConfig, check_pose_free, grow_tree
 from tailkit.planning.search import Plan, Search, check_alpha
 from tailkit.planning.tree import Tree
-from tailkit.primitives import Primitives
+from tailkit.primitives import PrimitiveSet
 from tailkit.world import SCENARIOS, World, scenario
-
-#: The paper's start and goal (Sec. VI-C), m, m, rad.
-PAPER_START = (-1.0, 1.0, 0.0)
-PAPER_GOAL = (1.0, -1.0, float(np.pi))
-#: The four preferences of Fig. 8 (alpha1; alpha2 = 1 - alpha1, alpha3 = 0) and the paper's plans.
-FIG8_ALPHA1 = (0.00001, 0.0001, 0.0002, 0.0003)
-FIG8_PAPER = ("20 U0", "12 U1", "1 U1 + 3 U2 + 2 U1", "4 U2")
 
 
 def _positive_int(text: str) -> int:
@@ -69,16 +63,16 @@ def _primitives(text: str) -> tuple[Primitive, ...]:
         raise argparse.ArgumentTypeError(str(exc)) from None
 
 
-def demo_table(primitives: Primitives, phi: float, direction: int, n: int, rng: np.random.Generator) -> list[dict]:
+def demo_table(primitive_set: PrimitiveSet, phi: float, direction: int, n: int, rng: np.random.Generator) -> list[dict]:
     """One row a primitive: mean and spread of the predicted object motion (from samples) and the time."""
-    start = np.asarray(PAPER_START)
+    start = np.asarray(paper.START)
     robot = start - np.array([0.6 * np.cos(phi), 0.6 * np.sin(phi), 0.0])
     robot[2] = phi
     rows = []
     for p in Primitive:
-        samples = primitives.model(p).sample(start, phi, n, rng, direction)
+        samples = primitive_set.model(p).sample(start, phi, n, rng, direction)
         step = np.hypot(*(samples[:, :2] - start[:2]).T)
-        motions = primitives.motions(p, start, robot, phi, direction)
+        motions = primitive_set.motions(primitive_set.command(p, phi, direction), start, robot)
         rows.append(
             {
                 "primitive": p.name,
@@ -86,7 +80,7 @@ def demo_table(primitives: Primitives, phi: float, direction: int, n: int, rng: 
                 "motions": motions,
                 "travel_m": float(step.mean()),
                 "travel_sd_m": float(step.std()),
-                "rotation_rad": float(primitives.model(p).displacement_mean(phi, direction)[2]),
+                "rotation_rad": float(primitive_set.model(p).displacement_mean(phi, direction)[2]),
                 "time_s": motions.time,
                 "m_per_s": float(step.mean()) / motions.time,
             }
@@ -117,13 +111,13 @@ def _print_plans(plans: Sequence[Plan], notes: Sequence[str] = ()) -> None:
         )
 
 
-def _tree(args: argparse.Namespace, world: World, primitives: Primitives, start: np.ndarray) -> Tree:
+def _tree(args: argparse.Namespace, world: World, primitive_set: PrimitiveSet, start: np.ndarray) -> Tree:
     """Load ``--tree`` if it exists and was grown with the same settings, else grow (and save) one."""
     config = PlannerConfig(
         n_nodes=args.nodes,
         n_particles=args.particles,
         mode=args.mode,
-        primitives=args.primitives,
+        allowed=args.primitives,
         directions=tuple(args.directions),
     )
     path = Path(args.tree) if args.tree else None
@@ -135,7 +129,7 @@ def _tree(args: argparse.Namespace, world: World, primitives: Primitives, start:
         "scenario": args.scenario,
         "robot": getattr(args, "robot", "paper"),
         "models": getattr(args, "models", None),
-        "turning_radius": primitives.system.turning_radius,
+        "turning_radius": primitive_set.system.turning_radius,
     }
     if path is not None and path.exists():
         tree = Tree.load(path)
@@ -143,7 +137,7 @@ def _tree(args: argparse.Namespace, world: World, primitives: Primitives, start:
             print(f"loaded tree {path} ({len(tree)} vertices)")
             return tree
         print(f"{path} was grown with other settings; growing a new tree")
-    tree = grow_tree(start, world, primitives, config, np.random.default_rng(args.seed))
+    tree = grow_tree(start, world, primitive_set, config, np.random.default_rng(args.seed))
     tree.meta.update({k: want[k] for k in ("seed", "scenario", "robot", "models", "turning_radius")})
     if path is not None:
         tree.save(path)
@@ -151,7 +145,7 @@ def _tree(args: argparse.Namespace, world: World, primitives: Primitives, start:
     return tree
 
 
-def _figure_plans(plans, titles, primitives, world, goal, path: Path) -> None:
+def _figure_plans(plans, titles, primitive_set, world, goal, path: Path) -> None:
     import matplotlib
 
     matplotlib.use("Agg")
@@ -161,7 +155,7 @@ def _figure_plans(plans, titles, primitives, world, goal, path: Path) -> None:
 
     fig, axes = plt.subplots(1, len(plans), figsize=(6 * len(plans), 5.5), squeeze=False)
     for ax, plan, title in zip(axes[0], plans, titles, strict=True):
-        plots.plot_plan(plan, primitives, world, ax, goal=goal)
+        plots.plot_plan(plan, primitive_set, world, ax, goal=goal)
         ax.set_title(title, fontsize=10)
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=100, bbox_inches="tight")
@@ -178,18 +172,18 @@ def _demo(args: argparse.Namespace) -> int:
     from tailkit.viz import plots
 
     out = Path(args.out)
-    primitives = Primitives.paper()
+    primitive_set = PrimitiveSet.paper()
     world = scenario(args.scenario)
     rng = np.random.default_rng(args.seed)
-    rows = demo_table(primitives, 0.0, -1, 500, rng)
-    print(f"Predicted object motion of one primitive from {PAPER_START}, phi = 0, clockwise (500 samples)")
+    rows = demo_table(primitive_set, 0.0, -1, 500, rng)
+    print(f"Predicted object motion of one primitive from {paper.START}, phi = 0, clockwise (500 samples)")
     _print_primitives(rows)
     fig, axes = plt.subplots(1, 3, figsize=(15, 5), sharex=True, sharey=True)
     for ax, r in zip(axes, rows, strict=True):
         plots.plot_world(world, ax)
         plots.plot_motions(r["motions"], ax)
         plots.plot_samples(r["samples"], ax, color=plots.PRIMITIVE_COLOURS[r["primitive"]])
-        plots.plot_object(PAPER_START, primitives.system.r, ax)
+        plots.plot_object(paper.START, primitive_set.system.r, ax)
         ax.set_title(f"{r['primitive']}: {r['travel_m']:.2f} m in {r['time_s']:.1f} s")
         ax.set_xlim(-2.0, 1.0)
         ax.set_ylim(-0.2, 2.2)
@@ -199,14 +193,14 @@ def _demo(args: argparse.Namespace) -> int:
     plt.close(fig)
     print(f"figure written to {out / 'primitives.png'}\n")
 
-    start, goal = np.asarray(PAPER_START), np.asarray(PAPER_GOAL)
-    tree = _tree(args, world, primitives, start)
+    start, goal = np.asarray(paper.START), np.asarray(paper.GOAL)
+    tree = _tree(args, world, primitive_set, start)
     search = Search(tree, goal)
-    plans = [search.plan([a1, 1.0 - a1, 0.0]) for a1 in FIG8_ALPHA1]
-    print(f"\nFig. 8: plans from {PAPER_START} to (1, -1, pi) in a tree of {len(tree)} vertices")
-    _print_plans(plans, FIG8_PAPER)
-    titles = [f"alpha1 = {a}: {p.counts} in {p.time:.0f} s" for a, p in zip(FIG8_ALPHA1, plans, strict=True)]
-    _figure_plans(plans, titles, primitives, world, goal, out / "fig8_plans.png")
+    plans = [search.plan([a1, 1.0 - a1, 0.0]) for a1 in paper.FIG8_ALPHA1]
+    print(f"\nFig. 8: plans from {paper.START} to (1, -1, pi) in a tree of {len(tree)} vertices")
+    _print_plans(plans, paper.FIG8_PAPER)
+    titles = [f"alpha1 = {a}: {p.counts} in {p.time:.0f} s" for a, p in zip(paper.FIG8_ALPHA1, plans, strict=True)]
+    _figure_plans(plans, titles, primitive_set, world, goal, out / "fig8_plans.png")
     (out / "fig8_plans.json").write_text(json.dumps([p.to_dict() for p in plans], indent=1))
     _execute(args, out)
     return 0
@@ -216,19 +210,22 @@ def _execute(args: argparse.Namespace, out: Path) -> None:
     """Plan for the simulated robot with its fitted models and execute the plan in the simulation."""
     import matplotlib.pyplot as plt
 
-    from tailkit.execution import ExecutionSettings, final_error
-    from tailkit.experiments import GOAL, Trial, execute_trial, make_plan, trial_robot
+    from tailkit.execution import ClosedLoopSettings, final_error
+    from tailkit.experiments import Trial, execute_trial, make_plan, trial_robot
+    from tailkit.sim.robot import robot_primitive_set
     from tailkit.viz import plots
     from tailkit.viz.meshcat_view import MeshcatView, trajectory_frames
 
-    primitives = robot_primitives("simulated")
+    primitive_set = robot_primitive_set("simulated")
     world = scenario(args.scenario)
     alpha = check_alpha(args.execute_alpha)
     config = PlannerConfig(n_nodes=args.nodes, n_particles=args.particles, directions=tuple(args.directions))
     print(f"\nSimulated robot: a tree of {args.nodes} vertices with its fitted models (data/sim_models.json)")
-    plan = make_plan(primitives, alpha, world, config, args.seed)
+    plan = make_plan(primitive_set, alpha, world, config, args.seed)
     _print_plans([plan])
-    trial = Trial(args.scenario, "demo", args.planner, args.seed, plan, primitives, world, config, ExecutionSettings())
+    trial = Trial(
+        args.scenario, "demo", args.planner, args.seed, plan, primitive_set, world, config, ClosedLoopSettings()
+    )
     robot = trial_robot(trial)
     result = execute_trial(trial, robot)
     final = robot.scene.object_pose
@@ -237,12 +234,12 @@ def _execute(args: argparse.Namespace, out: Path) -> None:
         f"the object ends {final_error(result, final):.3f} m from the goal"
     )
     fig, ax = plt.subplots(figsize=(7, 6))
-    plots.plot_execution(result.plans[0], robot.trajectory, primitives, world, ax, goal=GOAL)
+    plots.plot_execution(result.plans[0], robot.trajectory, primitive_set, world, ax, goal=paper.GOAL)
     ax.set_title(f"{args.planner}: {final_error(result, final):.2f} m from the goal in {result.time:.0f} s")
     fig.savefig(out / "execution.png", dpi=100, bbox_inches="tight")
     plt.close(fig)
     cfg = robot.scene.config
-    with MeshcatView(world, primitives.system, cfg.n_links, robot_size=(*cfg.robot_size, 0.08)) as view:
+    with MeshcatView(world, primitive_set.system, cfg.n_links, robot_size=(*cfg.robot_size, 0.08)) as view:
         view.animate(trajectory_frames(robot.trajectory), fps=20, play=False)
         view.export_html(out / "replay.html")
     print(f"figure written to {out / 'execution.png'}, 3-D replay to {out / 'replay.html'}")
@@ -267,14 +264,15 @@ def _experiments(args: argparse.Namespace) -> int:
     import matplotlib.pyplot as plt
 
     from tailkit import experiments as ex
+    from tailkit.sim.robot import robot_primitive_set
     from tailkit.viz import plots
 
-    primitives = robot_primitives("simulated")
+    primitive_set = robot_primitive_set("simulated")
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     parts = {
-        "fig9": ex.fig9_trials(primitives, args.nodes, args.trials, args.seed),
-        "fig12": ex.fig12_trials(primitives, args.nodes, args.trials, args.seed),
+        "fig9": ex.fig9_trials(primitive_set, args.nodes, args.trials, args.seed),
+        "fig12": ex.fig12_trials(primitive_set, args.nodes, args.trials, args.seed),
     }
     record = {}
     records = [out / "experiments.json"] + ([Path(args.record)] if args.record else [])
@@ -286,7 +284,7 @@ def _experiments(args: argparse.Namespace) -> int:
         for path in records:  # after each part, so a later failure keeps the finished one
             path.parent.mkdir(parents=True, exist_ok=True)
             path.write_text(json.dumps(record, indent=1))
-        fig = plots.plot_trials(trials, results, primitives, ex.GOAL)
+        fig = plots.plot_trials(trials, results, primitive_set, paper.GOAL)
         fig.savefig(out / f"{name}_trials.png", dpi=80, bbox_inches="tight")
         plt.close(fig)
         fig = plots.plot_summary(summaries)
@@ -296,46 +294,28 @@ def _experiments(args: argparse.Namespace) -> int:
     return 0
 
 
-def robot_primitives(robot: str, models_path: str | None = None) -> Primitives:
-    """The primitives of the ``paper``'s robot or the ``simulated`` one, with models from ``models_path``.
-
-    Default models: the paper's (``data/paper_models.json``) for the paper's robot, the fitted ones
-    (``data/sim_models.json``) for the simulated robot; any model file (e.g. fitted to a real car's runs)
-    can take their place.
-    """
-    from tailkit.motion_models import load_models
-    from tailkit.sim.robot import load_sim_models, simulated_primitives, simulated_system
-    from tailkit.system import TailSystem
-
-    if robot == "paper":
-        system = TailSystem.paper()
-        return Primitives.paper() if models_path is None else Primitives(system, load_models(models_path, system))
-    if robot == "simulated":
-        models = load_sim_models() if models_path is None else load_models(models_path, simulated_system())
-        return simulated_primitives(models)
-    raise TailkitError(f"robot must be 'paper' or 'simulated', got {robot!r}")
-
-
 def _plan(args: argparse.Namespace) -> int:
-    primitives = robot_primitives(args.robot, args.models)
+    from tailkit.sim.robot import robot_primitive_set
+
+    primitive_set = robot_primitive_set(args.robot, args.models)
     world = scenario(args.scenario)
     alpha = check_alpha(args.alpha)
-    start = check_pose_free(world, args.start, primitives.system.r, "start")
-    goal = check_pose_free(world, args.goal, primitives.system.r, "goal")
-    tree = _tree(args, world, primitives, start)
+    start = check_pose_free(world, args.start, primitive_set.system.r, "start")
+    goal = check_pose_free(world, args.goal, primitive_set.system.r, "goal")
+    tree = _tree(args, world, primitive_set, start)
     plan = Search(tree, goal).plan(alpha)
     _print_plans([plan])
     print(
         f"{'step':>4} {'primitive':>9} {'phi (rad)':>10} {'dir':>4} {'time (s)':>9} {'spread (m)':>11}  predicted state"
     )
-    for i, p in enumerate(plan.primitives):
+    for i, c in enumerate(plan.commands):
         print(
-            f"{i + 1:>4} {p.name:>9} {plan.phis[i]:>10.3f} {plan.directions[i]:>4} {plan.times[i]:>9.2f} "
+            f"{i + 1:>4} {c.primitive.name:>9} {c.phi:>10.3f} {c.direction:>4} {plan.times[i]:>9.2f} "
             f"{plan.spread[i + 1]:>11.3f}  {np.round(plan.states[i + 1], 3).tolist()}"
         )
     out = Path(args.out)
     _figure_plans(
-        [plan], [f"alpha = {np.round(alpha, 5).tolist()}: {plan.counts}"], primitives, world, goal, out / "plan.png"
+        [plan], [f"alpha = {np.round(alpha, 5).tolist()}: {plan.counts}"], primitive_set, world, goal, out / "plan.png"
     )
     (out / "plan.json").write_text(json.dumps(plan.to_dict(), indent=1))
     print(f"plan written to {out / 'plan.json'}")
@@ -403,7 +383,7 @@ def build_parser() -> argparse.ArgumentParser:
     exp.add_argument("--record", default=None, help="also write the JSON record here (e.g. data/sim_experiments.json)")
     exp.set_defaults(func=_experiments)
     plan = sub.add_parser("plan", help="plan a sequence of primitives from a start to a goal")
-    for name, pose, shown in (("start", PAPER_START, "(-1, 1, 0)"), ("goal", PAPER_GOAL, "(1, -1, pi)")):
+    for name, pose, shown in (("start", paper.START, "(-1, 1, 0)"), ("goal", paper.GOAL, "(1, -1, pi)")):
         plan.add_argument(
             f"--{name}",
             type=_angle,

@@ -58,8 +58,8 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from tailkit.angles import TWO_PI, mod_2pi, wrap_to_pi
-from tailkit.errors import GeometryError, positive_number
-from tailkit.paths import advance
+from tailkit.errors import GeometryError
+from tailkit.validation import FloatArray, positive_number
 
 __all__ = ["WORDS", "WORD_TURNS", "DubinsPath", "all_paths", "path_lengths", "shortest_path", "shortest_segments"]
 
@@ -123,6 +123,25 @@ def _as_pose_array(q: ArrayLike, name: str) -> NDArray[np.float64]:
         raise GeometryError(f"{name} must have shape (N, 3) or (3,) = (x, y, theta), got shape {a.shape}")
     _check_finite(a, name)
     return a
+
+
+def advance(
+    x: ArrayLike, y: ArrayLike, theta: ArrayLike, turn: ArrayLike, u: ArrayLike, radius: ArrayLike
+) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """Drive ``u`` metres (negative: reverse) from pose (x, y, theta) on a segment of turn -1, 0 or +1.
+
+    Closed form, all arguments broadcast; ``radius`` (m) is the arc radius (unused for straight
+    segments). Returns (x, y, theta) with theta not wrapped.
+    """
+    turn = np.asarray(turn, dtype=float)
+    radius = np.asarray(radius, dtype=float)
+    u = np.asarray(u, dtype=float)
+    th_end = theta + turn * u / radius
+    arc = turn != 0.0
+    s0, c0 = np.sin(theta), np.cos(theta)
+    x_end = np.where(arc, x + turn * radius * (np.sin(th_end) - s0), x + u * c0)
+    y_end = np.where(arc, y - turn * radius * (np.cos(th_end) - c0), y + u * s0)
+    return x_end, y_end, th_end
 
 
 # --------------------------------------------------------------------------------------------------

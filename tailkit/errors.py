@@ -1,13 +1,9 @@
-"""Exceptions raised by tailkit, and the one check of a positive number that several modules share.
+"""Exceptions raised by tailkit (the checks that raise them live in `tailkit.validation`).
 
 Every error is also a ``ValueError`` so that callers who only know the standard library can catch it.
 """
 
 from __future__ import annotations
-
-import math
-
-import numpy as np
 
 
 class TailkitError(ValueError):
@@ -28,21 +24,3 @@ class PlanningError(TailkitError):
 
 class GeometryError(TailkitError):
     """A pose, radius, obstacle or path query is malformed (wrong shape, NaN, non-positive size)."""
-
-
-def positive_number(value: object, name: str, unit: str = "m", error: type[TailkitError] | None = None) -> float:
-    """``value`` as a float if it is a finite number > 0, else raise ``error`` (default GeometryError)."""
-    try:
-        x = float(value)  # type: ignore[arg-type]
-    except (TypeError, ValueError):
-        x = math.nan
-    if not math.isfinite(x) or x <= 0.0:
-        raise (error or GeometryError)(f"{name} must be a finite number > 0 ({unit}), got {value!r}")
-    return x
-
-
-def integer_at_least(value: object, name: str, low: int, error: type[TailkitError] | None = None) -> int:
-    """``value`` as an int if it is an integer (not a bool) >= ``low``, else raise ``error`` (default TailkitError)."""
-    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < low:
-        raise (error or TailkitError)(f"{name} must be an integer >= {low}, got {value!r}")
-    return int(value)

@@ -16,23 +16,23 @@ import time as _time
 from dataclasses import dataclass, replace
 
 import numpy as np
-from numpy.typing import ArrayLike, NDArray
+from numpy.typing import ArrayLike
 
-from tailkit.errors import PlanningError, TailkitError, integer_at_least
+from tailkit.command import Command
+from tailkit.errors import PlanningError, TailkitError
 from tailkit.motion_models import Primitive, ToleranceRegion, aim
 from tailkit.planning.rrt import PlannerConfig, grow_tree
 from tailkit.planning.search import GOAL_REGION, Plan, Search
-from tailkit.primitives import Primitives
+from tailkit.primitives import PrimitiveSet
 from tailkit.robot import TRACKER_ERROR, Observation, Robot
+from tailkit.validation import FloatArray, integer_at_least
 from tailkit.world import World
-
-FloatArray = NDArray[np.float64]
 
 PLANNERS = ("simple", "adjustable", "replanning")
 
 
 @dataclass(frozen=True)
-class ExecutionSettings:
+class ClosedLoopSettings:
     """Settings of closed-loop execution.
 
     Attributes:
@@ -61,12 +61,10 @@ class ExecutionSettings:
 
 @dataclass(frozen=True, eq=False)
 class Step:
-    """One executed primitive: what was commanded, from what was observed, and how long it took (s)."""
+    """One executed primitive: what was commanded, the object pose it was planned from (observed) and the one
+    the plan predicted (3,), and how long it took (s)."""
 
-    primitive: Primitive
-    phi: float
-    direction: int
-    d: float
+    command: Command
     observed: FloatArray
     predicted: FloatArray
     duration: float
@@ -102,7 +100,7 @@ class ExecutionResult:
     @property
     def counts(self) -> dict[str, int]:
         """Executed primitives by name."""
-        return {p.name: sum(s.primitive is p for s in self.steps) for p in Primitive}
+        return {p.name: sum(s.command.primitive is p for s in self.steps) for p in Primitive}
 
 
 class ExecutionInterrupted(TailkitError):
@@ -113,10 +111,10 @@ class ExecutionInterrupted(TailkitError):
         self.result = result
 
 
-def _check_plan(plan: Plan, world: World, primitives: Primitives) -> None:
+def _check_plan(plan: Plan, world: World, primitive_set: PrimitiveSet) -> None:
     if not isinstance(plan, Plan):
         raise TailkitError(f"plan must be a tailkit.planning.search.Plan, got {type(plan).__name__}")
-    r = primitives.system.r
+    r = primitive_set.system.r
     bad = np.flatnonzero(~world.discs_free(plan.states[:, :2], r))
     if bad.size:
         k = int(bad[0])
@@ -138,11 +136,11 @@ def _check_plan(plan: Plan, world: World, primitives: Primitives) -> None:
 def execute_plan(
     robot: Robot,
     plan: Plan,
-    primitives: Primitives,
+    primitive_set: PrimitiveSet,
     planner: str = "adjustable",
     world: World | None = None,
     rng: np.random.Generator | None = None,
-    settings: ExecutionSettings | None = None,
+    settings: ClosedLoopSettings | None = None,
     goal_region: ToleranceRegion = GOAL_REGION,
     replan_config: PlannerConfig | None = None,
     goal: ArrayLike | None = None,
@@ -152,7 +150,7 @@ def execute_plan(
     Args:
         robot: a `tailkit.robot.Robot` (simulated or real).
         plan: the plan to execute; its states must lie in ``world``.
-        primitives: the models and robot geometry the plan was made with (replanning grows trees with it).
+        primitive_set: the models and robot geometry the plan was made with (replanning grows trees with it).
         planner: "simple", "adjustable" or "replanning".
         world: the arena and obstacles (default: the paper's open arena).
         rng: generator of replanning trees (required for "replanning").
@@ -166,8 +164,8 @@ def execute_plan(
     if planner not in PLANNERS:
         raise TailkitError(f"planner must be one of {PLANNERS}, got {planner!r}")
     world = world or World.paper()
-    settings = settings or ExecutionSettings()
-    _check_plan(plan, world, primitives)
+    settings = settings or ClosedLoopSettings()
+    _check_plan(plan, world, primitive_set)
     if planner == "replanning" and not isinstance(rng, np.random.Generator):
         raise TailkitError("the replanning planner needs rng, a numpy.random.Generator for its new trees")
     goal = plan.states[-1].copy() if goal is None else np.asarray(goal, dtype=float).reshape(3).copy()
@@ -196,7 +194,7 @@ def execute_plan(
             unfinished = i >= len(plan) and not goal_region.contains(obs.object_pose[None], goal)[0]
             if planner == "replanning" and (off_plan or unfinished) and attempts < settings.max_replans:
                 t0 = _time.perf_counter()
-                new = _replan(obs, goal, plan, world, primitives, rng, settings, goal_region, replan_config)
+                new = _replan(obs, goal, plan, world, primitive_set, rng, settings, goal_region, replan_config)
                 planning_time += _time.perf_counter() - t0
                 attempts += 1
                 if new is not None:
@@ -205,16 +203,13 @@ def execute_plan(
                     continue
             if i >= len(plan):
                 break
-            p, direction = plan.primitives[i], int(plan.directions[i])
-            d = float(plan.distances[i]) if p is Primitive.U0 else None
-            phi = float(plan.phis[i])
+            command = plan.commands[i]
             if planner != "simple":
-                local = primitives.model(p, d).mean
-                phi = float(aim(local, direction, obs.object_pose[:2], plan.states[i + 1, :2]))
-            duration = robot.execute(p, phi, direction, d)
-            steps.append(
-                Step(p, phi, direction, np.nan if d is None else d, obs.object_pose, plan.states[i].copy(), duration)
-            )
+                local = primitive_set.model(command.primitive, command.d).mean
+                phi = float(aim(local, command.direction, obs.object_pose[:2], plan.states[i + 1, :2]))
+                command = replace(command, phi=phi)
+            duration = robot.execute(command)
+            steps.append(Step(command, obs.object_pose, plan.states[i].copy(), duration))
             i += 1
             obs = robot.observe()
     except BaseException as exc:
@@ -232,9 +227,9 @@ def _replan(
     goal: FloatArray,
     plan: Plan,
     world: World,
-    primitives: Primitives,
+    primitive_set: PrimitiveSet,
     rng: np.random.Generator,
-    settings: ExecutionSettings,
+    settings: ClosedLoopSettings,
     goal_region: ToleranceRegion,
     base: PlannerConfig | None,
 ) -> Plan | None:
@@ -242,10 +237,12 @@ def _replan(
     base = base or PlannerConfig(directions=tuple(sorted({int(x) for x in plan.directions})) or (1, -1))
     config = replace(base, n_nodes=settings.replan_nodes, n_particles=settings.replan_particles)
     obj, robot_pose = obs.object_pose, obs.robot_pose
-    if not world.discs_free(obj[:2], primitives.system.r) or not world.discs_free(robot_pose[:2], config.robot_radius):
+    if not world.discs_free(obj[:2], primitive_set.system.r) or not world.discs_free(
+        robot_pose[:2], config.robot_radius
+    ):
         return None
     try:
-        tree = grow_tree(obj, world, primitives, config, rng, robot_start=robot_pose, progress=False)
+        tree = grow_tree(obj, world, primitive_set, config, rng, robot_start=robot_pose, progress=False)
         return Search(tree, goal, goal_region).plan(plan.alpha)
     except PlanningError:
         return None

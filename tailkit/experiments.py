@@ -6,7 +6,7 @@
   3e-4. With the models fitted to the simulated robot, the calibrated U1 (about 0.14 m a step at U0's
   pace) is never the cheapest choice in a tree of all three primitives, so those alphas give only U0- and
   U2-plans there. To compare the planners on each of the paper's kinds of plan, a preference here is the
-  paper's alpha together with the primitives its column used (`PREFERENCES`): its tree holds only those.
+  paper's alpha together with the primitives its column used (`COLUMN_PRIMITIVES`): its tree holds only those.
 * Fig. 12: the obstacle scenario (`tailkit.world.World.fig12`), the paper's three preferences Path-1..3 on
   one tree of all three primitives, each planner x 10 trials; collisions and arrivals (within 0.30 m)
   counted.
@@ -25,47 +25,32 @@ from concurrent.futures import Executor, ProcessPoolExecutor, as_completed
 from dataclasses import asdict, dataclass
 
 import numpy as np
-from numpy.typing import ArrayLike, NDArray
+from numpy.typing import ArrayLike
 from tqdm.auto import tqdm
 
+from tailkit import paper
 from tailkit.errors import TailkitError
 from tailkit.execution import (
     PLANNERS,
+    ClosedLoopSettings,
     ExecutionInterrupted,
     ExecutionResult,
-    ExecutionSettings,
     execute_plan,
     final_error,
 )
 from tailkit.motion_models import Primitive
 from tailkit.planning.rrt import PlannerConfig, grow_tree
 from tailkit.planning.search import Plan, Search
-from tailkit.primitives import Primitives
+from tailkit.primitives import PrimitiveSet
 from tailkit.sim.robot import SimulatedRobot
 from tailkit.world import World
 
-FloatArray = NDArray[np.float64]
-
-START = (-1.0, 1.0, 0.0)
-GOAL = (1.0, -1.0, float(np.pi))
-#: The robot starts 0.6 m behind the object (as the planner's default).
-ROBOT_START = (-1.6, 1.0, 0.0)
-#: Arrival radius of Fig. 12 (m).
-ARRIVAL_RADIUS = 0.30
-TRIALS = 10
-
-#: Fig. 9's columns: label -> ((alpha1, alpha2, alpha3), primitives of its tree).
-PREFERENCES: dict[str, tuple[tuple[float, float, float], tuple[Primitive, ...]]] = {
-    "U0-only": ((1e-5, 1 - 1e-5, 0.0), (Primitive.U0,)),
-    "U1-only": ((1e-4, 1 - 1e-4, 0.0), (Primitive.U1,)),
-    "U1+U2": ((2e-4, 1 - 2e-4, 0.0), (Primitive.U1, Primitive.U2)),
-    "U2-only": ((3e-4, 1 - 3e-4, 0.0), (Primitive.U2,)),
-}
-#: Fig. 12's paths: label -> (alpha1, alpha2, alpha3) with (alpha1, alpha3) as the paper gives them.
-FIG12_PREFERENCES: dict[str, tuple[float, float, float]] = {
-    "Path-1": (3e-4, 1 - 3e-4 - 0.1, 0.1),
-    "Path-2": (3e-4, 1 - 3e-4 - 0.4, 0.4),
-    "Path-3": (1e-4, 1 - 1e-4 - 0.1, 0.1),
+#: The primitives each Fig. 9 column's tree may use (its alpha is `tailkit.paper.FIG9_PREFERENCES`).
+COLUMN_PRIMITIVES: dict[str, tuple[Primitive, ...]] = {
+    "U0-only": (Primitive.U0,),
+    "U1-only": (Primitive.U1,),
+    "U1+U2": (Primitive.U1, Primitive.U2),
+    "U2-only": (Primitive.U2,),
 }
 
 
@@ -78,12 +63,12 @@ class Trial:
     planner: str
     seed: int
     plan: Plan
-    primitives: Primitives
+    primitive_set: PrimitiveSet
     world: World
     replan_config: PlannerConfig
-    settings: ExecutionSettings
-    robot_start: tuple[float, float, float] = ROBOT_START
-    goal: tuple[float, float, float] = GOAL
+    settings: ClosedLoopSettings
+    robot_start: tuple[float, float, float] = paper.ROBOT_START
+    goal: tuple[float, float, float] = paper.GOAL
 
 
 @dataclass(frozen=True)
@@ -114,6 +99,11 @@ class TrialResult:
     wall_time: float
     failure: str | None = None
 
+    @classmethod
+    def of(cls, trial: Trial, **numbers: object) -> TrialResult:
+        """The result of ``trial``: its labels, with the measured ``numbers`` by field name."""
+        return cls(trial.scenario, trial.preference, trial.planner, trial.seed, **numbers)  # type: ignore[arg-type]
+
 
 def _rng(trial: Trial, stream: int) -> np.random.Generator:
     """Generator ``stream`` of a trial: 0 for the tracker, 1 for the replanning trees."""
@@ -123,7 +113,7 @@ def _rng(trial: Trial, stream: int) -> np.random.Generator:
 def trial_robot(trial: Trial) -> SimulatedRobot:
     """A fresh simulated robot for ``trial``, its tracker seeded from ``trial.seed``."""
     tracker = _rng(trial, 0)
-    return SimulatedRobot(trial.world, trial.plan.states[0], trial.robot_start, tracker, trial.primitives)
+    return SimulatedRobot(trial.world, trial.plan.states[0], trial.robot_start, tracker, trial.primitive_set)
 
 
 def execute_trial(trial: Trial, robot: SimulatedRobot) -> ExecutionResult:
@@ -132,7 +122,7 @@ def execute_trial(trial: Trial, robot: SimulatedRobot) -> ExecutionResult:
     return execute_plan(
         robot,
         trial.plan,
-        trial.primitives,
+        trial.primitive_set,
         trial.planner,
         trial.world,
         planner_rng,
@@ -151,42 +141,36 @@ def run_trial(trial: Trial) -> TrialResult:
     except ExecutionInterrupted as exc:
         result, failure = exc.result, str(exc)
     final = robot.scene.object_pose
-    return TrialResult(
-        trial.scenario,
-        trial.preference,
-        trial.planner,
-        trial.seed,
-        tuple(float(v) for v in final),
-        final_error(result, final),
-        result.time,
-        len(result.steps),
-        result.counts,
-        result.replans,
-        result.planning_time,
-        any(r.collided for r in robot.runs),
-        time.perf_counter() - t0,
-        failure,
+    return TrialResult.of(
+        trial,
+        final=tuple(float(v) for v in final),
+        error=final_error(result, final),
+        time=result.time,
+        steps=len(result.steps),
+        counts=result.counts,
+        replans=result.replans,
+        planning_time=result.planning_time,
+        collided=any(r.collided for r in robot.runs),
+        wall_time=time.perf_counter() - t0,
+        failure=failure,
     )
 
 
 def _failed(trial: Trial, exc: BaseException) -> TrialResult:
     """The result of a trial that could not run at all (NaN numbers, the error in ``failure``)."""
     nan = float("nan")
-    return TrialResult(
-        trial.scenario,
-        trial.preference,
-        trial.planner,
-        trial.seed,
-        (nan, nan, nan),
-        nan,
-        nan,
-        0,
-        {},
-        0,
-        0.0,
-        False,
-        0.0,
-        f"{type(exc).__name__}: {exc}",
+    return TrialResult.of(
+        trial,
+        final=(nan, nan, nan),
+        error=nan,
+        time=nan,
+        steps=0,
+        counts={},
+        replans=0,
+        planning_time=0.0,
+        collided=False,
+        wall_time=0.0,
+        failure=f"{type(exc).__name__}: {exc}",
     )
 
 
@@ -215,34 +199,34 @@ def run_trials(
 
 
 def make_plan(
-    primitives: Primitives,
+    primitive_set: PrimitiveSet,
     alpha: tuple[float, float, float],
     world: World,
     config: PlannerConfig,
     seed: int,
-    start: ArrayLike = START,
-    goal: ArrayLike = GOAL,
-    robot_start: ArrayLike = ROBOT_START,
+    start: ArrayLike = paper.START,
+    goal: ArrayLike = paper.GOAL,
+    robot_start: ArrayLike = paper.ROBOT_START,
     progress: bool = True,
 ) -> Plan:
     """Grow a tree from the object pose ``start`` (3,) and search the plan to ``goal`` (3,) for ``alpha``;
     the robot starts at ``robot_start`` (3,). Poses in m, m, rad."""
-    return make_search(primitives, world, config, seed, start, goal, robot_start, progress).plan(alpha)
+    return make_search(primitive_set, world, config, seed, start, goal, robot_start, progress).plan(alpha)
 
 
 def make_search(
-    primitives: Primitives,
+    primitive_set: PrimitiveSet,
     world: World,
     config: PlannerConfig,
     seed: int,
-    start: ArrayLike = START,
-    goal: ArrayLike = GOAL,
-    robot_start: ArrayLike = ROBOT_START,
+    start: ArrayLike = paper.START,
+    goal: ArrayLike = paper.GOAL,
+    robot_start: ArrayLike = paper.ROBOT_START,
     progress: bool = True,
 ) -> Search:
     """A `Search` to ``goal`` on a tree grown from ``start`` with seed ``seed`` (for plans of several alphas)."""
     tree = grow_tree(
-        start, world, primitives, config, np.random.default_rng(seed), robot_start=robot_start, progress=progress
+        start, world, primitive_set, config, np.random.default_rng(seed), robot_start=robot_start, progress=progress
     )
     return Search(tree, goal)
 
@@ -250,17 +234,17 @@ def make_search(
 def _expand(
     scenario: str,
     plans: dict[str, tuple[Plan, PlannerConfig]],
-    primitives: Primitives,
+    primitive_set: PrimitiveSet,
     world: World,
     planners: list[str],
     trials: int,
     seed: int,
-    settings: ExecutionSettings | None,
+    settings: ClosedLoopSettings | None,
 ) -> list[Trial]:
     """Every plan x planner x trial as a `Trial` (trial t of every case has the same seed)."""
-    settings = settings or ExecutionSettings()
+    settings = settings or ClosedLoopSettings()
     return [
-        Trial(scenario, label, planner, seed * 1000 + t, plan, primitives, world, config, settings)
+        Trial(scenario, label, planner, seed * 1000 + t, plan, primitive_set, world, config, settings)
         for label, (plan, config) in plans.items()
         for planner in planners
         for t in range(trials)
@@ -268,39 +252,40 @@ def _expand(
 
 
 def fig9_trials(
-    primitives: Primitives,
+    primitive_set: PrimitiveSet,
     n_nodes: int = 250_000,
-    trials: int = TRIALS,
+    trials: int = paper.TRIALS,
     seed: int = 0,
     planners: Iterable[str] = PLANNERS,
-    settings: ExecutionSettings | None = None,
+    settings: ClosedLoopSettings | None = None,
     progress: bool = True,
 ) -> list[Trial]:
     """The trials of Figs. 9-11: each preference's plan (its own tree) x planners x ``trials``."""
     planners = _check_planners(planners)
     plans = {}
-    for k, (label, (alpha, prims)) in enumerate(PREFERENCES.items()):
-        config = PlannerConfig(n_nodes=n_nodes, primitives=prims, directions=(-1,))
-        plans[label] = (make_plan(primitives, alpha, World.paper(), config, seed + k, progress=progress), config)
-    return _expand("open", plans, primitives, World.paper(), planners, trials, seed, settings)
+    for k, (label, alpha) in enumerate(paper.FIG9_PREFERENCES.items()):
+        prims = COLUMN_PRIMITIVES[label]
+        config = PlannerConfig(n_nodes=n_nodes, allowed=prims, directions=(-1,))
+        plans[label] = (make_plan(primitive_set, alpha, World.paper(), config, seed + k, progress=progress), config)
+    return _expand("open", plans, primitive_set, World.paper(), planners, trials, seed, settings)
 
 
 def fig12_trials(
-    primitives: Primitives,
+    primitive_set: PrimitiveSet,
     n_nodes: int = 250_000,
-    trials: int = TRIALS,
+    trials: int = paper.TRIALS,
     seed: int = 0,
     planners: Iterable[str] = PLANNERS,
-    settings: ExecutionSettings | None = None,
+    settings: ClosedLoopSettings | None = None,
     progress: bool = True,
 ) -> list[Trial]:
     """The trials of Fig. 12: one tree in the obstacle world, the three paths x planners x ``trials``."""
     planners = _check_planners(planners)
     world = World.fig12()
     config = PlannerConfig(n_nodes=n_nodes, directions=(-1,))
-    search = make_search(primitives, world, config, seed, progress=progress)
-    plans = {label: (search.plan(alpha), config) for label, alpha in FIG12_PREFERENCES.items()}
-    return _expand("obstacle", plans, primitives, world, planners, trials, seed, settings)
+    search = make_search(primitive_set, world, config, seed, progress=progress)
+    plans = {label: (search.plan(alpha), config) for label, alpha in paper.FIG12_PREFERENCES.items()}
+    return _expand("obstacle", plans, primitive_set, world, planners, trials, seed, settings)
 
 
 def _check_planners(planners: Iterable[str]) -> list[str]:
@@ -323,7 +308,7 @@ class Summary:
         time_mean, time_std: execution time (s); predicted_time: the plan's predicted time (s).
         collisions: trials in which the object or robot hit a wall or obstacle; predicted_collision: the
             plan's collision likelihood (J3 of its edges combined), for comparison.
-        arrivals: trials ending within `ARRIVAL_RADIUS` of the goal.
+        arrivals: trials ending within `tailkit.paper.ARRIVAL_RADIUS` of the goal.
         replans: mean number of new plans a trial.
         failures: trials that failed (see `TrialResult.failure`).
     """
@@ -382,7 +367,7 @@ def summarize(trials: Sequence[Trial], results: Sequence[TrialResult]) -> list[S
                 float(times.std()),
                 float(trials[idx[0]].plan.time),
                 int(sum(results[i].collided for i in idx)),
-                int(np.sum(err <= ARRIVAL_RADIUS)),
+                int(np.sum(err <= paper.ARRIVAL_RADIUS)),
                 float(np.mean([results[i].replans for i in idx])),
                 float(trials[idx[0]].plan.collision_likelihood),
                 failures,

@@ -28,12 +28,12 @@ from numpy.typing import ArrayLike, NDArray
 from scipy.special import ndtr
 
 from tailkit.angles import TWO_PI, wrap_to_pi
+from tailkit.datafiles import data_dir
+from tailkit.dubins import advance
 from tailkit.errors import ModelDataError, TailkitError
-from tailkit.paths import advance
 from tailkit.pulley import check_drag_distance, u0_displacement
 from tailkit.system import TailSystem
-
-FloatArray = NDArray[np.float64]
+from tailkit.validation import FloatArray, generator
 
 MODEL_FORMAT = "tailkit.motion_models/1"
 
@@ -57,17 +57,6 @@ class Primitive(IntEnum):
             if int(value) in (0, 1, 2):
                 return cls(int(value))
         raise TailkitError(f"unknown primitive {value!r}; allowed: U0, U1, U2 (or 0, 1, 2)")
-
-
-def data_dir() -> Path:
-    """The project's ``data/`` folder: ``$TAILKIT_DATA`` if set, else the one beside the package."""
-    env = os.environ.get("TAILKIT_DATA")
-    path = Path(env) if env else Path(__file__).resolve().parents[1] / "data"
-    if not path.is_dir():
-        raise ModelDataError(
-            f"tailkit data folder {path} not found; set TAILKIT_DATA to the folder holding paper_models.json"
-        )
-    return path
 
 
 def check_direction(direction: ArrayLike) -> FloatArray:
@@ -116,6 +105,15 @@ def _to_world(dx: FloatArray, dy: FloatArray, dth: FloatArray, phi: FloatArray, 
     c, s = np.cos(phi), np.sin(phi)
     dy, dth = sign * dy, sign * dth
     return np.stack(np.broadcast_arrays(c * dx - s * dy, s * dx + c * dy, dth), axis=-1)
+
+
+def to_model_frame(world_delta: ArrayLike, phi: ArrayLike, direction: ArrayLike = 1) -> FloatArray:
+    """Inverse of `frame_to_world`: world-frame pose changes (n, 3) of runs at phi, direction -> model frame."""
+    sign = check_direction(direction)
+    local = frame_to_world(world_delta, -np.asarray(phi, dtype=float), 1)
+    local[..., 1] *= sign
+    local[..., 2] *= sign
+    return local
 
 
 def aim(local_mean: ArrayLike, direction: ArrayLike, start_xy: ArrayLike, target_xy: ArrayLike) -> FloatArray:
@@ -463,7 +461,8 @@ class MotionModels:
     def replace(self, primitive: Primitive | int | str, model: GaussianMotionModel | PulleyDragModel) -> MotionModels:
         """A copy with one model replaced (e.g. by one fitted from recorded runs).
 
-        U0 takes a `PulleyDragModel` (see `PulleyDragModel.calibrated`), U1 and U2 a `GaussianMotionModel`.
+        U0 takes a `PulleyDragModel` (Eq. 8, or fitted by `tailkit.calibration.fit_drag_model`), U1 and U2 a
+        `GaussianMotionModel`.
         """
         p = Primitive.parse(primitive)
         kind = PulleyDragModel if p is Primitive.U0 else GaussianMotionModel
@@ -570,6 +569,4 @@ def _check_count(n: int) -> int:
 
 
 def _normal(rng: np.random.Generator, shape: tuple[int, int]) -> FloatArray:
-    if not isinstance(rng, np.random.Generator):
-        raise TailkitError(f"rng must be a numpy.random.Generator (np.random.default_rng(seed)), got {type(rng)}")
-    return rng.standard_normal(shape)
+    return generator(rng).standard_normal(shape)

@@ -11,45 +11,14 @@ Poses are (x, y, theta) in m, m, rad; returned headings are wrapped to [-pi, pi)
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
 
 import numpy as np
-from numpy.typing import ArrayLike, NDArray
+from numpy.typing import ArrayLike
 
 from tailkit.angles import wrap_to_pi
-from tailkit.errors import GeometryError, positive_number
-
-if TYPE_CHECKING:
-    from tailkit.dubins import DubinsPath
-
-FloatArray = NDArray[np.float64]
-
-
-def advance(
-    x: ArrayLike, y: ArrayLike, theta: ArrayLike, turn: ArrayLike, u: ArrayLike, radius: ArrayLike
-) -> tuple[FloatArray, FloatArray, FloatArray]:
-    """Drive ``u`` metres (negative: reverse) from pose (x, y, theta) on a segment of turn -1, 0 or +1.
-
-    Closed form, all arguments broadcast; ``radius`` (m) is the arc radius (unused for straight
-    segments). Returns (x, y, theta) with theta not wrapped.
-    """
-    turn = np.asarray(turn, dtype=float)
-    radius = np.asarray(radius, dtype=float)
-    u = np.asarray(u, dtype=float)
-    th_end = theta + turn * u / radius
-    arc = turn != 0.0
-    s0, c0 = np.sin(theta), np.cos(theta)
-    x_end = np.where(arc, x + turn * radius * (np.sin(th_end) - s0), x + u * c0)
-    y_end = np.where(arc, y - turn * radius * (np.cos(th_end) - c0), y + u * s0)
-    return x_end, y_end, th_end
-
-
-def _pose(q: ArrayLike, name: str) -> FloatArray:
-    a = np.array(q, dtype=float)
-    if a.shape != (3,) or not np.all(np.isfinite(a)):
-        raise GeometryError(f"{name} must be a finite pose (x, y, theta) of shape (3,), got {q!r}")
-    a[2] = wrap_to_pi(a[2])
-    return a
+from tailkit.dubins import DubinsPath, advance
+from tailkit.errors import GeometryError
+from tailkit.validation import FloatArray, pose, positive_number
 
 
 def check_step(step: float) -> float:
@@ -167,7 +136,7 @@ class RobotPath:
     radii: FloatArray
 
     def __post_init__(self) -> None:
-        start = _pose(self.start, "start")
+        start = pose(self.start, "start", wrap=True)
         arrays = [np.atleast_1d(np.array(a, dtype=float)) for a in (self.turns, self.lengths, self.radii)]
         if any(a.ndim != 1 for a in arrays) or len({a.shape for a in arrays}) != 1:
             raise GeometryError(

@@ -27,10 +27,12 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from numpy.typing import ArrayLike, NDArray
+from numpy.typing import ArrayLike
 
 from tailkit import dubins
-from tailkit.errors import TailkitError, positive_number
+from tailkit.command import Command
+from tailkit.dubins import advance
+from tailkit.errors import TailkitError
 from tailkit.motion_models import (
     U0_RELEASE_TURN,
     GaussianMotionModel,
@@ -39,12 +41,11 @@ from tailkit.motion_models import (
     check_direction,
     frame_to_world,
 )
-from tailkit.paths import PathBatch, RobotPath, advance
+from tailkit.paths import PathBatch, RobotPath
 from tailkit.system import TailSystem
+from tailkit.validation import FloatArray, positive_number
 
-FloatArray = NDArray[np.float64]
-
-__all__ = ["ROBOT_RADIUS", "Primitive", "PrimitiveMotions", "Primitives"]
+__all__ = ["ROBOT_RADIUS", "Primitive", "PrimitiveMotions", "PrimitiveSet"]
 
 #: Radius (m) of the disc the robot occupies in collision checks, planned and executed.
 ROBOT_RADIUS = 0.12
@@ -52,11 +53,9 @@ ROBOT_RADIUS = 0.12
 
 @dataclass(frozen=True, eq=False)
 class PrimitiveMotions:
-    """One primitive's robot motions: ``init`` (u-), ``move`` (u), ``term`` (u+, None when empty)."""
+    """One command's robot motions: ``init`` (u-), ``move`` (u), ``term`` (u+, None when empty), at ``speed`` (m/s)."""
 
-    primitive: Primitive
-    phi: float
-    direction: int
+    command: Command
     speed: float
     init: RobotPath
     move: RobotPath
@@ -94,7 +93,7 @@ class PrimitiveMotions:
 
 
 @dataclass(frozen=True, eq=False)
-class Primitives:
+class PrimitiveSet:
     """The primitives of a tail system: their motion models and their robot motions.
 
     Attributes:
@@ -138,10 +137,19 @@ class Primitives:
         object.__setattr__(self, "strike_radius", rs)
 
     @classmethod
-    def paper(cls) -> Primitives:
+    def paper(cls) -> PrimitiveSet:
         """The paper's setup and motion models."""
         system = TailSystem.paper()
         return cls(system, MotionModels.paper(system))
+
+    def command(
+        self, primitive: Primitive | int | str, phi: float, direction: int = 1, d: float | None = None
+    ) -> Command:
+        """A `Command` for this system: U0's drag distance d (m) defaults to the largest, (L - L_min) / 2."""
+        p = Primitive.parse(primitive)
+        if p is Primitive.U0 and d is None:
+            d = self.system.max_drag_distance
+        return Command(p, phi, direction, d)
 
     def model(self, primitive: Primitive | int | str, d: float | None = None) -> GaussianMotionModel:
         """The object transition model of a primitive (U0 with drag distance d, default the largest)."""
@@ -151,15 +159,24 @@ class Primitives:
         """Robot speed (m/s) of a primitive's motions."""
         return self.strike_speed if Primitive.parse(primitive) is Primitive.U2 else self.drag_speed
 
+    def local_means(self, kinds: ArrayLike, d: ArrayLike | None = None) -> FloatArray:
+        """Model-frame mean object pose change (n, 3) (phi = 0, direction +1) of primitives ``kinds`` (n,)
+        (indices 0-2); U0's entries take their drag distance from ``d`` (n,) in m (default the largest)."""
+        k = np.asarray(kinds).reshape(-1)
+        dd = np.broadcast_to(self.system.max_drag_distance if d is None else np.asarray(d, dtype=float), k.shape)
+        out = np.empty((len(k), 3))
+        for p in Primitive:
+            m = k == p
+            if m.any():
+                out[m] = self.models.u0.local_means(dd[m]) if p is Primitive.U0 else self.model(p).mean
+        return out
+
     def displacement_means(
         self, primitive: Primitive | int | str, phi: ArrayLike, direction: ArrayLike = 1, d: ArrayLike | None = None
     ) -> FloatArray:
         """World-frame mean object pose change (n, 3) for drag directions phi (n,); U0 takes distances d (n,)."""
-        p = Primitive.parse(primitive)
-        if p is Primitive.U0:
-            dd = np.broadcast_to(self.system.max_drag_distance if d is None else d, np.shape(phi))
-            return frame_to_world(self.models.u0.local_means(dd), phi, direction)
-        return self.model(p).displacement_mean(phi, direction)
+        kinds = np.full(np.shape(phi), int(Primitive.parse(primitive)))
+        return frame_to_world(self.local_means(kinds, d).reshape(*np.shape(phi), 3), phi, direction)
 
     def _inputs(self, objects: ArrayLike, phi: ArrayLike, direction: ArrayLike) -> tuple[FloatArray, ...]:
         obj = np.atleast_2d(np.asarray(objects, dtype=float))
@@ -244,22 +261,19 @@ class Primitives:
 
     def motions(
         self,
-        primitive: Primitive | int | str,
+        command: Command,
         object_pose: ArrayLike,
         robot_pose: ArrayLike,
-        phi: float,
-        direction: int = 1,
-        d: float | None = None,
         object_after: ArrayLike | None = None,
     ) -> PrimitiveMotions:
-        """The robot motions <u-, u, u+> of one primitive from the current object and robot poses (3,).
+        """The robot motions <u-, u, u+> of one command from the current object and robot poses (3,).
 
         ``object_after`` is where the object ends (3,), default the model's mean prediction; U1's drag and
         U2's termination lead to the robot pose relative to it.
         """
-        p = Primitive.parse(primitive)
+        c = command
         after = None if object_after is None else np.reshape(object_after, (1, 3))
-        batch, parts = self.path_batch(p, object_pose, robot_pose, phi, direction, d, after)
+        batch, parts = self.path_batch(c.primitive, object_pose, robot_pose, c.phi, c.direction, c.d, after)
         poses = batch._poses[0]
 
         def part(sl: slice | None) -> RobotPath | None:
@@ -268,7 +282,7 @@ class Primitives:
             return RobotPath(poses[sl.start], batch.turns[0, sl], batch.lengths[0, sl], batch.radii[0, sl])
 
         init, move, term = (part(sl) for sl in parts)
-        return PrimitiveMotions(p, float(phi), int(direction), self.speed(p), init, move, term)
+        return PrimitiveMotions(c, self.speed(c.primitive), init, move, term)
 
     def execution_times(
         self,

@@ -27,8 +27,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from tailkit.errors import ParameterError
 from tailkit.system import G, TailSystem
-
-FloatArray = NDArray[np.float64]
+from tailkit.validation import FloatArray
 
 
 @dataclass(frozen=True)
@@ -150,6 +149,11 @@ def drag_profile(
         slip_travel=float(s_slip),
         slip_length=float(L_slip),
     )
+
+
+#: Smallest U0 drag distance d (m) that trees and calibration runs draw (the largest is (L - L_min) / 2). The
+#: paper gives none; below about 5 cm the tracker's +-5 cm error exceeds the motion.
+U0_MIN_DISTANCE = 0.05
 
 
 def check_drag_distance(system: TailSystem, d: ArrayLike) -> FloatArray:

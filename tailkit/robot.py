@@ -6,14 +6,14 @@ simulated one (`tailkit.sim.robot.SimulatedRobot`):
 
 * ``observe()``: the object's and the robot's poses as the tracker sees them, in the arena frame
   (m, m, rad), with the tracker's error (the paper's is about +-5 cm);
-* ``execute(primitive, phi, direction, d)``: run one whole primitive <u-, u, u+> with drag direction
-  phi (rad), rotation direction (+1 counterclockwise, -1 clockwise) and, for U0, drag distance d (m),
-  planning its own u- from its latest observation; block until the robot has stopped and return the
-  time it took (s);
+* ``execute(command)``: run one whole primitive <u-, u, u+> as a `tailkit.command.Command` says (the
+  primitive, drag direction phi in rad, rotation direction +1 counterclockwise or -1 clockwise and, for U0,
+  drag distance d in m), planning its own u- from its latest observation; block until the robot has
+  stopped and return the time it took (s);
 * ``stop()``: stop at once (an emergency stop; also called when execution fails).
 
 A real implementation: ``observe`` reads the tracker; ``execute`` computes the motions with
-`tailkit.primitives.Primitives.motions` from the observed poses, sends them to the car at the
+`tailkit.primitives.PrimitiveSet.motions` from the observed poses, sends them to the car at the
 primitive's speed and, for U1 and U2, watches the tracker until the object has come to rest.
 """
 
@@ -22,12 +22,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Protocol, runtime_checkable
 
-import numpy as np
-from numpy.typing import NDArray
-
-from tailkit.motion_models import Primitive
-
-FloatArray = NDArray[np.float64]
+from tailkit.command import Command
+from tailkit.validation import FloatArray
 
 #: The paper's tracker error: +-5 cm in x and y (uniform, tailkit's reading).
 TRACKER_ERROR = 0.05
@@ -52,8 +48,8 @@ class Robot(Protocol):
         """The tracker's view of the object and the robot now."""
         ...
 
-    def execute(self, primitive: Primitive, phi: float, direction: int = 1, d: float | None = None) -> float:
-        """Run one primitive to its end; return its execution time (s)."""
+    def execute(self, command: Command) -> float:
+        """Run one command to its end; return its execution time (s)."""
         ...
 
     def stop(self) -> None:

@@ -7,7 +7,7 @@ Coordinate frame
 The arena is an axis-aligned rectangle **centred on the origin**: ``x`` in ``[-width/2, width/2]`` and
 ``y`` in ``[-height/2, height/2]``. With the paper's 5.18 m x 4.27 m arena (Sec. VI-A) this means
 ``x`` in ``[-2.59, 2.59]`` and ``y`` in ``[-2.135, 2.135]``, so the paper's start ``(-1, 1)`` and goal
-``(1, -1)`` (:data:`PAPER_START_XY`, :data:`PAPER_GOAL_XY`) lie well inside.
+``(1, -1)`` (`tailkit.paper.START`, `tailkit.paper.GOAL`) lie well inside.
 
 Obstacles
 ---------
@@ -35,13 +35,12 @@ from numpy.typing import ArrayLike, NDArray
 
 from tailkit.angles import rotation_matrices
 from tailkit.errors import GeometryError
+from tailkit.validation import generator, polygon_area
 
 __all__ = [
     "ARENA_HEIGHT",
     "ARENA_WIDTH",
     "FIG12_OBSTACLE_SIZE",
-    "PAPER_GOAL_XY",
-    "PAPER_START_XY",
     "SCENARIOS",
     "Circle",
     "Obstacle",
@@ -55,10 +54,6 @@ ARENA_WIDTH = 5.18
 """Arena extent along x (m), Sec. VI-A."""
 ARENA_HEIGHT = 4.27
 """Arena extent along y (m), Sec. VI-A."""
-PAPER_START_XY = (-1.0, 1.0)
-"""Start position (m) of the paper's experiments, in the origin-centred arena frame."""
-PAPER_GOAL_XY = (1.0, -1.0)
-"""Goal position (m) of the paper's experiments, in the origin-centred arena frame."""
 FIG12_OBSTACLE_SIZE = (0.6, 0.6)
 """Side lengths (m) of our Fig. 12 obstacle. The paper gives no dimensions; this is our reading."""
 SCENARIOS = ("open", "obstacle")
@@ -299,8 +294,7 @@ class Polygon(Obstacle):
     @property
     def area(self) -> float:
         """Enclosed area (m^2, positive for either orientation)."""
-        v, w = self._a, self._b
-        return abs(0.5 * float(np.sum(v[:, 0] * w[:, 1] - w[:, 0] * v[:, 1])))
+        return abs(polygon_area(self.vertices))
 
     @property
     def bounds(self) -> tuple[float, float, float, float]:
@@ -641,8 +635,7 @@ class World:
         """
         if isinstance(n, bool) or not isinstance(n, int | np.integer) or n < 0:
             raise GeometryError(f"n must be an integer >= 0, got {n!r}")
-        if not isinstance(rng, np.random.Generator):
-            raise GeometryError(f"rng must be a numpy.random.Generator, got {type(rng).__name__}")
+        generator(rng)
         c = _clearance_arg(clearance)
         n = int(n)
         hw, hh = 0.5 * self.width - c, 0.5 * self.height - c

@@ -5,15 +5,8 @@ import pytest
 
 from tailkit import ModelDataError
 from tailkit.angles import wrap_to_pi
-from tailkit.calibration import (
-    RecordedRuns,
-    append_run,
-    fit_gaussian,
-    read_runs,
-    to_model_frame,
-    write_runs,
-)
-from tailkit.motion_models import MotionModels, Primitive
+from tailkit.calibration import RecordedRuns, append_run, fit_gaussian, read_runs, write_runs
+from tailkit.motion_models import MotionModels, Primitive, to_model_frame
 
 MODELS = MotionModels.paper()
 

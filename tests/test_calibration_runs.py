@@ -14,7 +14,7 @@ from tailkit.motion_models import MotionModels, Primitive, frame_to_world, load_
 from tailkit.planning.rrt import PlannerConfig, grow_tree
 from tailkit.planning.search import GOAL_REGION, Search
 from tailkit.sim import calibration_runs as cr
-from tailkit.sim.robot import simulated_primitives, simulated_system
+from tailkit.sim.robot import simulated_primitive_set, simulated_system
 from tailkit.sim.scene import SimConfig
 from tailkit.world import World
 
@@ -123,7 +123,7 @@ def test_bad_run_counts_raise(tmp_path, n_runs):
 
 
 def test_random_tail_is_smooth_clear_and_attached():
-    prims, world = simulated_primitives(), World.paper()
+    prims, world = simulated_primitive_set(), World.paper()
     config = SimConfig()
     robot, obj = np.array([0.5, 0.2, 2.0]), np.array([-0.3, -0.1, 0.0])
     tails = [cr.random_tail(robot, obj, prims, config, world, np.random.default_rng(s)) for s in range(5)]
@@ -179,20 +179,20 @@ def test_saved_models_load_back(fitted, tmp_path):
 
 
 def test_plans_with_the_fitted_models_follow_their_means(fitted):
-    prims = simulated_primitives(fitted)
+    prims = simulated_primitive_set(fitted)
     config = PlannerConfig(n_nodes=3000, n_particles=16, directions=(-1,), mode="simple")
     tree = grow_tree(START, World.paper(), prims, config, np.random.default_rng(0), progress=False)
     plan = Search(tree, GOAL, GOAL_REGION).plan((2e-4, 1 - 2e-4, 0.0))
     assert len(plan) >= 2
     np.testing.assert_allclose(plan.states[0], START)
     assert GOAL_REGION.contains(plan.states[-1], GOAL)
-    for i, p in enumerate(plan.primitives):
-        d = plan.distances[i] if p is Primitive.U0 else None
-        mean = frame_to_world(fitted.model(p, d).mean, plan.phis[i], int(plan.directions[i]))
+    for i, c in enumerate(plan.commands):
+        p, d = c.primitive, c.d
+        mean = frame_to_world(fitted.model(p, d).mean, c.phi, c.direction)
         step = plan.states[i + 1] - plan.states[i]
         np.testing.assert_allclose(step[:2], mean[:2], atol=1e-6)
         assert np.cos(step[2] - mean[2]) == pytest.approx(1.0, abs=1e-6)
-        robot = fitted.model(p, d).robot_poses(plan.states[i + 1], plan.phis[i], None, int(plan.directions[i]))[0]
+        robot = fitted.model(p, d).robot_poses(plan.states[i + 1], c.phi, None, c.direction)[0]
         np.testing.assert_allclose(plan.robots[i + 1][:2], robot[:2], atol=1e-6)
 
 

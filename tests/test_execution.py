@@ -11,28 +11,29 @@ import pytest
 
 from tailkit import TailkitError
 from tailkit.angles import wrap_to_pi
+from tailkit.command import Command
 from tailkit.errors import PlanningError
 from tailkit.execution import (
     PLANNERS,
+    ClosedLoopSettings,
     ExecutionInterrupted,
     ExecutionResult,
-    ExecutionSettings,
     execute_plan,
     final_error,
 )
-from tailkit.experiments import GOAL, ROBOT_START, START
 from tailkit.motion_models import Primitive, aim
+from tailkit.paper import GOAL, ROBOT_START, START
 from tailkit.planning.rrt import PlannerConfig, grow_tree
 from tailkit.planning.search import GOAL_REGION, Search
 from tailkit.robot import TRACKER_ERROR, TRACKER_HEADING_ERROR, Observation, Robot
-from tailkit.sim.robot import SimulatedRobot, load_sim_models, simulated_primitives
+from tailkit.sim.robot import SimulatedRobot, load_sim_models, simulated_primitive_set
 from tailkit.world import Circle, World
 
-PRIMS = simulated_primitives(load_sim_models())
+PRIMS = simulated_primitive_set(load_sim_models())
 WORLD = World.paper()
-CONFIG = PlannerConfig(n_nodes=4000, n_particles=16, directions=(-1,), primitives=(Primitive.U2,))
+CONFIG = PlannerConfig(n_nodes=4000, n_particles=16, directions=(-1,), allowed=(Primitive.U2,))
 ALPHA = (3e-4, 1 - 3e-4, 0.0)
-REPLAN = ExecutionSettings(replan_distance=0.01, max_replans=1, replan_nodes=2000, replan_particles=8)
+REPLAN = ClosedLoopSettings(replan_distance=0.01, max_replans=1, replan_nodes=2000, replan_particles=8)
 
 
 @pytest.fixture(scope="module")
@@ -115,15 +116,15 @@ def test_execute_plans_from_the_latest_observation(monkeypatch):
     class FakeRun:
         duration = 2.5
 
-    def fake(primitive, phi, direction, d, believed_object):
+    def fake(command, believed_object):
         believed.append(np.array(believed_object))
         return FakeRun()
 
-    monkeypatch.setattr(robot.executor, "execute", fake)
+    monkeypatch.setattr(robot.driver, "execute", fake)
     o = robot.observe()
-    assert robot.execute(Primitive.U1, 0.3, -1) == 2.5
+    assert robot.execute(Command(Primitive.U1, 0.3, -1)) == 2.5
     np.testing.assert_array_equal(believed[0], o.object_pose)
-    robot.execute(Primitive.U1, 0.3, -1)  # no observation in between: it observes afresh
+    robot.execute(Command(Primitive.U1, 0.3, -1))  # no observation in between: it observes afresh
     assert not np.array_equal(believed[1], o.object_pose)
     assert np.all(np.abs(believed[1] - robot.scene.object_pose) <= [TRACKER_ERROR, TRACKER_ERROR, 0.05])
     assert len(robot.runs) == 2
@@ -152,7 +153,7 @@ def test_robot_needs_a_generator():
 
 
 def test_the_fixture_plan(plan):
-    assert 3 <= len(plan) <= 8 and set(plan.primitives) == {Primitive.U2}
+    assert 3 <= len(plan) <= 8 and set(plan.kinds) == {Primitive.U2}
     np.testing.assert_allclose(plan.states[0], START)
     assert GOAL_REGION.contains(plan.states[-1], GOAL)
 
@@ -164,8 +165,8 @@ def test_every_planner_executes_the_plan(executed, plan, planner):
     np.testing.assert_array_equal(result.goal, plan.states[-1])
     assert len(result.steps) >= 1 and len(result.steps) == len(robot.runs)
     for step, run in zip(result.steps, robot.runs, strict=True):
-        assert step.primitive is run.primitive and step.direction == run.direction == -1
-        assert step.phi == run.phi and step.duration == run.duration > 0
+        assert step.command == run.command and step.command.direction == -1
+        assert step.duration == run.duration > 0
     assert result.time == pytest.approx(sum(r.duration for r in robot.runs), rel=1e-12)
     assert sum(result.counts.values()) == len(result.steps)
     assert result.plans[0] is plan
@@ -179,28 +180,28 @@ def test_every_planner_executes_the_plan(executed, plan, planner):
 def test_simple_commands_the_plans_own_phis(executed, plan):
     _, result = executed["simple"]
     assert len(result.steps) == len(plan) and result.replans == 0 and result.planning_time == 0.0
-    np.testing.assert_array_equal([s.phi for s in result.steps], plan.phis)
+    np.testing.assert_array_equal([s.command.phi for s in result.steps], plan.phis)
     np.testing.assert_array_equal([s.predicted for s in result.steps], plan.states[:-1])
-    assert [s.primitive for s in result.steps] == list(plan.primitives)
+    assert [s.command.primitive for s in result.steps] == list(plan.kinds)
 
 
 def test_adjustable_re_aims_from_each_observation(executed, plan):
     _, result = executed["adjustable"]
     assert len(result.steps) == len(plan) and result.replans == 0 and len(result.plans) == 1
     for i, s in enumerate(result.steps):
-        mean = PRIMS.model(s.primitive).mean
-        assert _same_angle(s.phi, aim(mean, s.direction, s.observed[:2], plan.states[i + 1, :2]))
+        mean = PRIMS.model(s.command.primitive).mean
+        assert _same_angle(s.command.phi, aim(mean, s.command.direction, s.observed[:2], plan.states[i + 1, :2]))
     # The observed object is never exactly where the plan predicted it, so the phis differ.
-    diff = np.abs(wrap_to_pi(np.array([s.phi for s in result.steps]) - plan.phis))
+    diff = np.abs(wrap_to_pi(np.array([s.command.phi for s in result.steps]) - plan.phis))
     assert np.all(diff > 1e-6), diff
 
 
 def test_adjustable_with_a_perfect_tracker_starts_with_the_plans_phi(plan):
     """From exactly the predicted start, aiming at the next predicted state gives back the tree's phi."""
     robot = _robot(tracker_error=0.0, heading_error=0.0)
-    result = execute_plan(robot, plan, PRIMS, "adjustable", WORLD, settings=ExecutionSettings(max_steps=1))
+    result = execute_plan(robot, plan, PRIMS, "adjustable", WORLD, settings=ClosedLoopSettings(max_steps=1))
     assert len(result.steps) == 1
-    assert _same_angle(result.steps[0].phi, plan.phis[0], atol=1e-9)
+    assert _same_angle(result.steps[0].command.phi, plan.phis[0], atol=1e-9)
     np.testing.assert_array_equal(result.steps[0].observed, START)
 
 
@@ -215,17 +216,18 @@ def test_replanning_replans_once_from_the_observed_state(executed, plan):
     assert GOAL_REGION.contains(new.states[-1], plan.states[-1])
     assert len(result.steps) == len(new)
     for i, s in enumerate(result.steps):
-        assert s.primitive is new.primitives[i]
+        assert s.command.primitive is new.kinds[i]
         np.testing.assert_array_equal(s.predicted, new.states[i])
         assert _same_angle(
-            s.phi, aim(PRIMS.model(s.primitive).mean, s.direction, s.observed[:2], new.states[i + 1, :2])
+            s.command.phi,
+            aim(PRIMS.model(s.command.primitive).mean, s.command.direction, s.observed[:2], new.states[i + 1, :2]),
         )
 
 
 def test_max_steps_bounds_a_run(plan):
-    result = execute_plan(_robot(), plan, PRIMS, "simple", WORLD, settings=ExecutionSettings(max_steps=2))
+    result = execute_plan(_robot(), plan, PRIMS, "simple", WORLD, settings=ClosedLoopSettings(max_steps=2))
     assert len(result.steps) == 2
-    np.testing.assert_array_equal([s.phi for s in result.steps], plan.phis[:2])
+    np.testing.assert_array_equal([s.command.phi for s in result.steps], plan.phis[:2])
 
 
 # --------------------------------------------------------------------------------------------------
@@ -264,7 +266,7 @@ def test_a_plan_whose_transition_crosses_an_obstacle_does_not_fit(plan):
     assert not world.segments_free(plan.states[0, :2], plan.states[1, :2], clearance=PRIMS.system.r)  # ...edge 0 not
     robot = SimulatedRobot(world, START, ROBOT_START, np.random.default_rng(0), PRIMS)
     with pytest.raises(PlanningError, match="does not fit this world"):
-        execute_plan(robot, plan, PRIMS, "simple", world, settings=ExecutionSettings(max_steps=1))
+        execute_plan(robot, plan, PRIMS, "simple", world, settings=ClosedLoopSettings(max_steps=1))
 
 
 def test_object_away_from_the_plans_start_raises(plan):
@@ -274,7 +276,7 @@ def test_object_away_from_the_plans_start_raises(plan):
     assert robot.runs == []
     # Within the start tolerance it runs.
     near = execute_plan(
-        _robot(obj=(-0.95, 1.0, 0.0)), plan, PRIMS, "simple", WORLD, settings=ExecutionSettings(max_steps=1)
+        _robot(obj=(-0.95, 1.0, 0.0)), plan, PRIMS, "simple", WORLD, settings=ClosedLoopSettings(max_steps=1)
     )
     assert len(near.steps) == 1
 
@@ -305,7 +307,7 @@ def test_plan_must_be_a_plan():
 )
 def test_bad_execution_settings_raise(kwargs):
     with pytest.raises(TailkitError, match=next(iter(kwargs))):
-        ExecutionSettings(**kwargs)
+        ClosedLoopSettings(**kwargs)
 
 
 # --------------------------------------------------------------------------------------------------
@@ -316,7 +318,7 @@ def test_bad_execution_settings_raise(kwargs):
 @pytest.mark.parametrize("error", [RuntimeError, KeyboardInterrupt])
 def test_a_failure_mid_plan_stops_the_robot_and_keeps_the_runs(plan, monkeypatch, error):
     robot = _robot(seed=5)
-    real, calls, stops = robot.executor.execute, [], []
+    real, calls, stops = robot.driver.execute, [], []
     real_stop = robot.stop
 
     def failing(*args, **kwargs):
@@ -327,7 +329,7 @@ def test_a_failure_mid_plan_stops_the_robot_and_keeps_the_runs(plan, monkeypatch
             raise error("motor fault")
         return real(*args, **kwargs)
 
-    monkeypatch.setattr(robot.executor, "execute", failing)
+    monkeypatch.setattr(robot.driver, "execute", failing)
     monkeypatch.setattr(robot, "stop", lambda: (stops.append(1), real_stop()))
     # An error comes back as ExecutionInterrupted holding the steps done; an interrupt passes unchanged.
     expected = error if error is KeyboardInterrupt else ExecutionInterrupted
@@ -335,11 +337,11 @@ def test_a_failure_mid_plan_stops_the_robot_and_keeps_the_runs(plan, monkeypatch
         execute_plan(robot, plan, PRIMS, "simple", WORLD)
     if expected is ExecutionInterrupted:
         assert isinstance(info.value.__cause__, RuntimeError)
-        assert len(info.value.result.steps) == 1 and info.value.result.steps[0].phi == plan.phis[0]
+        assert len(info.value.result.steps) == 1 and info.value.result.steps[0].command.phi == plan.phis[0]
     assert len(calls) == 2 and stops == [1]
     assert tuple(robot.scene.robot.velocity) == (0.0, 0.0) and robot.scene.robot.angular_velocity == 0.0
     assert len(robot.runs) == 1  # the finished first primitive is kept
-    assert robot.runs[0].phi == plan.phis[0] and robot.runs[0].primitive is plan.primitives[0]
+    assert robot.runs[0].command == plan.commands[0]
     assert len(robot.trajectory) > 0
 
 

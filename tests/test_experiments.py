@@ -13,19 +13,19 @@ import numpy as np
 import psutil  # test extra
 import pytest
 
-from tailkit import TailkitError
+from tailkit import TailkitError, paper
 from tailkit import experiments as ex
-from tailkit.execution import ExecutionSettings
+from tailkit.execution import ClosedLoopSettings
 from tailkit.motion_models import Primitive
 from tailkit.planning.rrt import PlannerConfig
 from tailkit.planning.search import GOAL_REGION
-from tailkit.sim.robot import load_sim_models, simulated_primitives
+from tailkit.sim.robot import load_sim_models, simulated_primitive_set
 from tailkit.world import World
 
-PRIMS = simulated_primitives(load_sim_models())
-CONFIG = PlannerConfig(n_nodes=3000, n_particles=16, directions=(-1,), primitives=(Primitive.U2,))
+PRIMS = simulated_primitive_set(load_sim_models())
+CONFIG = PlannerConfig(n_nodes=3000, n_particles=16, directions=(-1,), allowed=(Primitive.U2,))
 ALPHA = (3e-4, 1 - 3e-4, 0.0)
-SETTINGS = ExecutionSettings(replan_nodes=1500, replan_particles=8)
+SETTINGS = ClosedLoopSettings(replan_nodes=1500, replan_particles=8)
 
 
 @pytest.fixture(scope="module")
@@ -70,9 +70,9 @@ def _timeless(r: ex.TrialResult) -> ex.TrialResult:
 
 
 def test_the_plan(plan):
-    assert set(plan.primitives) == {Primitive.U2}
-    np.testing.assert_allclose(plan.states[0], ex.START)
-    assert GOAL_REGION.contains(plan.states[-1], ex.GOAL)
+    assert set(plan.kinds) == {Primitive.U2}
+    np.testing.assert_allclose(plan.states[0], paper.START)
+    assert GOAL_REGION.contains(plan.states[-1], paper.GOAL)
 
 
 def test_process_pool_results_are_complete_and_in_order(trials, process_results):
@@ -142,7 +142,7 @@ def test_summaries_per_group(trials, process_results):
         ("U2-only", "adjustable", 2),
         ("U2-only", "replanning", 1),
     ]
-    goal = np.array(ex.GOAL[:2])
+    goal = np.array(paper.GOAL[:2])
     for s in summaries:
         group = [r for r in results if r.planner == s.planner]
         final = np.array([r.final[:2] for r in group])
@@ -152,7 +152,7 @@ def test_summaries_per_group(trials, process_results):
         assert s.accuracy == pytest.approx(np.hypot(*(final.mean(0) - goal)))
         assert s.min_error <= s.mean_error <= s.max_error
         assert s.mean_error == pytest.approx(err.mean())
-        assert 0 <= s.arrivals <= s.n and s.arrivals == int(np.sum(err <= ex.ARRIVAL_RADIUS))
+        assert 0 <= s.arrivals <= s.n and s.arrivals == int(np.sum(err <= paper.ARRIVAL_RADIUS))
         assert 0 <= s.collisions <= s.n and s.collisions == sum(r.collided for r in group)
         assert s.time_mean == pytest.approx(np.mean([r.time for r in group])) and s.time_std >= 0
         assert s.predicted_time == pytest.approx(trials[0].plan.time)
@@ -216,11 +216,11 @@ def fake_plans(monkeypatch, plan):
 
 def test_fig9_trials_cover_every_preference_planner_and_seed(fake_plans):
     out = ex.fig9_trials(PRIMS, n_nodes=1234, trials=2, seed=3, planners=("simple", "replanning"), progress=False)
-    assert len(out) == len(ex.PREFERENCES) * 2 * 2
-    assert [c[0] for c in fake_plans] == [a for a, _ in ex.PREFERENCES.values()]
+    assert len(out) == len(paper.FIG9_PREFERENCES) * 2 * 2
+    assert [c[0] for c in fake_plans] == list(paper.FIG9_PREFERENCES.values())
     assert [c[2] for c in fake_plans] == [3, 4, 5, 6]  # one seed a tree
-    for (label, (_, prims)), (_, config, _) in zip(ex.PREFERENCES.items(), fake_plans, strict=True):
-        assert config.primitives == prims and config.directions == (-1,) and config.n_nodes == 1234
+    for (label, prims), (_, config, _) in zip(ex.COLUMN_PRIMITIVES.items(), fake_plans, strict=True):
+        assert config.allowed == prims and config.directions == (-1,) and config.n_nodes == 1234
         mine = [t for t in out if t.preference == label]
         assert sorted((t.planner, t.seed) for t in mine) == [
             ("replanning", 3000),
@@ -233,7 +233,7 @@ def test_fig9_trials_cover_every_preference_planner_and_seed(fake_plans):
 
 def test_fig12_trials_plan_around_the_obstacle():
     out = ex.fig12_trials(PRIMS, n_nodes=3000, trials=1, planners=("adjustable",), progress=False)
-    assert [t.preference for t in out] == list(ex.FIG12_PREFERENCES)
+    assert [t.preference for t in out] == list(paper.FIG12_PREFERENCES)
     world = World.fig12()
     r = PRIMS.system.r
     for t in out:
@@ -241,7 +241,7 @@ def test_fig12_trials_plan_around_the_obstacle():
         states = t.plan.states[:, :2]
         assert world.discs_free(states, r).all()
         assert world.segments_free(states[:-1], states[1:], clearance=r).all()
-        np.testing.assert_allclose(t.plan.alpha, ex.FIG12_PREFERENCES[t.preference])
+        np.testing.assert_allclose(t.plan.alpha, paper.FIG12_PREFERENCES[t.preference])
 
 
 def test_unknown_planners_raise(fake_plans):
@@ -259,4 +259,4 @@ def test_unknown_planners_raise_before_any_tree_is_grown(fake_plans):
 
 def test_planners_may_be_any_iterable(fake_plans):
     out = ex.fig9_trials(PRIMS, trials=1, planners=(p for p in ("simple", "adjustable")), progress=False)
-    assert len(out) == len(ex.PREFERENCES) * 2
+    assert len(out) == len(paper.FIG9_PREFERENCES) * 2

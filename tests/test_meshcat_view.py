@@ -20,9 +20,11 @@ import psutil  # test extra
 import pytest
 import umsgpack  # meshcat's own dependency (u-msgpack-python)
 
+from tailkit.command import Command
 from tailkit.errors import GeometryError
-from tailkit.sim.scene import object_outline
+from tailkit.shapes import object_outline
 from tailkit.system import TailSystem
+from tailkit.validation import polygon_area
 from tailkit.viz import meshcat_view as mv
 from tailkit.viz.meshcat_view import OBJECT_SHAPES, Frame, MeshcatView, ViewerClosedError
 from tailkit.world import Circle, Polygon, Rectangle, World
@@ -244,7 +246,7 @@ def test_triangulation_and_prism_of_a_nonconvex_polygon() -> None:
     a, b, c = (outline[tris[:, k]] for k in range(3))
     areas = 0.5 * ((b[:, 0] - a[:, 0]) * (c[:, 1] - a[:, 1]) - (b[:, 1] - a[:, 1]) * (c[:, 0] - a[:, 0]))
     assert np.all(areas > 0)
-    assert areas.sum() == pytest.approx(abs(mv._signed_area(outline)))
+    assert areas.sum() == pytest.approx(abs(polygon_area(outline)))
     prism = mv._prism(outline[::-1], 0.0, 0.1)  # clockwise input works too
     v = prism.vertices.astype(float)[prism.faces]
     volume = np.sum(np.einsum("ij,ij->i", v[:, 0], np.cross(v[:, 1], v[:, 2]))) / 6.0
@@ -351,14 +353,14 @@ def test_using_a_closed_view_raises_a_clear_error(tmp_path: Path) -> None:
 
 def _sim_robot(**kwargs: Any) -> Any:
     """A simulated robot (perfect tracker) in the open arena, the object at the origin."""
-    from tailkit.sim.robot import SimulatedRobot, simulated_primitives
+    from tailkit.sim.robot import SimulatedRobot, simulated_primitive_set
 
     return SimulatedRobot(
         World.paper(),
         (0.0, 0.0, 0.0),
         (-0.8, 0.3, 0.0),
         np.random.default_rng(0),
-        simulated_primitives(),
+        simulated_primitive_set(),
         tracker_error=0.0,
         heading_error=0.0,
         **kwargs,
@@ -380,12 +382,12 @@ def _counting_show(view: MeshcatView, monkeypatch: pytest.MonkeyPatch) -> list[F
 
 def test_live_view_follows_a_simulated_run_and_replays_it(monkeypatch: pytest.MonkeyPatch, tmp_path: Path) -> None:
     robot = _sim_robot()
-    with MeshcatView(World.paper(), robot.primitives.system, robot.scene.config.n_links) as v:
+    with MeshcatView(World.paper(), robot.primitive_set.system, robot.scene.config.n_links) as v:
         pid = v.server_pid
         shown = _counting_show(v, monkeypatch)
         robot.subscribe(v.live(fps=1000))
         t0 = time.perf_counter()
-        robot.execute("U2", 0.3, 1)
+        robot.execute(Command("U2", 0.3, 1))
         wall = time.perf_counter() - t0
         traj = robot.trajectory
         assert 0 < len(shown) <= min(len(traj), wall * 1000 + 1)
@@ -415,11 +417,11 @@ def test_live_view_follows_a_simulated_run_and_replays_it(monkeypatch: pytest.Mo
 
 def test_live_view_redraws_at_most_fps_times_a_second(monkeypatch: pytest.MonkeyPatch) -> None:
     robot = _sim_robot()
-    with MeshcatView(World.paper(), robot.primitives.system, robot.scene.config.n_links) as v:
+    with MeshcatView(World.paper(), robot.primitive_set.system, robot.scene.config.n_links) as v:
         shown = _counting_show(v, monkeypatch)
         robot.subscribe(v.live(fps=4.0))
         t0 = time.perf_counter()
-        robot.execute("U2", -1.0, -1)
+        robot.execute(Command("U2", -1.0, -1))
         wall = time.perf_counter() - t0
         assert 1 <= len(shown) <= wall * 4.0 + 1
         assert len(shown) < len(robot.trajectory)
@@ -430,7 +432,7 @@ def test_live_view_redraws_at_most_fps_times_a_second(monkeypatch: pytest.Monkey
 def test_live_view_paces_simulated_time() -> None:
     robot = _sim_robot()
     seen: list[float] = []
-    with MeshcatView(World.paper(), robot.primitives.system, robot.scene.config.n_links) as v:
+    with MeshcatView(World.paper(), robot.primitive_set.system, robot.scene.config.n_links) as v:
         live = v.live(fps=1e6, speedup=10.0)
 
         def listener(scene: Any) -> None:
@@ -438,7 +440,7 @@ def test_live_view_paces_simulated_time() -> None:
             seen.append(time.perf_counter())
 
         robot.subscribe(listener)
-        robot.execute("U2", 0.3, 1)
+        robot.execute(Command("U2", 0.3, 1))
     times = robot.trajectory.times
     # Simulated time runs at most 10 times as fast as wall-clock time (a U2 takes about 4 s simulated).
     assert times[-1] - times[0] > 3.0
@@ -449,7 +451,7 @@ def test_live_view_of_a_scene_with_other_links_raises(view: MeshcatView) -> None
     robot = _sim_robot()
     robot.subscribe(view.live())
     with pytest.raises(GeometryError, match=r"has 20 links but this view was made with n_links=6"):
-        robot.execute("U2", 0.3, 1)
+        robot.execute(Command("U2", 0.3, 1))
 
 
 def test_frame_of_a_scene() -> None:

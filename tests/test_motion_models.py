@@ -46,9 +46,10 @@ def test_u0_is_eq8_with_small_variance():
     assert np.sqrt(m.cov[0, 0]) == pytest.approx(0.005)
     # The robot drags 2d from beside the object and reverses d on an arc away from it: the model's robot
     # mean is where the U0 robot path of tailkit.primitives ends, relative to the object's new position.
-    from tailkit.primitives import Primitives
+    from tailkit.command import Command
+    from tailkit.primitives import PrimitiveSet
 
-    motions = Primitives(s, MODELS).motions("U0", [0.0, 0.0, 0.0], [-1.0, 0.0, 0.0], 0.0, 1, d=0.2)
+    motions = PrimitiveSet(s, MODELS).motions(Command("U0", 0.0, 1, 0.2), [0.0, 0.0, 0.0], [-1.0, 0.0, 0.0])
     end = motions.robot_end
     np.testing.assert_allclose(m.robot_mean, [end[0] - 0.2, end[1], end[2]], atol=1e-12)
     assert -m.robot_mean[1] > s.turning_radius  # it swung away from the object

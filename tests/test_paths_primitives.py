@@ -7,12 +7,18 @@ from hypothesis import strategies as st
 
 from tailkit import GeometryError, TailkitError, dubins
 from tailkit.angles import wrap_to_pi
+from tailkit.command import Command
 from tailkit.motion_models import u0_robot_offset
 from tailkit.paths import RobotPath
-from tailkit.primitives import Primitive, Primitives
+from tailkit.primitives import Primitive, PrimitiveSet
 
-P = Primitives.paper()
+P = PrimitiveSet.paper()
 RHO = P.system.turning_radius
+
+
+def _d(p):
+    """U0 commands drag the largest distance; U1 and U2 take none."""
+    return P.system.max_drag_distance if Primitive.parse(p) is Primitive.U0 else None
 
 
 def _close_pose(a, b, atol=1e-9):
@@ -75,7 +81,7 @@ poses = st.tuples(st.floats(-2, 2), st.floats(-2, 2), st.floats(-np.pi, np.pi))
     direction=st.sampled_from([1, -1]),
 )
 def test_motions_are_continuous_and_consistent(prim, obj, robot, phi, direction):
-    m = P.motions(prim, obj, robot, phi, direction)
+    m = P.motions(Command(prim, phi, direction, _d(prim)), obj, robot)
     parts = m.parts
     _close_pose(parts[0].start, robot, 1e-9)
     for a, b in zip(parts[:-1], parts[1:], strict=False):
@@ -93,7 +99,7 @@ def test_motions_are_continuous_and_consistent(prim, obj, robot, phi, direction)
 
 def test_u0_pulley_geometry():
     d = 0.2
-    m = P.motions("U0", [0, 0, 0], [-1, 0, 0], 0.0, 1, d=d)
+    m = P.motions(Command("U0", 0.0, 1, d), [0, 0, 0], [-1, 0, 0])
     # Hairpin: a half circle of the turning radius around the object, leaving the robot beside it.
     _close_pose(m.move.start, [0.0, -RHO, 0.0])
     # The robot drags 2d (the object moves d, Eq. 8) and reverses d on an arc away from the object.
@@ -103,16 +109,16 @@ def test_u0_pulley_geometry():
     _close_pose(m.robot_end, u0_robot_offset(P.system, d)[0])
     assert np.all(np.hypot(*m.term.sample(0.01)[:, :2].T) >= RHO - 1e-9)  # never nearer the object
     # A full-round wrap ends at the same grasp pose, after a whole circle round the object.
-    full = Primitives(P.system, P.models, wrap_turns=1.0).motions("U0", [0, 0, 0], [-1, 0, 0], 0.0, 1, d=d)
+    full = PrimitiveSet(P.system, P.models, wrap_turns=1.0).motions(Command("U0", 0.0, 1, d), [0, 0, 0], [-1, 0, 0])
     _close_pose(full.move.start, [0.0, -RHO, 0.0])
     assert full.init.lengths[-1] == pytest.approx(2 * np.pi * RHO) and m.init.lengths[-1] == pytest.approx(np.pi * RHO)
     # Mirror: clockwise wraps the other way.
-    mm = P.motions("U0", [0, 0, 0], [-1, 0, 0], 0.0, -1, d=d)
+    mm = P.motions(Command("U0", 0.0, -1, d), [0, 0, 0], [-1, 0, 0])
     _close_pose(mm.move.start, [0.0, RHO, 0.0])
 
 
 def test_u2_strike_circle_geometry():
-    m = P.motions("U2", [0, 0, 0], [-1, 0, 0], np.pi / 2, 1)
+    m = P.motions(Command("U2", np.pi / 2, 1), [0, 0, 0], [-1, 0, 0])
     # The strike circle has the turning radius and its centre lies rho + reach from the object.
     xy = m.move.sample(0.01)[:, :2]
     start = m.move.start
@@ -128,20 +134,20 @@ def test_u2_is_faster_per_metre_than_u1():
     # Fig. 4: object travel per unit time grows from U0 to U2.
     rate = {}
     for p in Primitive:
-        t = P.motions(p, [0, 0, 0], [-0.6, 0, 0], 0.0).time
+        t = P.motions(Command(p, 0.0, 1, _d(p)), [0, 0, 0], [-0.6, 0, 0]).time
         rate[p] = np.hypot(*P.model(p).mean[:2]) / t
     assert rate[Primitive.U0] < rate[Primitive.U1] < rate[Primitive.U2]
 
 
 def test_primitives_bad_input():
     with pytest.raises(TailkitError, match="unknown primitive"):
-        P.motions("U7", [0, 0, 0], [0, 0, 0], 0.0)
+        P.motions(Command("U7", 0.0), [0, 0, 0], [0, 0, 0])
     with pytest.raises(TailkitError, match="direction must be"):
-        P.motions("U1", [0, 0, 0], [0, 0, 0], 0.0, direction=2)
+        P.motions(Command("U1", 0.0, direction=2), [0, 0, 0], [0, 0, 0])
     with pytest.raises(TailkitError, match="object poses must be finite"):
         P.execution_times("U1", [[0, np.nan, 0]], [[0, 0, 0]], 0.0)
     with pytest.raises(TailkitError, match="drag_speed must be a finite number > 0"):
-        Primitives(P.system, P.models, drag_speed=0.0)
+        PrimitiveSet(P.system, P.models, drag_speed=0.0)
 
 
 def test_arc_angle_must_be_non_negative():

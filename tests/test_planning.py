@@ -5,18 +5,16 @@ import pytest
 from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import dijkstra
 
-from tailkit import TailkitError
-from tailkit.calibration import to_model_frame
-from tailkit.cli import FIG8_ALPHA1, PAPER_GOAL, PAPER_START
+from tailkit import TailkitError, paper
 from tailkit.errors import PlanningError
-from tailkit.motion_models import Primitive, ToleranceRegion
+from tailkit.motion_models import Primitive, ToleranceRegion, to_model_frame
 from tailkit.planning.rrt import PlannerConfig, grow_tree
 from tailkit.planning.search import GOAL_REGION, TOLERANCE, Search, check_alpha
 from tailkit.planning.tree import Tree, accumulate
-from tailkit.primitives import Primitives
+from tailkit.primitives import PrimitiveSet
 from tailkit.world import Rectangle, World
 
-PRIMS = Primitives.paper()
+PRIMS = PrimitiveSet.paper()
 OPEN = World.paper()
 OBSTACLE = World.fig12()
 R = PRIMS.system.r
@@ -24,7 +22,7 @@ R = PRIMS.system.r
 
 def _grow(n=3000, world=OPEN, seed=1, **kw):
     cfg = PlannerConfig(n_nodes=n, n_particles=kw.pop("n_particles", 24), directions=kw.pop("directions", (-1,)), **kw)
-    return grow_tree(PAPER_START, world, PRIMS, cfg, np.random.default_rng(seed), progress=False)
+    return grow_tree(paper.START, world, PRIMS, cfg, np.random.default_rng(seed), progress=False)
 
 
 @pytest.fixture(scope="module")
@@ -46,11 +44,11 @@ def fig8_tree():
 def test_tree_arrays(simple_tree):
     t = simple_tree
     assert len(t) == 3000 and t.particles.shape == (3000, 24, 3)
-    np.testing.assert_allclose(t.states[0], PAPER_START)
+    np.testing.assert_allclose(t.states[0], paper.START)
     assert t.parents[0] == -1 and np.all(t.parents[1:] < np.arange(1, len(t))) and np.all(t.parents[1:] >= 0)
     np.testing.assert_allclose(t.weights.sum(axis=1), 1.0, rtol=1e-5)
-    # Primitives equally distributed (Sec. VI-C), up to the rejection of U2's wide strike near walls.
-    share = np.bincount(t.primitives[1:], minlength=3) / (len(t) - 1)
+    # PrimitiveSet equally distributed (Sec. VI-C), up to the rejection of U2's wide strike near walls.
+    share = np.bincount(t.kinds[1:], minlength=3) / (len(t) - 1)
     assert np.all(share > 0.2), share
     assert set(np.unique(t.directions[1:])) == {-1}
 
@@ -58,7 +56,7 @@ def test_tree_arrays(simple_tree):
 def test_predicted_states_follow_the_mean(simple_tree):
     t = simple_tree
     for p in Primitive:
-        m = np.flatnonzero(t.primitives == p)
+        m = np.flatnonzero(t.kinds == p)
         d = t.distances[m].astype(float) if p is Primitive.U0 else None
         mean = PRIMS.displacement_means(p, t.phis[m], t.directions[m], d)
         got = t.states[m] - t.states[t.parents[m]]
@@ -70,7 +68,7 @@ def test_predicted_states_follow_the_mean(simple_tree):
 def test_edge_particles_follow_the_model(simple_tree, p):
     """In simple mode every particle of an edge moves by a draw of the edge's model at the edge's phi."""
     t = simple_tree
-    m = np.flatnonzero(t.primitives == p)
+    m = np.flatnonzero(t.kinds == p)
     P = t.n_particles
     step = (t.particles[m] - t.particles[t.parents[m]]).astype(float).reshape(-1, 3)
     local = to_model_frame(step, np.repeat(t.phis[m], P), np.repeat(t.directions[m], P))
@@ -84,7 +82,7 @@ def test_edge_particles_follow_the_model(simple_tree, p):
 
 def test_u0_particles_move_by_eq8(simple_tree):
     t = simple_tree
-    m = np.flatnonzero(t.primitives == Primitive.U0)
+    m = np.flatnonzero(t.kinds == Primitive.U0)
     P = t.n_particles
     step = (t.particles[m] - t.particles[t.parents[m]]).astype(float).reshape(-1, 3)
     local = to_model_frame(step, np.repeat(t.phis[m], P), np.repeat(t.directions[m], P))
@@ -120,16 +118,7 @@ def test_no_robot_path_or_object_crosses_the_obstacle(obstacle_tree):
     rng = np.random.default_rng(0)
     for j in rng.choice(np.arange(1, len(t)), 60, replace=False):
         i = t.parents[j]
-        p = Primitive(int(t.primitives[j]))
-        m = PRIMS.motions(
-            p,
-            t.states[i],
-            t.robots[i],
-            t.phis[j],
-            int(t.directions[j]),
-            d=float(t.distances[j]) if p is Primitive.U0 else None,
-            object_after=t.states[j],
-        )
+        m = PRIMS.motions(t.command(int(j)), t.states[i], t.robots[i], object_after=t.states[j])
         # Exact check: the continuous path keeps the robot radius, so any fine sampling of it does too.
         assert OBSTACLE.path_free(m.sample(0.005), clearance=PlannerConfig().robot_radius - 1e-9)
         assert m.time == pytest.approx(t.edge_time[j], rel=1e-9)
@@ -157,16 +146,16 @@ def test_dijkstra_on_the_tree_is_accumulation(simple_tree):
 
 def test_plans_start_at_start_end_in_goal_and_costs_recompute(fig8_tree):
     t = fig8_tree
-    search = Search(t, PAPER_GOAL)
-    for a1 in FIG8_ALPHA1:
+    search = Search(t, paper.GOAL)
+    for a1 in paper.FIG8_ALPHA1:
         plan = search.plan([a1, 1 - a1, 0.0])
-        np.testing.assert_allclose(plan.states[0], PAPER_START)
-        assert GOAL_REGION.contains(plan.states[-1], PAPER_GOAL)
+        np.testing.assert_allclose(plan.states[0], paper.START)
+        assert GOAL_REGION.contains(plan.states[-1], paper.GOAL)
         # Recompute every objective from the plan's own paths and particles.
         motions = plan.robot_motions(PRIMS)
         J1 = sum(m.time for m in motions) / search.time_unit
         rel = TOLERANCE.fraction(plan.particles[1:], plan.states[1:], plan.weights[1:])
-        J2 = float(np.sum(1 - rel)) + 1 - float(GOAL_REGION.fraction(plan.particles[-1], PAPER_GOAL, plan.weights[-1]))
+        J2 = float(np.sum(1 - rel)) + 1 - float(GOAL_REGION.fraction(plan.particles[-1], paper.GOAL, plan.weights[-1]))
         J3 = float(t.edge_collision[plan.nodes[1:]].sum())
         assert plan.costs["J1"] == pytest.approx(J1, rel=1e-9)
         assert plan.costs["J2"] == pytest.approx(J2, rel=1e-5)
@@ -178,8 +167,8 @@ def test_plans_start_at_start_end_in_goal_and_costs_recompute(fig8_tree):
 
 def test_fig8_ordering(fig8_tree):
     """Fig. 8: as alpha1 grows, plans get faster and less accurate, from U0 only to U2."""
-    search = Search(fig8_tree, PAPER_GOAL)
-    plans = [search.plan([a1, 1 - a1, 0.0]) for a1 in FIG8_ALPHA1]
+    search = Search(fig8_tree, paper.GOAL)
+    plans = [search.plan([a1, 1 - a1, 0.0]) for a1 in paper.FIG8_ALPHA1]
     times = [p.time for p in plans]
     assert all(a >= b for a, b in zip(times, times[1:], strict=False))
     assert plans[0].counts["U2"] == 0 and plans[0].counts["U0"] >= 15
@@ -193,7 +182,7 @@ def test_fig8_ordering(fig8_tree):
 
 def test_re_search_does_not_touch_the_tree(fig8_tree):
     before = fig8_tree.states.copy()
-    search = Search(fig8_tree, PAPER_GOAL)
+    search = Search(fig8_tree, paper.GOAL)
     a, b = search.plan([1e-5, 1 - 1e-5]), search.plan([3e-4, 1 - 3e-4])
     assert len(a) != len(b)
     np.testing.assert_array_equal(fig8_tree.states, before)
@@ -223,7 +212,7 @@ def test_tree_save_load_round_trip(simple_tree, tmp_path):
 
 def test_no_candidate_is_a_clear_error(simple_tree):
     with pytest.raises(PlanningError, match="no vertex of the tree"):
-        Search(simple_tree, PAPER_GOAL, goal_region=ToleranceRegion(1e-4)).plan([1e-4, 1 - 1e-4])
+        Search(simple_tree, paper.GOAL, goal_region=ToleranceRegion(1e-4)).plan([1e-4, 1 - 1e-4])
 
 
 @pytest.mark.parametrize(
@@ -248,7 +237,7 @@ def test_bad_planner_inputs():
     with pytest.raises(TailkitError, match="mode must be one of"):
         PlannerConfig(mode="clever")
     with pytest.raises(TailkitError, match="unknown primitive"):
-        PlannerConfig(primitives=("U0", "U5"))
+        PlannerConfig(allowed=("U0", "U5"))
     with pytest.raises(TailkitError, match="directions must be"):
         PlannerConfig(directions=(2,))
     with pytest.raises(TailkitError, match="n_nodes must be an integer >= 2"):
@@ -256,18 +245,19 @@ def test_bad_planner_inputs():
 
 
 def test_only_the_chosen_primitives():
-    t = _grow(500, primitives=("U1",))
-    assert set(np.unique(t.primitives[1:])) == {int(Primitive.U1)}
+    t = _grow(500, allowed=("U1",))
+    assert set(np.unique(t.kinds[1:])) == {int(Primitive.U1)}
 
 
+@pytest.mark.slow
 def test_fig8_regimes_at_the_papers_scale():
     """Fig. 8 at 250,000 vertices and 64 particles (seed 0, as the demo and README): U0, U1, then U2."""
     tree = grow_tree(
-        PAPER_START, OPEN, PRIMS, PlannerConfig(directions=(-1,)), np.random.default_rng(0), progress=False
+        paper.START, OPEN, PRIMS, PlannerConfig(directions=(-1,)), np.random.default_rng(0), progress=False
     )
     assert len(tree) == 250_000 and tree.n_particles == 64
-    search = Search(tree, PAPER_GOAL)
-    u0, u1, mix, u2 = (search.plan([a1, 1 - a1, 0.0]).counts for a1 in FIG8_ALPHA1)
+    search = Search(tree, paper.GOAL)
+    u0, u1, mix, u2 = (search.plan([a1, 1 - a1, 0.0]).counts for a1 in paper.FIG8_ALPHA1)
     assert u0["U0"] >= 15 and u0["U1"] == u0["U2"] == 0
     assert u1["U1"] >= 10 and u1["U0"] == u1["U2"] == 0
     assert u2["U2"] >= 3 and u2["U2"] > u2["U0"] + u2["U1"]
@@ -279,7 +269,7 @@ def test_a_tree_that_cannot_grow_is_a_clear_error():
     with pytest.raises(PlanningError, match="the tree stopped growing"):
         grow_tree((0.0, 0.0, 0.0), tiny, PRIMS, PlannerConfig(n_nodes=50), robot_start=(0.2, 0.0, 0.0), progress=False)
     with pytest.raises(TailkitError, match="u0_min_distance"):
-        grow_tree(PAPER_START, OPEN, PRIMS, PlannerConfig(n_nodes=50, u0_min_distance=0.5), progress=False)
+        grow_tree(paper.START, OPEN, PRIMS, PlannerConfig(n_nodes=50, u0_min_distance=0.5), progress=False)
 
 
 def test_truncated_tree_file(tmp_path):

@@ -46,6 +46,7 @@ def test_notebook_metadata(path):
     assert max(len("".join(c["source"]).splitlines()) for c in cells) <= 40
 
 
+@pytest.mark.slow
 def test_demo_writes_figures(tmp_path, capsys):
     assert main(["demo", "--nodes", "6000", "--particles", "16", "--out", str(tmp_path)]) == 0
     assert (tmp_path / "primitives.png").stat().st_size > 10_000
@@ -73,9 +74,9 @@ def test_calibrate_command_records_runs_and_prints_the_table(tmp_path, capsys):
 @pytest.mark.parametrize(
     "argv",
     [
-        ["demo", "--samples", "-3"],
+        ["demo", "--nodes", "-3"],
         ["demo", "--direction", "0"],
-        ["demo", "--phi", "x"],
+        ["plan", "--start", "0", "0", "x"],
         ["demo", "--planner", "bogus"],
         ["calibrate", "--runs", "0"],
         ["experiments", "--trials", "x"],
@@ -86,7 +87,8 @@ def test_cli_bad_arguments_exit_2(argv, capsys):
     with pytest.raises(SystemExit) as exc:
         main(argv)
     assert exc.value.code == 2
-    assert "error" in capsys.readouterr().err
+    err = capsys.readouterr().err
+    assert "error" in err and "unrecognized arguments" not in err  # each row tests the check it names
 
 
 def test_plan_command_writes_plan(tmp_path, capsys):
@@ -94,7 +96,7 @@ def test_plan_command_writes_plan(tmp_path, capsys):
     argv = ["plan", "--nodes", "4000", "--particles", "16", "--alpha", "0.0003", "0.9997", "--out", str(out)]
     assert main(argv) == 0
     plan = json.loads((out / "plan.json").read_text())
-    assert plan["primitives"] and plan["time_s"] > 0
+    assert plan["commands"] and plan["time_s"] > 0
     assert (out / "plan.png").stat().st_size > 10_000
     assert "predicted state" in capsys.readouterr().out
 
@@ -130,10 +132,9 @@ def test_plan_with_fitted_models(tmp_path, capsys):
     from tailkit.motion_models import frame_to_world
     from tailkit.sim.robot import load_sim_models
 
-    first, states = plan["primitives"][0], np.array(plan["states"])
-    d = plan["u0_distance_m"][0] if first == "U0" else None
-    mean = load_sim_models().model(first, d).mean
-    step = frame_to_world(mean, plan["phi_rad"][0], plan["direction"][0])
+    first, states = plan["commands"][0], np.array(plan["states"])
+    mean = load_sim_models().model(first["primitive"], first["d_m"]).mean
+    step = frame_to_world(mean, first["phi_rad"], first["direction"])
     np.testing.assert_allclose(states[1, :2] - states[0, :2], step[:2], atol=1e-9)
     assert main([*argv, "--models", str(tmp_path / "missing.json"), "--out", str(out)]) == 2
     assert "cannot read motion-model file" in capsys.readouterr().err

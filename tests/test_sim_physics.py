@@ -7,15 +7,16 @@ import numpy as np
 import pytest
 
 from tailkit import ParameterError, TailkitError
+from tailkit.command import Command
 from tailkit.motion_models import Primitive
 from tailkit.sim.free_body import PulleyRun, laid_tail, pulley_experiment
-from tailkit.sim.physical_primitives import ExecutionConfig, PhysicalPrimitives
-from tailkit.sim.robot import simulated_primitives
+from tailkit.sim.physical_primitives import DriveRules, PrimitiveDriver
+from tailkit.sim.robot import simulated_primitive_set
 from tailkit.sim.scene import Scene, SimConfig
 from tailkit.system import TailSystem
 from tailkit.world import World
 
-PRIMS = simulated_primitives()  # the paper's models with the simulated car's geometry
+PRIMS = simulated_primitive_set()  # the paper's models with the simulated car's geometry
 SYSTEM = PRIMS.system
 WORLD = World.paper()
 #: (object pose, robot pose, phi, direction): starts in the middle of the arena, about 0.9 m apart.
@@ -26,8 +27,16 @@ STARTS = [
 ]
 
 
+D_MAX = SYSTEM.max_drag_distance
+
+
+def _d(p):
+    """U0's command takes the largest drag distance; U1 and U2 take none."""
+    return D_MAX if p is Primitive.U0 else None
+
+
 def _executor(obj=(0.0, 0.0, 0.0), robot=(-0.8, 0.3, 0.0), config=None):
-    return PhysicalPrimitives(Scene(SYSTEM, WORLD, obj, robot), PRIMS, config)
+    return PrimitiveDriver(Scene(SYSTEM, WORLD, obj, robot), PRIMS, config)
 
 
 # --------------------------------------------------------------------------------------------------
@@ -111,7 +120,7 @@ def primitive_runs():
     for p in Primitive:
         out[p] = []
         for obj, robot, phi, direction in STARTS:
-            out[p].append(_executor(obj, robot).execute(p, phi, direction))
+            out[p].append(_executor(obj, robot).execute(Command(p, phi, direction, _d(p))))
     return out
 
 
@@ -127,7 +136,7 @@ def test_every_primitive_moves_the_object_along_phi(primitive_runs, p, low, high
     for r in runs:
         assert not r.collided, "mid-arena starts touch no wall"
         assert r.duration > 0 and r.travel > 0
-        assert r.primitive is p
+        assert r.command.primitive is p
         assert np.all(np.isfinite(r.object_delta))
 
 
@@ -136,12 +145,12 @@ def test_the_strike_moves_the_object_farthest(primitive_runs):
     assert mean[Primitive.U2] > 3 * max(mean[Primitive.U0], mean[Primitive.U1])
 
 
-def test_u0_records_its_drag_distance_and_others_nan(primitive_runs):
-    assert all(r.d == pytest.approx(SYSTEM.max_drag_distance) for r in primitive_runs[Primitive.U0])
-    assert all(np.isnan(r.d) for p in (Primitive.U1, Primitive.U2) for r in primitive_runs[p])
+def test_u0_records_its_drag_distance_and_others_none(primitive_runs):
+    assert all(r.command.d == pytest.approx(SYSTEM.max_drag_distance) for r in primitive_runs[Primitive.U0])
+    assert all(r.command.d is None for p in (Primitive.U1, Primitive.U2) for r in primitive_runs[p])
 
 
-def _tag_drives(ex: PhysicalPrimitives) -> tuple[list[int], dict[int, np.ndarray]]:
+def _tag_drives(ex: PrimitiveDriver) -> tuple[list[int], dict[int, np.ndarray]]:
     """Count the executor's drives ([count]) and record the object pose as each one starts ({k: pose})."""
     count, marks = [0], {}
     drive = ex._drive
@@ -165,7 +174,7 @@ def test_u2_ends_at_the_stand_off_relative_to_where_the_object_lay():
     for obj, robot, phi, direction in STARTS:
         ex = _executor(obj, robot)
         count, marks = _tag_drives(ex)
-        run = ex.execute(Primitive.U2, phi, direction)
+        run = ex.execute(Command(Primitive.U2, phi, direction))
         assert count[0] == 3  # u-, the strike circle, u+
         target = model.robot_poses(marks[3], phi, None, direction)[0]
         np.testing.assert_allclose(run.robot_after[:2], target[:2], atol=1e-3)
@@ -177,7 +186,7 @@ def test_u2_ends_at_the_stand_off_relative_to_where_the_object_lay():
 def test_u0_release_keeps_the_robot_off_the_object():
     """U0's u+ reverses d over the tail on an arc that swings away: the robot's disc never reaches the object
     and the object barely moves while the tail is released (the drag itself moves it ~10 cm)."""
-    cfg = ExecutionConfig()
+    cfg = DriveRules()
     keep = SYSTEM.r + cfg.robot_radius
     for obj, robot, phi, direction in STARTS + [((0.1, 0.1, 0.5), (0.9, -0.4, -2.5), 2.5, -1)]:
         ex = _executor(obj, robot, cfg)
@@ -189,7 +198,7 @@ def test_u0_release_keeps_the_robot_off_the_object():
                 _gaps.append(float(np.hypot(*(s.robot_pose[:2] - s.object_pose[:2]))))
 
         ex.subscribe(on_sample)
-        run = ex.execute(Primitive.U0, phi, direction)
+        run = ex.execute(Command(Primitive.U0, phi, direction, D_MAX))
         assert drives[0] == 3 and len(gaps) > 5
         # measured >= 0.28 m
         assert min(gaps) > keep, f"robot disc within {min(gaps):.3f} m of the object (keep {keep} m)"
@@ -203,7 +212,7 @@ def test_u0_release_keeps_the_robot_off_the_object():
 def test_same_scene_same_commands_same_run():
     def run():
         ex = _executor((0.1, -0.2, 0.4), (-0.7, 0.5, -1.0))
-        return [ex.execute(p, phi, -1) for p, phi in ((Primitive.U1, 0.7), (Primitive.U2, -1.2))]
+        return [ex.execute(Command(p, phi, -1)) for p, phi in ((Primitive.U1, 0.7), (Primitive.U2, -1.2))]
 
     a, b = run(), run()
     for ra, rb in zip(a, b, strict=True):
@@ -216,7 +225,7 @@ def test_same_scene_same_commands_same_run():
 
 def test_trajectory_records_every_sixth_step():
     ex = _executor()
-    run = ex.execute(Primitive.U2, 0.0, 1)
+    run = ex.execute(Command(Primitive.U2, 0.0, 1))
     times, robot, links, obj = ex.trajectory.arrays()
     dt = ex.scene.config.dt
     assert len(times) == int(round(run.duration / dt)) // ex.config.record_every
@@ -231,14 +240,14 @@ def test_trajectory_records_every_sixth_step():
         ((Primitive.U2, np.inf, 1), TailkitError, "phi must be a finite angle"),
         ((Primitive.U1, 0.0, 0), TailkitError, r"direction must be \+1"),
         ((Primitive.U0, 0.0, 1, SYSTEM.max_drag_distance * 1.01), ParameterError, "U0 drag distance d must lie"),
-        ((Primitive.U0, 0.0, 1, 0.0), ParameterError, "U0 drag distance d must lie"),
+        ((Primitive.U0, 0.0, 1, 0.0), TailkitError, "drag distance d must be a finite number > 0"),
         (("U3", 0.0, 1), TailkitError, "unknown primitive 'U3'"),
     ],
 )
 def test_bad_commands_raise_before_anything_moves(args, error, message):
     ex = _executor()
     with pytest.raises(error, match=message):
-        ex.execute(*args)
+        ex.execute(Command(*args))
     assert ex.scene.time == 0.0 and len(ex.trajectory) == 0
     assert issubclass(error, ValueError)
 
@@ -259,4 +268,4 @@ def test_bad_commands_raise_before_anything_moves(args, error, message):
 def test_bad_execution_config_raises(kwargs):
     name = next(iter(kwargs))
     with pytest.raises(TailkitError, match=name):
-        ExecutionConfig(**kwargs)
+        DriveRules(**kwargs)

@@ -6,7 +6,8 @@ import pytest
 
 from tailkit import GeometryError, TailkitError, dubins
 from tailkit.paths import RobotPath
-from tailkit.sim.scene import OBJECT_SHAPES, Scene, SimConfig, object_outline
+from tailkit.shapes import OBJECT_SHAPES, object_outline
+from tailkit.sim.scene import Scene, SimConfig
 from tailkit.system import G, TailSystem
 from tailkit.world import World
 

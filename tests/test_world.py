@@ -10,10 +10,9 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from tailkit import paper
 from tailkit.errors import GeometryError
 from tailkit.world import (
-    PAPER_GOAL_XY,
-    PAPER_START_XY,
     SCENARIOS,
     Circle,
     Polygon,
@@ -26,6 +25,8 @@ OBJECT_RADIUS = 0.075  # the paper's cylinder (m)
 L_SHAPE = np.array([[0.0, 0.0], [2.0, 0.0], [2.0, 1.0], [1.0, 1.0], [1.0, 2.0], [0.0, 2.0]])
 coord = st.floats(-3.0, 3.0, allow_nan=False)
 points_st = st.lists(st.tuples(coord, coord), min_size=1, max_size=30).map(np.array)
+
+PAPER_START_XY, PAPER_GOAL_XY = paper.START[:2], paper.GOAL[:2]
 
 
 def reference_signed_distance(vertices: np.ndarray, p: tuple[float, float]) -> float:
@@ -187,7 +188,7 @@ def test_bounds():
 def test_paper_arena_is_origin_centred_and_contains_start_and_goal():
     w = World.paper()
     assert (w.width, w.height, w.obstacles) == (5.18, 4.27, ())
-    assert w.points_free(PAPER_START_XY) and w.points_free(PAPER_GOAL_XY)
+    assert w.points_free(paper.START[:2]) and w.points_free(paper.GOAL[:2])
     assert w.discs_free([PAPER_START_XY, PAPER_GOAL_XY], OBJECT_RADIUS).all()
 
 

@@ -43,13 +43,13 @@ from scipy.spatial import cKDTree
 from tqdm.auto import tqdm
 
 from tailkit.angles import TWO_PI, wrap_to_pi
-from tailkit.errors import PlanningError, TailkitError, integer_at_least
+from tailkit.errors import PlanningError, TailkitError
 from tailkit.motion_models import Primitive, aim, frame_to_world
 from tailkit.planning.tree import Tree
-from tailkit.primitives import ROBOT_RADIUS, Primitives
+from tailkit.primitives import ROBOT_RADIUS, PrimitiveSet
+from tailkit.pulley import U0_MIN_DISTANCE
+from tailkit.validation import FloatArray, generator, integer_at_least
 from tailkit.world import World
-
-FloatArray = NDArray[np.float64]
 
 MODES = ("simple", "adjustable")
 _MIXED = 3
@@ -64,7 +64,7 @@ class PlannerConfig:
         n_nodes: vertices of the tree, the root included (the paper: 250,000).
         n_particles: particles a vertex (P).
         mode: "simple" (fixed phi) or "adjustable" (phi re-aimed a particle).
-        primitives: which primitives the tree may use.
+        allowed: which primitives the tree may use.
         directions: which rotation directions it may use (+1 counterclockwise, -1 clockwise; the
             paper's experiments fix clockwise).
         u0_min_distance: smallest U0 drag distance d (m); the largest is (L - L_min) / 2.
@@ -83,9 +83,9 @@ class PlannerConfig:
     n_nodes: int = 250_000
     n_particles: int = 64
     mode: str = "adjustable"
-    primitives: tuple[Primitive, ...] = (Primitive.U0, Primitive.U1, Primitive.U2)
+    allowed: tuple[Primitive, ...] = (Primitive.U0, Primitive.U1, Primitive.U2)
     directions: tuple[int, ...] = (1, -1)
-    u0_min_distance: float = 0.05
+    u0_min_distance: float = U0_MIN_DISTANCE
     theta_weight: float = 0.1
     robot_radius: float = ROBOT_RADIUS
     path_samples: int = 40
@@ -99,10 +99,10 @@ class PlannerConfig:
             integer_at_least(getattr(self, name), name, low)
         if self.mode not in MODES:
             raise TailkitError(f"mode must be one of {MODES}, got {self.mode!r}")
-        prims = tuple(Primitive.parse(p) for p in self.primitives)
+        prims = tuple(Primitive.parse(p) for p in self.allowed)
         if not prims or len(set(prims)) != len(prims):
-            raise TailkitError(f"primitives must name at least one of U0, U1, U2, each once; got {self.primitives!r}")
-        object.__setattr__(self, "primitives", prims)
+            raise TailkitError(f"allowed must name at least one of U0, U1, U2, each once; got {self.allowed!r}")
+        object.__setattr__(self, "allowed", prims)
         dirs = tuple(int(d) for d in self.directions)
         if not dirs or not set(dirs) <= {1, -1} or len(set(dirs)) != len(dirs):
             raise TailkitError(f"directions must be (1,), (-1,) or (1, -1); got {self.directions!r}")
@@ -119,7 +119,7 @@ class PlannerConfig:
     def to_dict(self) -> dict:
         """JSON-ready settings."""
         d = {k: getattr(self, k) for k in self.__dataclass_fields__}
-        d["primitives"] = [p.name for p in self.primitives]
+        d["allowed"] = [p.name for p in self.allowed]
         d["directions"] = list(self.directions)
         return d
 
@@ -207,7 +207,7 @@ class _Batch:
 def grow_tree(
     start: ArrayLike,
     world: World,
-    primitives: Primitives,
+    primitive_set: PrimitiveSet,
     config: PlannerConfig | None = None,
     rng: np.random.Generator | None = None,
     robot_start: ArrayLike | None = None,
@@ -218,7 +218,7 @@ def grow_tree(
     Args:
         start: object start pose (m, m, rad), its disc free in ``world``.
         world: arena and obstacles.
-        primitives: motion models and robot motions.
+        primitive_set: motion models and robot motions.
         config: growth settings (default `PlannerConfig()`, the paper's 250,000 vertices).
         rng: the random generator every draw goes through (default: seed 0).
         robot_start: the robot's pose (3,); default 0.6 m behind the object along its heading.
@@ -227,19 +227,17 @@ def grow_tree(
         The tree, with ``config``, start and robot start in its metadata.
     """
     cfg = config or PlannerConfig()
-    rng = np.random.default_rng(0) if rng is None else rng
-    if not isinstance(rng, np.random.Generator):
-        raise TailkitError(f"rng must be a numpy.random.Generator, got {type(rng)}")
-    r = primitives.system.r
+    rng = generator(np.random.default_rng(0) if rng is None else rng)
+    r = primitive_set.system.r
     q0 = check_pose_free(world, start, r, "start")
     if robot_start is None:
         robot_start = q0 - np.array([0.6 * np.cos(q0[2]), 0.6 * np.sin(q0[2]), 0.0])
     robot0 = check_pose_free(world, robot_start, cfg.robot_radius, "robot start")
 
-    if Primitive.U0 in cfg.primitives and cfg.u0_min_distance >= primitives.system.max_drag_distance:
+    if Primitive.U0 in cfg.allowed and cfg.u0_min_distance >= primitive_set.system.max_drag_distance:
         raise TailkitError(
             f"u0_min_distance ({cfg.u0_min_distance} m) must be below U0's largest drag distance "
-            f"(L - L_min)/2 = {primitives.system.max_drag_distance:.4f} m"
+            f"(L - L_min)/2 = {primitive_set.system.max_drag_distance:.4f} m"
         )
     N, P = cfg.n_nodes, cfg.n_particles
     states, robots = np.empty((N, 3)), np.empty((N, 3))
@@ -253,13 +251,13 @@ def grow_tree(
     particles[0], weights[0] = q0, 1.0 / P
 
     # NEAREST's indexes: the whole tree, and for each primitive the vertices of pure lineage (and the root).
-    index = {key: _NearestIndex(N) for key in ("all", *cfg.primitives)}
+    index = {key: _NearestIndex(N) for key in ("all", *cfg.allowed)}
     for key in index:
         index[key].add(np.zeros(1, np.intp), _embed(states[:1], cfg.theta_weight))
 
     def candidates(size: int, chunk_rng: np.random.Generator, n: int) -> _Batch:
-        b = _extend(states[:n], robots[:n], index, world, primitives, cfg, chunk_rng, size)
-        b.ok &= _propagate(b, particles, weights, world, primitives, cfg, chunk_rng)
+        b = _extend(states[:n], robots[:n], index, world, primitive_set, cfg, chunk_rng, size)
+        b.ok &= _propagate(b, particles, weights, world, primitive_set, cfg, chunk_rng)
         return b
 
     n = 1
@@ -318,42 +316,34 @@ def _index_add(index: dict, ids: NDArray[np.intp], states: FloatArray, lineage: 
             idx.add(ids[m], points[m])
 
 
-def _local_means(primitives: Primitives, prim: NDArray[np.int8], d: FloatArray) -> FloatArray:
-    """Model-frame mean pose change (n, 3) of each candidate (direction +1)."""
-    out = np.empty((len(prim), 3))
-    for p in Primitive:
-        m = prim == p
-        if m.any():
-            out[m] = primitives.models.u0.local_means(d[m]) if p is Primitive.U0 else primitives.model(p).mean
-    return out
-
-
 def _extend(
     states: FloatArray,
     robots: FloatArray,
     index: dict,
     world: World,
-    primitives: Primitives,
+    primitive_set: PrimitiveSet,
     cfg: PlannerConfig,
     rng: np.random.Generator,
     size: int,
 ) -> _Batch:
     """SAMPLE, NEAREST and NEW_STATE for a batch of ``size`` candidates."""
-    r = primitives.system.r
+    r = primitive_set.system.r
     target = np.column_stack([world.sample_free(size, rng, clearance=r), rng.uniform(-np.pi, np.pi, size)])
-    prim = rng.choice(np.array([int(p) for p in cfg.primitives], np.int8), size)
+    prim = rng.choice(np.array([int(p) for p in cfg.allowed], np.int8), size)
     sign = rng.choice(np.array(cfg.directions, float), size)
     phi = rng.uniform(0.0, TWO_PI, size)
-    d = np.where(prim == Primitive.U0, rng.uniform(cfg.u0_min_distance, primitives.system.max_drag_distance, size), 0.0)
+    d = np.where(
+        prim == Primitive.U0, rng.uniform(cfg.u0_min_distance, primitive_set.system.max_drag_distance, size), 0.0
+    )
     # The tree stores d as float32: plan with the value it keeps (never rounded above the largest d).
-    d = np.minimum(d.astype(np.float32).astype(float), primitives.system.max_drag_distance)
-    local = _local_means(primitives, prim, d)
+    d = np.minimum(d.astype(np.float32).astype(float), primitive_set.system.max_drag_distance)
+    local = primitive_set.local_means(prim, d)
     delta = frame_to_world(local, phi, sign)
     query = _embed(target - delta, cfg.theta_weight)
     near = index["all"].query(query)
     # Primitive affinity: most samples extend a vertex reached by the same primitive (or the root).
     stay = rng.random(size) >= cfg.switch_probability
-    for p in cfg.primitives:
+    for p in cfg.allowed:
         m = np.flatnonzero(stay & (prim == p))
         if m.size:
             near[m] = index[p].query(query[m])
@@ -362,11 +352,11 @@ def _extend(
     ok = world.discs_free(new[:, :2], r) & world.segments_free(states[near, :2], new[:, :2], clearance=r)
     time, robot, clear = np.zeros(size), np.zeros((size, 3)), np.full(size, -np.inf)
     away = np.zeros((size, 2))
-    for p in cfg.primitives:
+    for p in cfg.allowed:
         m = np.flatnonzero((prim == p) & ok)
         if m.size == 0:
             continue
-        batch, _ = primitives.path_batch(p, states[near[m]], robots[near[m]], phi[m], sign[m], d[m], new[m])
+        batch, _ = primitive_set.path_batch(p, states[near[m]], robots[near[m]], phi[m], sign[m], d[m], new[m])
         xy = batch.sample(cfg.path_samples)[..., :2]
         c = world.clearance(xy.reshape(-1, 2)).reshape(len(m), -1)
         # Clearance is 1-Lipschitz along the path: between samples i and i+1, spacing h apart, it is at
@@ -385,7 +375,7 @@ def _extend(
             ]
         )
         away[m] = grad / np.maximum(np.linalg.norm(grad, axis=1, keepdims=True), 1e-12)
-        time[m] = batch.total_lengths / primitives.speed(p)
+        time[m] = batch.total_lengths / primitive_set.speed(p)
         robot[m] = batch.ends
     ok &= clear >= 0.0
     return _Batch(near, states[near], prim, phi, sign, d, local, new, ok, time, robot, clear, away)
@@ -396,7 +386,7 @@ def _propagate(
     particles: NDArray[np.float32],
     weights: NDArray[np.float32],
     world: World,
-    primitives: Primitives,
+    primitive_set: PrimitiveSet,
     cfg: PlannerConfig,
     rng: np.random.Generator,
 ) -> NDArray[np.bool_]:
@@ -417,18 +407,18 @@ def _propagate(
         phi_p = aim(b.local[rows, None], b.sign[rows, None], old[..., :2], b.new[rows, None, :2])
     sign_p = np.repeat(b.sign[rows, None], P, axis=1)
     disp = np.empty_like(old)
-    for p in cfg.primitives:
+    for p in cfg.allowed:
         m = b.prim[rows] == p
         if not m.any():
             continue
-        model = primitives.model(p)
+        model = primitive_set.model(p)
         # U0's mean depends on each edge's drag distance; U1's and U2's is the model's own.
         mean = np.repeat(b.local[rows[m]], P, axis=0) if p is Primitive.U0 else None
         cnt = int(m.sum()) * P
         disp[m] = model.sample_displacements(phi_p[m].ravel(), cnt, rng, sign_p[m].ravel(), mean=mean).reshape(-1, P, 3)
     new = old + disp
     new[..., 2] = wrap_to_pi(new[..., 2])
-    r = primitives.system.r
+    r = primitive_set.system.r
     alive = world.discs_free(new[..., :2].reshape(-1, 2), r).reshape(-1, P)
     lost = (w_old * ~alive).sum(axis=1)
     w_new = w_old * alive

@@ -32,12 +32,12 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from tailkit.command import Command
 from tailkit.errors import PlanningError, TailkitError
 from tailkit.motion_models import Primitive, ToleranceRegion
 from tailkit.planning.tree import Tree, accumulate
-from tailkit.primitives import PrimitiveMotions, Primitives
-
-FloatArray = NDArray[np.float64]
+from tailkit.primitives import PrimitiveMotions, PrimitiveSet
+from tailkit.validation import FloatArray
 
 #: J1 counts time in this unit (s): 8 ms. See the module docstring.
 TIME_UNIT = 8e-3
@@ -70,8 +70,7 @@ class Plan:
     Attributes:
         alpha: (3,) preferences used.
         nodes: (k+1,) tree vertices from the start to the final state.
-        primitives: the k primitives, in order.
-        phis: (k,) drag directions (rad); directions: (k,) rotation directions; distances: (k,) U0 d (m).
+        commands: the k commands (primitive, phi, direction, U0's d), in order.
         states: (k+1, 3) predicted object states; robots: (k+1, 3) robot poses after each step.
         particles: (k+1, P, 3) the particle clouds; weights: (k+1, P).
         times: (k,) execution time of each step (s).
@@ -81,10 +80,7 @@ class Plan:
 
     alpha: FloatArray
     nodes: NDArray[np.intp]
-    primitives: tuple[Primitive, ...]
-    phis: FloatArray
-    directions: NDArray[np.int8]
-    distances: FloatArray
+    commands: tuple[Command, ...]
     states: FloatArray
     robots: FloatArray
     particles: NDArray[np.float32]
@@ -94,7 +90,22 @@ class Plan:
     costs: dict[str, float]
 
     def __len__(self) -> int:
-        return len(self.primitives)
+        return len(self.commands)
+
+    @property
+    def kinds(self) -> tuple[Primitive, ...]:
+        """The k primitives, in order."""
+        return tuple(c.primitive for c in self.commands)
+
+    @property
+    def phis(self) -> FloatArray:
+        """(k,) drag directions (rad)."""
+        return np.array([c.phi for c in self.commands], dtype=float)
+
+    @property
+    def directions(self) -> NDArray[np.int8]:
+        """(k,) rotation directions (+1, -1)."""
+        return np.array([c.direction for c in self.commands], dtype=np.int8)
 
     @property
     def time(self) -> float:
@@ -109,7 +120,7 @@ class Plan:
     @property
     def counts(self) -> dict[str, int]:
         """How many of each primitive the plan uses."""
-        return {p.name: sum(q is p for q in self.primitives) for p in Primitive}
+        return {p.name: sum(q is p for q in self.kinds) for p in Primitive}
 
     @property
     def spread(self) -> FloatArray:
@@ -117,29 +128,18 @@ class Plan:
         d2 = ((self.particles[..., :2] - self.states[:, None, :2]) ** 2).sum(axis=-1)
         return np.sqrt((self.weights * d2).sum(axis=1))
 
-    def robot_motions(self, primitives: Primitives) -> list[PrimitiveMotions]:
+    def robot_motions(self, primitive_set: PrimitiveSet) -> list[PrimitiveMotions]:
         """The robot's <u-, u, u+> of every step, as the tree planned them (deterministic robot)."""
         return [
-            primitives.motions(
-                p,
-                self.states[i],
-                self.robots[i],
-                self.phis[i],
-                int(self.directions[i]),
-                d=self.distances[i] if p is Primitive.U0 else None,
-                object_after=self.states[i + 1],
-            )
-            for i, p in enumerate(self.primitives)
+            primitive_set.motions(c, self.states[i], self.robots[i], object_after=self.states[i + 1])
+            for i, c in enumerate(self.commands)
         ]
 
     def to_dict(self) -> dict:
         """JSON-ready summary (SI units; J1 in the search's time unit)."""
         return {
             "alpha": self.alpha.tolist(),
-            "primitives": [p.name for p in self.primitives],
-            "phi_rad": self.phis.tolist(),
-            "direction": self.directions.tolist(),
-            "u0_distance_m": self.distances.tolist(),
+            "commands": [c.to_dict() for c in self.commands],
             "states": self.states.tolist(),
             "robots": self.robots.tolist(),
             "spread_m": self.spread.tolist(),
@@ -219,10 +219,7 @@ class Search:
         return Plan(
             alpha=a,
             nodes=nodes,
-            primitives=tuple(Primitive(int(p)) for p in t.primitives[edges]),
-            phis=t.phis[edges].copy(),
-            directions=t.directions[edges].copy(),
-            distances=t.distances[edges].astype(float),
+            commands=tuple(t.command(int(e)) for e in edges),
             states=t.states[nodes].copy(),
             robots=t.robots[nodes].copy(),
             particles=t.particles[nodes].copy(),

@@ -19,9 +19,11 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import NDArray
 
+from tailkit.command import Command
 from tailkit.errors import TailkitError
+from tailkit.motion_models import Primitive
 
-TREE_FORMAT = "tailkit.tree/1"
+TREE_FORMAT = "tailkit.tree/2"
 
 
 def accumulate(parents: NDArray[np.integer], values: NDArray) -> NDArray:
@@ -50,7 +52,7 @@ class Tree:
         states: (n, 3) predicted object poses (m, m, rad).
         robots: (n, 3) robot poses once the edge's primitive is complete.
         parents: (n,) parent vertex, -1 for the root.
-        primitives: (n,) primitive index of the incoming edge (0, 1, 2), -1 for the root.
+        kinds: (n,) primitive index of the incoming edge (0, 1, 2), -1 for the root.
         phis: (n,) drag direction of the incoming edge (rad).
         directions: (n,) rotation direction of the incoming edge (+1, -1), 0 for the root.
         distances: (n,) U0 drag distance d of the incoming edge (m), 0 for U1 and U2.
@@ -64,7 +66,7 @@ class Tree:
     states: NDArray[np.float64]
     robots: NDArray[np.float64]
     parents: NDArray[np.int32]
-    primitives: NDArray[np.int8]
+    kinds: NDArray[np.int8]
     phis: NDArray[np.float64]
     directions: NDArray[np.int8]
     distances: NDArray[np.float32]
@@ -81,6 +83,14 @@ class Tree:
     def n_particles(self) -> int:
         """Particles a vertex."""
         return self.particles.shape[1]
+
+    def command(self, node: int) -> Command:
+        """The command of the edge into ``node`` (not the root), as the tree's arrays hold it."""
+        if not 0 < node < len(self):
+            raise TailkitError(f"node must be a non-root vertex index in [1, {len(self)}), got {node}")
+        p = Primitive(int(self.kinds[node]))
+        d = float(self.distances[node]) if p is Primitive.U0 else None
+        return Command(p, float(self.phis[node]), int(self.directions[node]), d)
 
     def path_to(self, node: int) -> NDArray[np.intp]:
         """Vertex indices from the root to ``node`` (inclusive)."""
@@ -113,7 +123,8 @@ class Tree:
     def load(cls, path: str | os.PathLike) -> Tree:
         """Read a tree written by `save`."""
         try:
-            with np.load(Path(path), allow_pickle=False) as data:
+            # np.load leaks its file handle when the zip is broken: own the handle.
+            with open(Path(path), "rb") as fh, np.load(fh, allow_pickle=False) as data:
                 meta = json.loads(str(data["meta"]))
                 if meta.pop("format", None) != TREE_FORMAT:
                     raise TailkitError(f"{path} is not a tailkit tree (format {TREE_FORMAT})")

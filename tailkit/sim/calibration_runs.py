@@ -21,20 +21,19 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-from numpy.typing import NDArray
 from tqdm.auto import tqdm
 
 from tailkit.calibration import MIN_RUNS, append_run, fit_drag_model, read_runs
-from tailkit.errors import TailkitError, integer_at_least
+from tailkit.command import Command
+from tailkit.errors import TailkitError
 from tailkit.motion_models import MotionModels, Primitive, save_models
-from tailkit.planning.rrt import PlannerConfig
-from tailkit.primitives import Primitives
-from tailkit.sim.physical_primitives import ExecutionConfig, PhysicalPrimitives, PrimitiveRun
-from tailkit.sim.robot import simulated_primitives
+from tailkit.primitives import PrimitiveSet
+from tailkit.pulley import U0_MIN_DISTANCE
+from tailkit.sim.physical_primitives import DriveRules, PrimitiveDriver, PrimitiveRun
+from tailkit.sim.robot import simulated_primitive_set
 from tailkit.sim.scene import Scene, SimConfig
+from tailkit.validation import FloatArray, integer_at_least
 from tailkit.world import World
-
-FloatArray = NDArray[np.float64]
 
 #: Object positions are drawn from this central square (m) of the arena, so strikes stay inside it.
 OBJECT_BOX = 0.6
@@ -42,8 +41,6 @@ OBJECT_BOX = 0.6
 START_DISTANCE = (0.8, 1.2)
 #: Standard deviation of the bend between successive links of a random tail (rad).
 TAIL_BEND = 0.25
-#: Shortest U0 drag distance of a calibration run (m): the planner's (`PlannerConfig.u0_min_distance`).
-U0_MIN_DISTANCE = PlannerConfig().u0_min_distance
 
 
 def runs_file(directory: str | os.PathLike, primitive: Primitive | int | str) -> Path:
@@ -54,15 +51,15 @@ def runs_file(directory: str | os.PathLike, primitive: Primitive | int | str) ->
 def random_tail(
     robot: FloatArray,
     obj: FloatArray,
-    primitives: Primitives,
+    primitive_set: PrimitiveSet,
     config: SimConfig,
     world: World,
     rng: np.random.Generator,
 ) -> FloatArray:
     """Joints (n_links + 1, 2) of a smooth random tail behind the robot, clear of the object and walls."""
-    n, link = config.n_links, primitives.system.L / config.n_links
+    n, link = config.n_links, primitive_set.system.L / config.n_links
     rear = robot[:2] - 0.5 * config.robot_size[0] * np.array([np.cos(robot[2]), np.sin(robot[2])])
-    keep = primitives.system.r + 2 * config.link_radius
+    keep = primitive_set.system.r + 2 * config.link_radius
     for _ in range(100):
         heading = robot[2] + np.pi + np.cumsum(rng.normal(0.0, TAIL_BEND, n))
         steps = link * np.column_stack([np.cos(heading), np.sin(heading)])
@@ -76,10 +73,10 @@ def random_tail(
 class CalibrationSetup:
     """What a calibration runs on: the robot's geometry, world and settings."""
 
-    primitives: Primitives
+    primitive_set: PrimitiveSet
     world: World
     sim_config: SimConfig
-    exec_config: ExecutionConfig
+    drive_rules: DriveRules
 
 
 def one_run(setup: CalibrationSetup, primitive: Primitive, rng: np.random.Generator) -> PrimitiveRun:
@@ -88,12 +85,17 @@ def one_run(setup: CalibrationSetup, primitive: Primitive, rng: np.random.Genera
     bearing = rng.uniform(-np.pi, np.pi)
     dist = rng.uniform(*START_DISTANCE)
     robot = np.r_[obj[:2] + dist * np.array([np.cos(bearing), np.sin(bearing)]), rng.uniform(-np.pi, np.pi)]
-    tail = random_tail(robot, obj, setup.primitives, setup.sim_config, setup.world, rng)
-    scene = Scene(setup.primitives.system, setup.world, obj, robot, tail, setup.sim_config)
+    tail = random_tail(robot, obj, setup.primitive_set, setup.sim_config, setup.world, rng)
+    scene = Scene(setup.primitive_set.system, setup.world, obj, robot, tail, setup.sim_config)
     phi = rng.uniform(-np.pi, np.pi)
     direction = int(rng.choice([-1, 1]))
-    d = rng.uniform(U0_MIN_DISTANCE, setup.primitives.system.max_drag_distance) if primitive is Primitive.U0 else None
-    return PhysicalPrimitives(scene, setup.primitives, setup.exec_config).execute(primitive, phi, direction, d)
+    d = (
+        rng.uniform(U0_MIN_DISTANCE, setup.primitive_set.system.max_drag_distance)
+        if primitive is Primitive.U0
+        else None
+    )
+    command = Command(primitive, phi, direction, d)
+    return PrimitiveDriver(scene, setup.primitive_set, setup.drive_rules).execute(command)
 
 
 def calibrate(
@@ -117,10 +119,10 @@ def calibrate(
         The run file of every calibrated primitive.
     """
     integer_at_least(n_runs, "n_runs", 1)
-    setup = setup or CalibrationSetup(simulated_primitives(), World.paper(), SimConfig(), ExecutionConfig())
+    setup = setup or CalibrationSetup(simulated_primitive_set(), World.paper(), SimConfig(), DriveRules())
     prims = [Primitive.parse(p) for p in primitives_to_run]
     files = {p: runs_file(directory, p) for p in prims}
-    source = f"tailkit simulation (pymunk), seed {seed}, turning radius {setup.primitives.system.turning_radius} m"
+    source = f"tailkit simulation (pymunk), seed {seed}, turning radius {setup.primitive_set.system.turning_radius} m"
     done = {}
     for p, f in files.items():
         existing = read_runs(f) if f.exists() and f.stat().st_size else None
@@ -134,21 +136,20 @@ def calibrate(
     children = {p: np.random.SeedSequence([seed, int(p)]).spawn(n_runs) for p in prims}
     for p, k in tqdm(todo, desc="calibration runs", unit="run", disable=not progress):
         run = one_run(setup, p, np.random.default_rng(children[p][k]))
-        d = run.d if p is Primitive.U0 else None
-        append_run(files[p], p, run.object_delta, run.robot_relative, source=source, d=d)
+        append_run(files[p], p, run.object_delta, run.robot_relative, source=source, d=run.command.d)
     return files
 
 
 def fit_models(
-    files: dict[Primitive, Path], primitives: Primitives | None = None, min_runs: int = MIN_RUNS
+    files: dict[Primitive, Path], primitive_set: PrimitiveSet | None = None, min_runs: int = MIN_RUNS
 ) -> MotionModels:
     """Motion models fitted from recorded run files of all three primitives (U0 as offset + gain * d)."""
-    primitives = primitives or simulated_primitives()
+    primitive_set = primitive_set or simulated_primitive_set()
     missing = {Primitive.U0, Primitive.U1, Primitive.U2} - set(files)
     if missing:
         raise TailkitError(f"fit_models needs run files of U0, U1 and U2; missing {sorted(p.name for p in missing)}")
     runs = {p: read_runs(f) for p, f in files.items()}
-    u0 = fit_drag_model(runs[Primitive.U0], primitives.system, min_runs)
+    u0 = fit_drag_model(runs[Primitive.U0], primitive_set.system, min_runs)
     u1, u2 = (runs[p].fit(min_runs) for p in (Primitive.U1, Primitive.U2))
     counts = ", ".join(f"{p.name} {len(r)}" for p, r in runs.items())
     return MotionModels(u0, u1, u2, source=f"fitted from simulated runs ({counts})")

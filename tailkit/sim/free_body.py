@@ -17,16 +17,14 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from numpy.typing import NDArray
 
-from tailkit.errors import TailkitError, positive_number
+from tailkit.errors import TailkitError
 from tailkit.paths import RobotPath
 from tailkit.pulley import l_min
 from tailkit.sim.scene import Scene, SimConfig
 from tailkit.system import TailSystem
+from tailkit.validation import FloatArray, positive_number
 from tailkit.world import World
-
-FloatArray = NDArray[np.float64]
 
 #: The right side slips once its free end moves at this fraction of the robot's speed (averaged over
 #: `SLIP_WINDOW` m of robot travel): the solver lets a loaded chain creep by a few per cent.

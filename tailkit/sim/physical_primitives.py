@@ -7,7 +7,7 @@ from the object pose the robot *believes* (an observation), with these physical 
   the tail round it), the straight drag of 2d, a stop, then u+: reverse d over the tail on an arc away from
   the object to release it.
 * U1: u- as for U0, then the drag continues along phi until the object has come to rest (speed below
-  ``ExecutionConfig.rest_speed`` for ``rest_time``); the robot stops there. u+ is empty.
+  ``DriveRules.rest_speed`` for ``rest_time``); the robot stops there. u+ is empty.
 * U2: u- (Dubins path to the circle at steering lock) and the strike circle at 1.5 m/s; the robot then
   waits for the object to come to rest and drives u+ to the stand-off X_any relative to where the object
   actually lies.
@@ -20,26 +20,26 @@ Units: m, s, rad.
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, replace
 
 import numpy as np
-from numpy.typing import ArrayLike, NDArray
+from numpy.typing import ArrayLike
 
 from tailkit import dubins
 from tailkit.angles import wrap_to_pi
-from tailkit.calibration import to_model_frame
-from tailkit.errors import TailkitError, integer_at_least, positive_number
-from tailkit.motion_models import Primitive, check_direction
+from tailkit.command import Command
+from tailkit.errors import TailkitError
+from tailkit.motion_models import Primitive, to_model_frame
 from tailkit.paths import RobotPath
-from tailkit.primitives import ROBOT_RADIUS, PrimitiveMotions, Primitives
+from tailkit.primitives import ROBOT_RADIUS, PrimitiveMotions, PrimitiveSet
 from tailkit.pulley import check_drag_distance
 from tailkit.sim.scene import Scene
-
-FloatArray = NDArray[np.float64]
+from tailkit.trajectory import Trajectory
+from tailkit.validation import FloatArray, integer_at_least, positive_number
 
 
 @dataclass(frozen=True)
-class ExecutionConfig:
+class DriveRules:
     """Rules of physical execution.
 
     Attributes:
@@ -70,38 +70,12 @@ class ExecutionConfig:
         integer_at_least(self.record_every, "record_every", 1)
 
 
-@dataclass
-class Trajectory:
-    """Recorded samples of a scene: times (k,), robot (k, 3), links (k, n_links, 3), object (k, 3)."""
-
-    times: list[float] = field(default_factory=list)
-    robot: list[FloatArray] = field(default_factory=list)
-    links: list[FloatArray] = field(default_factory=list)
-    obj: list[FloatArray] = field(default_factory=list)
-
-    def add(self, scene: Scene) -> None:
-        """Append the scene's current state."""
-        self.times.append(scene.time)
-        self.robot.append(scene.robot_pose)
-        self.links.append(scene.link_poses)
-        self.obj.append(scene.object_pose)
-
-    def __len__(self) -> int:
-        return len(self.times)
-
-    def arrays(self) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
-        """(times, robot, links, obj) as arrays."""
-        if not self.times:
-            raise TailkitError("the trajectory holds no samples")
-        return np.array(self.times), np.array(self.robot), np.array(self.links), np.array(self.obj)
-
-
 @dataclass(frozen=True, eq=False)
 class PrimitiveRun:
     """One physical execution of a primitive.
 
     Attributes:
-        primitive, phi (rad), direction (+1/-1), d (U0 drag distance, m; NaN otherwise): what was commanded.
+        command: what was commanded (primitive, phi, direction, U0's d).
         object_before, object_after, robot_before, robot_after: true poses (3,) before and after; object
             headings are total rotations (not wrapped).
         duration: simulated time the primitive took (s).
@@ -109,10 +83,7 @@ class PrimitiveRun:
         object_hit: whether the object touched a wall or obstacle; robot_hit: whether the robot's disc did.
     """
 
-    primitive: Primitive
-    phi: float
-    direction: int
-    d: float
+    command: Command
     object_before: FloatArray
     object_after: FloatArray
     robot_before: FloatArray
@@ -126,13 +97,14 @@ class PrimitiveRun:
     def object_delta(self) -> FloatArray:
         """Object pose change (3,) in the model frame (phi = 0, direction +1), as Appendix A tabulates it."""
         delta = self.object_after - self.object_before
-        return to_model_frame(delta, self.phi, self.direction)
+        return to_model_frame(delta, self.command.phi, self.command.direction)
 
     @property
     def robot_relative(self) -> FloatArray:
         """Robot pose (3,) relative to the object's new position, in the model frame."""
-        rel = np.r_[self.robot_after[:2] - self.object_after[:2], wrap_to_pi(self.robot_after[2] - self.phi)]
-        return to_model_frame(rel, self.phi, self.direction)
+        c = self.command
+        rel = np.r_[self.robot_after[:2] - self.object_after[:2], wrap_to_pi(self.robot_after[2] - c.phi)]
+        return to_model_frame(rel, c.phi, c.direction)
 
     @property
     def collided(self) -> bool:
@@ -140,17 +112,17 @@ class PrimitiveRun:
         return self.object_hit or self.robot_hit
 
 
-class PhysicalPrimitives:
+class PrimitiveDriver:
     """Executes primitives on a `Scene`.
 
     Args:
         scene: the scene to act on (its state carries over from one primitive to the next).
-        primitives: the robot motions and speeds (the planner's).
+        primitive_set: the robot motions and speeds (the planner's).
         config: execution rules.
     """
 
-    def __init__(self, scene: Scene, primitives: Primitives, config: ExecutionConfig | None = None) -> None:
-        self.scene, self.primitives, self.config = scene, primitives, config or ExecutionConfig()
+    def __init__(self, scene: Scene, primitive_set: PrimitiveSet, config: DriveRules | None = None) -> None:
+        self.scene, self.primitive_set, self.config = scene, primitive_set, config or DriveRules()
         self.trajectory = Trajectory()
         self._step = 0
         self._hits = [False, False]
@@ -162,7 +134,7 @@ class PhysicalPrimitives:
 
     def _on_step(self, scene: Scene) -> None:
         world, cfg = scene.world, self.config
-        self._hits[0] |= not bool(world.discs_free(scene.object_pose[:2], self.primitives.system.r * 0.999))
+        self._hits[0] |= not bool(world.discs_free(scene.object_pose[:2], self.primitive_set.system.r * 0.999))
         self._hits[1] |= not bool(world.discs_free(scene.robot_pose[:2], cfg.robot_radius))
         self._step += 1
         if self._step % cfg.record_every == 0:
@@ -190,9 +162,7 @@ class PhysicalPrimitives:
             return path.length
         return float(np.hypot(*(self.scene.robot_pose[:2] - start[:2])))  # early stop only on straight drags
 
-    def motions(
-        self, primitive: Primitive | int | str, believed_object: ArrayLike, phi: float, direction: int, d: float | None
-    ) -> PrimitiveMotions:
+    def motions(self, command: Command, believed_object: ArrayLike) -> PrimitiveMotions:
         """The robot motions planned from the believed object pose and the true robot pose.
 
         The planner costs u- with the shortest Dubins approach; the robot drives the shortest of the six
@@ -200,7 +170,7 @@ class PhysicalPrimitives:
         obstacles, so that it does not run the object over on its way (the same path when the shortest is
         clear; the shortest when none is). U2's stand-off motion u+ is chosen the same way.
         """
-        m = self.primitives.motions(primitive, believed_object, self.scene.robot_pose, phi, direction, d)
+        m = self.primitive_set.motions(command, believed_object, self.scene.robot_pose)
         init = m.init
         approach_end = init.pose_at(np.abs(init.lengths[:3]).sum())[0]
         rest = RobotPath(approach_end, init.turns[3:], init.lengths[3:], init.radii[3:])
@@ -210,9 +180,9 @@ class PhysicalPrimitives:
     def _clear_dubins(self, start: ArrayLike, goal: ArrayLike, obj: ArrayLike) -> RobotPath:
         """The shortest Dubins path from start to goal (3,) whose robot disc stays off the object at ``obj``
         and off walls and obstacles; the shortest of all when none does."""
-        keep = self.primitives.system.r + self.config.robot_radius
+        keep = self.primitive_set.system.r + self.config.robot_radius
         xy_obj = np.asarray(obj, dtype=float)[:2]
-        rho = self.primitives.system.turning_radius
+        rho = self.primitive_set.system.turning_radius
         words = sorted(dubins.all_paths(start, goal, rho).values(), key=lambda w: w.length)
         world = self.scene.world
         for word in words:
@@ -222,31 +192,19 @@ class PhysicalPrimitives:
                 return path
         return RobotPath.from_dubins(words[0])
 
-    def execute(
-        self,
-        primitive: Primitive | int | str,
-        phi: float,
-        direction: int = 1,
-        d: float | None = None,
-        believed_object: ArrayLike | None = None,
-    ) -> PrimitiveRun:
-        """Execute one primitive with drag direction ``phi`` (rad), rotation ``direction`` and U0 distance d (m).
-
-        ``believed_object`` is the object pose the robot plans its motions from (default: the true pose,
-        as a perfect tracker would give).
-        """
-        p = Primitive.parse(primitive)
-        if not np.isfinite(phi):
-            raise TailkitError(f"phi must be a finite angle (rad), got {phi!r}")
-        direction = int(check_direction(direction))
+    def execute(self, command: Command, believed_object: ArrayLike | None = None) -> PrimitiveRun:
+        """Execute one command; ``believed_object`` is the object pose the robot plans its motions from
+        (default: the true pose, as a perfect tracker would give)."""
+        if not isinstance(command, Command):
+            raise TailkitError(f"command must be a tailkit.command.Command, got {type(command).__name__}")
+        p = command.primitive
         if p is Primitive.U0:
-            system = self.primitives.system
-            d = float(check_drag_distance(system, system.max_drag_distance if d is None else d))
+            check_drag_distance(self.primitive_set.system, command.d)
         scene = self.scene
         obj0, rob0, t0 = scene.object_pose, scene.robot_pose, scene.time
         believed = obj0 if believed_object is None else np.asarray(believed_object, dtype=float)
         self._hits = [False, False]
-        m = self.motions(p, believed, phi, direction, d)
+        m = self.motions(command, believed)
         speed = m.speed
         travel = self._drive(m.init, speed)
         if p is Primitive.U0:
@@ -261,13 +219,10 @@ class PhysicalPrimitives:
             travel += self._drive(m.move, speed)
             scene.settle(self.config.max_wait, self._on_step, self._at_rest())
             after = scene.object_pose
-            goal = self.primitives.model(p).robot_poses(after, phi, None, direction)[0]
+            goal = self.primitive_set.model(p).robot_poses(after, command.phi, None, command.direction)[0]
             travel += self._drive(self._clear_dubins(scene.robot_pose, goal, after), speed)
         return PrimitiveRun(
-            p,
-            float(phi),
-            direction,
-            float("nan") if d is None or p is not Primitive.U0 else float(d),
+            command,
             obj0,
             scene.object_pose,
             rob0,

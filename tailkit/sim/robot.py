@@ -1,6 +1,6 @@
 """The simulated robot: the `tailkit.robot.Robot` interface on the pymunk scene, and its setup.
 
-Setup (`simulated_primitives`). The physics decides how a car-like robot can lay a 0.7 m chain round a
+Setup (`simulated_primitive_set`). The physics decides how a car-like robot can lay a 0.7 m chain round a
 7.5 cm cylinder, and it rules out the planner's default geometry (0.30 m turning radius, half-circle
 hairpin): measured in this scene, such a hairpin moves the object about 1 cm for a 0.5 m drag and a full
 circle at 0.30 m about 9 cm (the chain slides off). The simulated car therefore turns at 0.20 m and wraps
@@ -23,18 +23,20 @@ from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
-from numpy.typing import ArrayLike, NDArray
+from numpy.typing import ArrayLike
 
+from tailkit.command import Command
+from tailkit.datafiles import data_dir
 from tailkit.errors import TailkitError
-from tailkit.motion_models import MotionModels, Primitive, data_dir, load_models
-from tailkit.primitives import Primitives
+from tailkit.motion_models import MotionModels, load_models
+from tailkit.primitives import PrimitiveSet
 from tailkit.robot import TRACKER_ERROR, TRACKER_HEADING_ERROR, Observation
-from tailkit.sim.physical_primitives import ExecutionConfig, PhysicalPrimitives, PrimitiveRun, Trajectory
+from tailkit.sim.physical_primitives import DriveRules, PrimitiveDriver, PrimitiveRun
 from tailkit.sim.scene import Scene, SimConfig
 from tailkit.system import TailSystem
+from tailkit.trajectory import Trajectory
+from tailkit.validation import generator
 from tailkit.world import World
-
-FloatArray = NDArray[np.float64]
 
 #: Turning radius of the simulated car (m); see the module docstring.
 SIM_TURNING_RADIUS = 0.20
@@ -50,10 +52,10 @@ def simulated_system(system: TailSystem | None = None) -> TailSystem:
     return (system or TailSystem.paper()).replace(turning_radius=SIM_TURNING_RADIUS)
 
 
-def simulated_primitives(models: MotionModels | None = None, system: TailSystem | None = None) -> Primitives:
-    """Primitives of the simulated robot: its geometry, with ``models`` (default: the paper's models)."""
+def simulated_primitive_set(models: MotionModels | None = None, system: TailSystem | None = None) -> PrimitiveSet:
+    """PrimitiveSet of the simulated robot: its geometry, with ``models`` (default: the paper's models)."""
     system = simulated_system(system)
-    return Primitives(
+    return PrimitiveSet(
         system,
         models or MotionModels.paper(system),
         wrap_turns=SIM_WRAP_TURNS,
@@ -68,6 +70,22 @@ def load_sim_models(path: str | os.PathLike | None = None) -> MotionModels:
     return load_models(Path(path) if path is not None else data_dir() / "sim_models.json", simulated_system())
 
 
+def robot_primitive_set(robot: str, models_path: str | None = None) -> PrimitiveSet:
+    """The primitive set of the ``paper``'s robot or the ``simulated`` one, with models from ``models_path``.
+
+    Default models: the paper's (``data/paper_models.json``) for the paper's robot, the fitted ones
+    (``data/sim_models.json``) for the simulated robot; any model file (e.g. fitted to a real car's runs)
+    can take their place.
+    """
+    if robot == "paper":
+        system = TailSystem.paper()
+        return PrimitiveSet.paper() if models_path is None else PrimitiveSet(system, load_models(models_path, system))
+    if robot == "simulated":
+        models = load_sim_models() if models_path is None else load_models(models_path, simulated_system())
+        return simulated_primitive_set(models)
+    raise TailkitError(f"robot must be 'paper' or 'simulated', got {robot!r}")
+
+
 class SimulatedRobot:
     """A `tailkit.robot.Robot` on a pymunk `Scene`, with a tracker that errs like the paper's.
 
@@ -78,12 +96,12 @@ class SimulatedRobot:
     Args:
         world: arena and obstacles.
         object_pose, robot_pose: true start poses (3,).
-        primitives: the robot's geometry (default `simulated_primitives()`).
+        primitive_set: the robot's geometry (default `simulated_primitive_set()`).
         rng: generator of the tracker's errors (required: same seed, same run).
         tracker_error: half-width of the uniform position error (m); 0 for a perfect tracker.
         heading_error: half-width of the uniform heading error (rad).
         tail: initial chain joints (n_links + 1, 2); default straight behind the robot.
-        sim_config, exec_config: numerical settings and execution rules.
+        sim_config, drive_rules: numerical settings and execution rules.
     """
 
     def __init__(
@@ -92,34 +110,33 @@ class SimulatedRobot:
         object_pose: ArrayLike,
         robot_pose: ArrayLike,
         rng: np.random.Generator,
-        primitives: Primitives | None = None,
+        primitive_set: PrimitiveSet | None = None,
         tracker_error: float = TRACKER_ERROR,
         heading_error: float = TRACKER_HEADING_ERROR,
         tail: ArrayLike | None = None,
         sim_config: SimConfig | None = None,
-        exec_config: ExecutionConfig | None = None,
+        drive_rules: DriveRules | None = None,
     ) -> None:
-        if not isinstance(rng, np.random.Generator):
-            raise TailkitError(f"rng must be a numpy.random.Generator, got {type(rng).__name__}")
+        generator(rng)
         for name, v in (("tracker_error", tracker_error), ("heading_error", heading_error)):
             if not np.isfinite(v) or v < 0:
                 raise TailkitError(f"{name} must be finite and >= 0, got {v!r}")
-        self.primitives = primitives or simulated_primitives()
+        self.primitive_set = primitive_set or simulated_primitive_set()
         self.world, self.rng = world, rng
         self.tracker_error, self.heading_error = float(tracker_error), float(heading_error)
-        self.scene = Scene(self.primitives.system, world, object_pose, robot_pose, tail, sim_config)
-        self.executor = PhysicalPrimitives(self.scene, self.primitives, exec_config)
+        self.scene = Scene(self.primitive_set.system, world, object_pose, robot_pose, tail, sim_config)
+        self.driver = PrimitiveDriver(self.scene, self.primitive_set, drive_rules)
         self.runs: list[PrimitiveRun] = []
         self._last: Observation | None = None
 
     @property
     def trajectory(self) -> Trajectory:
         """Everything the scene did so far (recorded samples)."""
-        return self.executor.trajectory
+        return self.driver.trajectory
 
     def subscribe(self, listener: Callable[[Scene], None]) -> None:
         """Call ``listener(scene)`` at every recorded sample (e.g. a live meshcat view)."""
-        self.executor.subscribe(listener)
+        self.driver.subscribe(listener)
 
     def observe(self) -> Observation:
         """True poses plus uniform tracker errors."""
@@ -129,12 +146,10 @@ class SimulatedRobot:
         self._last = Observation(obj, rob, self.scene.time)
         return self._last
 
-    def execute(
-        self, primitive: Primitive | int | str, phi: float, direction: int = 1, d: float | None = None
-    ) -> float:
-        """Run one primitive planned from the latest observed object pose; returns its simulated time (s)."""
+    def execute(self, command: Command) -> float:
+        """Run one command planned from the latest observed object pose; returns its simulated time (s)."""
         believed = (self._last or self.observe()).object_pose
-        run = self.executor.execute(primitive, phi, direction, d, believed_object=believed)
+        run = self.driver.execute(command, believed_object=believed)
         self.runs.append(run)
         self._last = None
         return run.duration

@@ -23,45 +23,15 @@ from dataclasses import dataclass
 
 import numpy as np
 import pymunk
-from numpy.typing import ArrayLike, NDArray
+from numpy.typing import ArrayLike
 
 from tailkit.angles import wrap_to_pi
-from tailkit.errors import GeometryError, TailkitError, integer_at_least
+from tailkit.errors import GeometryError, TailkitError
 from tailkit.paths import RobotPath
+from tailkit.shapes import OBJECT_SHAPES, object_outline
 from tailkit.system import G, TailSystem
+from tailkit.validation import FloatArray, integer_at_least, polygon_area, pose
 from tailkit.world import Circle, Polygon, Rectangle, World
-
-FloatArray = NDArray[np.float64]
-
-OBJECT_SHAPES = ("cylinder", "square", "triangle", "star")
-
-
-def object_outline(shape: str, radius: float) -> FloatArray | None:
-    """Vertices (k, 2) of a non-circular object whose perimeter equals the cylinder's (2 pi r); None for it.
-
-    Counterclockwise, centred on the centroid; the triangle and the star point along +x (the object's
-    heading). The simulation and the 3-D view both draw the object from this outline.
-    """
-    if shape not in OBJECT_SHAPES:
-        raise TailkitError(f"unknown object shape {shape!r}; allowed: {', '.join(OBJECT_SHAPES)}")
-    if shape == "cylinder":
-        return None
-    perimeter = 2 * np.pi * radius
-    if shape == "star":
-        k = np.arange(10)
-        rho = np.where(k % 2 == 0, 1.0, 0.5)
-        pts = np.column_stack([rho * np.cos(k * np.pi / 5), rho * np.sin(k * np.pi / 5)])
-    else:
-        n = 4 if shape == "square" else 3
-        a = np.arange(n) * 2 * np.pi / n + (np.pi / 4 if n == 4 else 0.0)
-        pts = np.column_stack([np.cos(a), np.sin(a)])
-    edges = np.linalg.norm(np.roll(pts, -1, axis=0) - pts, axis=1).sum()
-    return pts * (perimeter / edges)
-
-
-def _area(poly: FloatArray) -> float:
-    x, y = poly[:, 0], poly[:, 1]
-    return 0.5 * float(np.dot(x, np.roll(y, -1)) - np.dot(y, np.roll(x, -1)))
 
 
 def _convex_pieces(outline: FloatArray) -> list[FloatArray]:
@@ -105,13 +75,6 @@ class SimConfig:
             raise TailkitError(f"unknown object shape {self.object_shape!r}; allowed: {', '.join(OBJECT_SHAPES)}")
 
 
-def _pose(q: ArrayLike, name: str) -> FloatArray:
-    a = np.asarray(q, dtype=float)
-    if a.shape != (3,) or not np.all(np.isfinite(a)):
-        raise GeometryError(f"{name} must be a finite pose (x, y, theta), got {q!r}")
-    return a
-
-
 def _floor_friction(space: pymunk.Space, body: pymunk.Body, mu: float, mass: float, torque: float) -> None:
     pivot = pymunk.PivotJoint(space.static_body, body, (0, 0), (0, 0))
     pivot.max_bias, pivot.max_force = 0.0, mu * mass * G
@@ -144,7 +107,7 @@ class Scene:
     ) -> None:
         self.system, self.world, self.config = system, world, config or SimConfig()
         cfg = self.config
-        obj, robot = _pose(object_pose, "object_pose"), _pose(robot_pose, "robot_pose")
+        obj, robot = pose(object_pose, "object_pose"), pose(robot_pose, "robot_pose")
         space = pymunk.Space()
         space.gravity = (0.0, 0.0)
         space.iterations = cfg.iterations
@@ -185,7 +148,7 @@ class Scene:
         if outline is None:
             moment = pymunk.moment_for_circle(system.M_o, 0, system.r)
         else:
-            areas = np.array([_area(p) for p in pieces])
+            areas = np.array([polygon_area(p) for p in pieces])
             masses = system.M_o * areas / areas.sum()
             moment = sum(pymunk.moment_for_poly(m, [tuple(q) for q in p]) for m, p in zip(masses, pieces, strict=True))
         self.object = pymunk.Body(system.M_o, moment)

@@ -1,1 +1,4 @@
-"""Viewers: matplotlib figures (and, later, meshcat scenes). Only this sub-package imports plotting libraries."""
+"""Viewers: matplotlib figures (`tailkit.viz.plots`) and the meshcat 3-D view (`tailkit.viz.meshcat_view`).
+
+Only this sub-package imports plotting and viewing libraries; it reads results, it never drives them.
+"""

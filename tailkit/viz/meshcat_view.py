@@ -54,10 +54,11 @@ with warnings.catch_warnings():
     from meshcat.animation import Animation
     from meshcat.visualizer import ViewerWindow
 
-from tailkit.errors import GeometryError, ParameterError, positive_number
-from tailkit.sim.physical_primitives import Trajectory
-from tailkit.sim.scene import OBJECT_SHAPES, Scene, object_outline
+from tailkit.errors import GeometryError, ParameterError
+from tailkit.shapes import OBJECT_SHAPES, object_outline
 from tailkit.system import TailSystem
+from tailkit.trajectory import SceneState, Trajectory
+from tailkit.validation import polygon_area, positive_number
 from tailkit.world import Circle, Obstacle, Polygon, Rectangle, World
 
 __all__ = [
@@ -217,7 +218,7 @@ class Frame:
         return int(self.links.shape[0])
 
 
-def frame_of(scene: Scene) -> Frame:
+def frame_of(scene: SceneState) -> Frame:
     """The current state of a simulation scene as a `Frame`."""
     return Frame(scene.time, scene.robot_pose, scene.link_poses, scene.object_pose)
 
@@ -250,11 +251,6 @@ def _translation(x: float, y: float, z: float) -> NDArray[np.float64]:
     return out
 
 
-def _signed_area(v: NDArray[np.float64]) -> float:
-    w = np.roll(v, -1, axis=0)
-    return 0.5 * float(np.sum(v[:, 0] * w[:, 1] - w[:, 0] * v[:, 1]))
-
-
 def _triangulate(vertices: ArrayLike) -> NDArray[np.intp]:
     """Ear-clipping triangulation of a simple polygon (k, 2): (k - 2 or fewer, 3) vertex indices.
 
@@ -263,7 +259,7 @@ def _triangulate(vertices: ArrayLike) -> NDArray[np.intp]:
     """
     v = np.asarray(vertices, dtype=float)
     idx = list(range(len(v)))
-    if _signed_area(v) < 0.0:
+    if polygon_area(v) < 0.0:
         idx.reverse()
     scale = float(np.max(np.ptp(v, axis=0)))
     eps = 1e-12 * scale * scale
@@ -313,7 +309,7 @@ class _FlatMeshGeometry(mg.TriangularMeshGeometry):
 def _prism(vertices: ArrayLike, z0: float, z1: float) -> _FlatMeshGeometry:
     """A flat-shaded prism over the simple polygon ``vertices`` (k, 2) (m) from ``z0`` to ``z1`` (m)."""
     v = np.asarray(vertices, dtype=float)
-    if _signed_area(v) < 0.0:
+    if polygon_area(v) < 0.0:
         v = v[::-1]
     tris = _triangulate(v)
     corners: list[NDArray[np.float64]] = []
@@ -681,7 +677,7 @@ class MeshcatView:
         for path, (x, y, th) in zip(self._node_paths(), poses, strict=True):
             self._vis[path].set_transform(_pose_matrix(x, y, th))
 
-    def live(self, fps: float = 30.0, speedup: float | None = None) -> Callable[[Scene], None]:
+    def live(self, fps: float = 30.0, speedup: float | None = None) -> Callable[[SceneState], None]:
         """A listener that shows a running simulation: subscribe it to a `tailkit.sim.robot.SimulatedRobot`.
 
         It redraws at most ``fps`` times a wall-clock second. With ``speedup`` (e.g. 1.0 for real time),
@@ -692,7 +688,7 @@ class MeshcatView:
         pace = None if speedup is None else positive_number(speedup, "speedup")
         state = {"shown": -math.inf, "t0": None}
 
-        def listener(scene: Scene) -> None:
+        def listener(scene: SceneState) -> None:
             now = time.perf_counter()
             if state["t0"] is None:
                 state["t0"] = (now, scene.time)

@@ -23,7 +23,7 @@ from numpy.typing import ArrayLike
 from tailkit.motion_models import Primitive
 from tailkit.planning.search import Plan
 from tailkit.planning.tree import Tree
-from tailkit.primitives import PrimitiveMotions, Primitives
+from tailkit.primitives import PrimitiveMotions, PrimitiveSet
 from tailkit.pulley import DragProfile, tensions
 from tailkit.system import TailSystem
 from tailkit.world import Circle, Polygon, Rectangle, World
@@ -31,7 +31,7 @@ from tailkit.world import Circle, Polygon, Rectangle, World
 if TYPE_CHECKING:  # only for hints: importing the plots does not pull in the simulation
     from tailkit.experiments import Summary, Trial, TrialResult
     from tailkit.sim.free_body import PulleyRun
-    from tailkit.sim.physical_primitives import Trajectory
+    from tailkit.trajectory import Trajectory
 
 MOTION_COLOURS = {"init": "tab:green", "move": "tab:purple", "term": "tab:orange"}
 PRIMITIVE_COLOURS = {"U0": "0.45", "U1": "tab:green", "U2": "tab:pink"}
@@ -228,7 +228,7 @@ def plot_tree(
     if len(idx) > max_edges:
         idx = np.sort((rng or np.random.default_rng(0)).choice(idx, max_edges, replace=False))
     for p in Primitive:
-        m = idx[tree.primitives[idx] == p]
+        m = idx[tree.kinds[idx] == p]
         if m.size == 0:
             continue
         seg = np.stack([tree.states[tree.parents[m], :2], tree.states[m, :2]], axis=1)
@@ -249,7 +249,7 @@ def plot_tree(
 
 def plot_plan(
     plan: Plan,
-    primitives: Primitives,
+    primitive_set: PrimitiveSet,
     world: World | None = None,
     ax: Axes | None = None,
     goal: ArrayLike | None = None,
@@ -261,9 +261,9 @@ def plot_plan(
     if world is not None:
         plot_world(world, ax)
     if robot_paths:
-        for m in plan.robot_motions(primitives):
+        for m in plan.robot_motions(primitive_set):
             plot_motions(m, ax, label=False)
-    for i, p in enumerate(plan.primitives):
+    for i, p in enumerate(plan.kinds):
         a, b = plan.states[i], plan.states[i + 1]
         ax.plot(
             [a[0], b[0]],
@@ -276,7 +276,7 @@ def plot_plan(
         )
         plot_samples(plan.particles[i + 1], ax, color=PRIMITIVE_COLOURS[p.name], s=2, alpha=0.3)
     for state in plan.states:
-        plot_object(state, primitives.system.r, ax, color="k")
+        plot_object(state, primitive_set.system.r, ax, color="k")
     if goal is not None:
         g = np.asarray(goal, dtype=float)
         ax.plot(g[0], g[1], "*", color="gold", ms=14, mec="k", zorder=6, label="goal")
@@ -313,23 +313,33 @@ def plot_pulley_run(run: PulleyRun, axes: tuple[Axes, Axes] | None = None) -> tu
 def plot_execution(
     plan: Plan,
     trajectory: Trajectory,
-    primitives: Primitives,
+    primitive_set: PrimitiveSet,
     world: World | None = None,
     ax: Axes | None = None,
     goal: ArrayLike | None = None,
 ) -> Axes:
     """A plan (its predicted states) beside what happened: the object's and robot's simulated paths."""
-    ax = plot_plan(plan, primitives, world, ax, goal=goal, robot_paths=False, label="plan")
-    _, robot, _, obj = trajectory.arrays()
-    ax.plot(robot[:, 0], robot[:, 1], "-", color="0.6", lw=0.7, label="robot (simulated)")
-    ax.plot(obj[:, 0], obj[:, 1], "-", color="tab:red", lw=2, label="object (simulated)")
-    plot_object(obj[-1], primitives.system.r, ax, color="tab:red")
+    ax = plot_plan(plan, primitive_set, world, ax, goal=goal, robot_paths=False, label="plan")
+    plot_trajectory(trajectory, primitive_set.system.r, ax, tails=0)
     ax.legend(fontsize=8, loc="lower left")
     return ax
 
 
+def plot_trajectory(trajectory: Trajectory, radius: float, ax: Axes | None = None, tails: int = 8) -> Axes:
+    """A recorded run: the robot's path, ``tails`` snapshots of the chain (dark to light in time) and the
+    object's path to its final pose (a disc of ``radius`` m)."""
+    ax = _axes(ax)
+    _, robot, links, obj = trajectory.arrays()
+    ax.plot(robot[:, 0], robot[:, 1], "-", color="0.6", lw=0.7, label="robot")
+    for k in np.linspace(0, len(links) - 1, tails).astype(int) if tails else ():
+        ax.plot(links[k][:, 0], links[k][:, 1], "-", color=plt.cm.viridis(k / len(links)), lw=1.5)
+    ax.plot(obj[:, 0], obj[:, 1], "-", color="tab:red", lw=2, label="object")
+    plot_object(obj[-1], radius, ax, color="tab:red")
+    return ax
+
+
 def plot_trials(
-    trials: Sequence[Trial], results: Sequence[TrialResult], primitives: Primitives, goal: ArrayLike
+    trials: Sequence[Trial], results: Sequence[TrialResult], primitive_set: PrimitiveSet, goal: ArrayLike
 ) -> plt.Figure:
     """Fig. 9 (or 12): one column a preference, one row a planner; the plan and the trials' final poses."""
     prefs = list(dict.fromkeys(r.preference for r in results))
@@ -338,13 +348,13 @@ def plot_trials(
     for t, r in zip(trials, results, strict=True):
         ax = axes[planners.index(r.planner), prefs.index(r.preference)]
         if not ax.lines:
-            plot_plan(t.plan, primitives, t.world, ax, goal=goal, robot_paths=False)
+            plot_plan(t.plan, primitive_set, t.world, ax, goal=goal, robot_paths=False)
             ax.set_title(f"{r.preference}, {r.planner}: {t.plan.counts}", fontsize=8)
             x0, y0 = np.min(t.plan.states[:, :2], axis=0) - 0.5
             x1, y1 = np.max(t.plan.states[:, :2], axis=0) + 0.5
             ax.set_xlim(min(x0, -1.6), max(x1, 1.6))
             ax.set_ylim(min(y0, -1.6), max(y1, 1.6))
-        plot_object(r.final, primitives.system.r, ax, color="tab:red" if r.collided else "tab:blue", alpha=0.6)
+        plot_object(r.final, primitive_set.system.r, ax, color="tab:red" if r.collided else "tab:blue", alpha=0.6)
     fig.tight_layout()
     return fig
 
