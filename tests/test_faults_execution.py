@@ -2,8 +2,8 @@
 out-of-arena observations, bad durations and a failing stop(); impossible simulated states; and the
 minor input checks (directions, numpy scalars, start at the goal).
 
-Most tests drive a scripted robot that moves the object exactly as the plan predicts (no physics, so a
-test takes milliseconds); one wraps the simulated robot.
+Most tests wrap `tailkit.testing.ScriptedRobot`, which moves the object by the models' means (no physics,
+so a test takes milliseconds); one wraps the simulated robot.
 """
 
 import math
@@ -12,23 +12,24 @@ import numpy as np
 import pytest
 
 from tailkit.errors import TailkitError
-from tailkit.execution import PLANNERS, ExecutionInterrupted, ExecutionSettings, execute_plan
-from tailkit.experiments import GOAL, ROBOT_START, START
+from tailkit.execution import PLANNERS, ClosedLoopSettings, ExecutionInterrupted, execute_plan
 from tailkit.motion_models import Primitive
+from tailkit.paper import GOAL, ROBOT_START, START
 from tailkit.planning.rrt import PlannerConfig, grow_tree
 from tailkit.planning.search import Search
-from tailkit.primitives import Primitives
+from tailkit.primitives import PrimitiveSet
 from tailkit.robot import Observation
-from tailkit.sim.robot import SimulatedRobot, simulated_primitives
+from tailkit.sim.robot import SimulatedRobot, simulated_primitive_set
 from tailkit.sim.scene import SimConfig
 from tailkit.system import TailSystem
+from tailkit.testing import ScriptedRobot
 from tailkit.world import Circle, World
 
-PRIMS = Primitives.paper()
+PRIMS = PrimitiveSet.paper()
 WORLD = World.paper()
-CONFIG = PlannerConfig(n_nodes=4000, n_particles=16, directions=(-1,), primitives=(Primitive.U2,))
+CONFIG = PlannerConfig(n_nodes=4000, n_particles=16, directions=(-1,), allowed=(Primitive.U2,))
 ALPHA = (3e-4, 1 - 3e-4, 0.0)
-SETTINGS = ExecutionSettings(replan_distance=0.5, max_replans=1, replan_nodes=500, replan_particles=4)
+SETTINGS = ClosedLoopSettings(replan_distance=0.5, max_replans=1, replan_nodes=500, replan_particles=4)
 
 
 @pytest.fixture(scope="module")
@@ -37,25 +38,6 @@ def plan():
     p = Search(tree, GOAL).plan(ALPHA)
     assert len(p) >= 3
     return p
-
-
-class ScriptedRobot:
-    """A perfect robot and tracker: each primitive moves the object to the plan's next predicted state."""
-
-    def __init__(self, plan):
-        self.plan, self.k, self.stopped = plan, 0, 0
-
-    def observe(self) -> Observation:
-        k = min(self.k, len(self.plan))
-        return Observation(self.plan.states[k].copy(), self.plan.robots[k].copy(), float(self.k))
-
-    def execute(self, *args, **kwargs) -> float:
-        duration = float(self.plan.times[min(self.k, len(self.plan) - 1)])
-        self.k += 1
-        return duration
-
-    def stop(self) -> None:
-        self.stopped += 1
 
 
 class Faulty:
@@ -82,6 +64,10 @@ class Faulty:
             raise self.stop_error
 
 
+def _scripted() -> ScriptedRobot:
+    return ScriptedRobot(PRIMS, START, ROBOT_START)
+
+
 def at(k, object_pose=None, robot_pose=None):
     """An observation fault: from the k-th observation on, replace the object's and/or the robot's pose."""
 
@@ -101,7 +87,7 @@ def _run(robot, plan, planner="adjustable"):
 
 def test_scripted_robot_runs_the_whole_plan(plan):
     for planner in PLANNERS:
-        result = _run(Faulty(ScriptedRobot(plan)), plan, planner)
+        result = _run(Faulty(_scripted()), plan, planner)
         assert len(result.steps) == len(plan)
         assert result.time == pytest.approx(plan.time)
 
@@ -120,7 +106,7 @@ def test_scripted_robot_runs_the_whole_plan(plan):
     ids=["nan-start", "nan-object", "inf-robot", "object-left", "robot-left", "short-pose"],
 )
 def test_bad_observation_stops_the_robot_and_keeps_the_partial_result(plan, planner, fault, message):
-    robot = Faulty(ScriptedRobot(plan), observation=fault)
+    robot = Faulty(_scripted(), observation=fault)
     with pytest.raises(ExecutionInterrupted, match=message) as info:
         _run(robot, plan, planner)
     k = robot.observed - 1  # the faulty observation was the last one
@@ -133,7 +119,7 @@ def test_bad_observation_stops_the_robot_and_keeps_the_partial_result(plan, plan
 
 @pytest.mark.parametrize("bad", [-90.0, math.nan, math.inf, "2.5", None, True], ids=repr)
 def test_bad_duration_is_rejected_at_once(plan, bad):
-    robot = Faulty(ScriptedRobot(plan), duration=lambda k, d: bad if k == 1 else d)
+    robot = Faulty(_scripted(), duration=lambda k, d: bad if k == 1 else d)
     with pytest.raises(ExecutionInterrupted, match=r"duration") as info:
         _run(robot, plan)
     assert robot.executed == 2 and robot.stops == 1
@@ -142,14 +128,14 @@ def test_bad_duration_is_rejected_at_once(plan, bad):
 
 
 def test_numpy_durations_are_numbers(plan):
-    robot = Faulty(ScriptedRobot(plan), duration=lambda k, d: np.float32(d))
+    robot = Faulty(_scripted(), duration=lambda k, d: np.float32(d))
     result = _run(robot, plan)
     assert result.time == pytest.approx(plan.time, rel=1e-6)
 
 
 def test_failing_stop_keeps_the_original_fault_and_the_partial_result(plan):
     robot = Faulty(
-        ScriptedRobot(plan), observation=at(2, object_pose=(np.nan, 0, 0)), stop_error=RuntimeError("e-stop relay")
+        _scripted(), observation=at(2, object_pose=(np.nan, 0, 0)), stop_error=RuntimeError("e-stop relay")
     )
     with pytest.raises(ExecutionInterrupted, match=r"finite") as info:
         _run(robot, plan)
@@ -161,12 +147,12 @@ def test_failing_stop_keeps_the_original_fault_and_the_partial_result(plan):
 
 def test_failing_stop_after_a_robot_error_keeps_that_error(plan):
     class Broken(ScriptedRobot):
-        def execute(self, *args, **kwargs):
-            if self.k == 1:
+        def execute(self, command):
+            if self.commands:
                 raise ConnectionError("radio link lost")
-            return super().execute(*args, **kwargs)
+            return super().execute(command)
 
-    robot = Faulty(Broken(plan), stop_error=OSError("stop failed too"))
+    robot = Faulty(Broken(PRIMS, START, ROBOT_START), stop_error=OSError("stop failed too"))
     with pytest.raises(ExecutionInterrupted, match="radio link lost") as info:
         _run(robot, plan)
     assert isinstance(info.value.__cause__, ConnectionError)
@@ -175,7 +161,7 @@ def test_failing_stop_after_a_robot_error_keeps_that_error(plan):
 
 
 def test_simulated_robot_with_an_injected_nan_stops_at_once():
-    prims = simulated_primitives()
+    prims = simulated_primitive_set()
     tree = grow_tree(START, WORLD, prims, CONFIG, np.random.default_rng(0), robot_start=ROBOT_START, progress=False)
     p = Search(tree, GOAL).plan(ALPHA)
     sim = SimulatedRobot(WORLD, START, ROBOT_START, np.random.default_rng(0), prims)
@@ -268,6 +254,6 @@ def test_start_at_the_goal_is_an_empty_plan(plan):
     tree = grow_tree(START, WORLD, PRIMS, CONFIG, np.random.default_rng(0), robot_start=ROBOT_START, progress=False)
     empty = Search(tree, START).plan(ALPHA)
     assert len(empty) == 0 and empty.time == 0.0 and empty.states.shape == (1, 3)
-    robot = Faulty(ScriptedRobot(plan))
+    robot = Faulty(_scripted())
     result = _run(robot, empty)
     assert robot.executed == 0 and len(result.steps) == 0

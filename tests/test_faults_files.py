@@ -22,8 +22,8 @@ from tailkit.calibration import TornRowWarning, append_run, read_runs, write_run
 from tailkit.errors import ModelDataError, TailkitError
 from tailkit.motion_models import MotionModels, Primitive, load_models, save_models
 from tailkit.planning.rrt import PlannerConfig, grow_tree
-from tailkit.planning.tree import Tree, inputs_digest
-from tailkit.primitives import Primitives
+from tailkit.planning.tree import TREE_FORMAT, Tree, inputs_digest
+from tailkit.primitives import PrimitiveSet
 from tailkit.sim import calibration_runs
 from tailkit.sim.calibration_runs import calibrate, fit_models, runs_file
 from tailkit.sim.robot import simulated_system
@@ -31,7 +31,7 @@ from tailkit.storage import FolderInUseError, FolderLock
 from tailkit.world import Circle, World
 
 DATA = Path(__file__).resolve().parents[1] / "data"
-PRIMS = Primitives.paper()
+PRIMS = PrimitiveSet.paper()
 WORLD = World.paper()
 
 
@@ -55,7 +55,7 @@ def _corrupt(tree: Tree, path: Path, **changes) -> Path:
     arrays = _arrays(tree)
     for k, v in changes.items():
         arrays[k] = v(arrays[k]) if callable(v) else v
-    return _write_npz(path, arrays, {"format": "tailkit.tree/1", **tree.meta})
+    return _write_npz(path, arrays, {"format": TREE_FORMAT, **tree.meta})
 
 
 def _set(i, value):
@@ -86,7 +86,7 @@ def test_valid_tree_round_trips(tree, tmp_path):
         ({"parents": _set(5, 5)}, r"parent"),  # a self loop
         ({"parents": _set(9, 10_000)}, r"parent"),  # out of range
         ({"parents": _set(0, 3)}, r"root"),
-        ({"primitives": _set(4, 7)}, r"primitive"),
+        ({"kinds": _set(4, 7)}, r"kinds"),
         ({"directions": _set(4, 3)}, r"direction"),
         ({"edge_time": _set(6, np.nan)}, r"finite"),
         ({"states": _set((2, 0), np.inf)}, r"finite"),
@@ -136,7 +136,7 @@ def test_header_claiming_a_huge_array_is_refused_before_allocating(tree, tmp_pat
 
 
 def test_tree_metadata_must_be_an_object(tree, tmp_path):
-    path = _write_npz(tmp_path / "list.npz", _arrays(tree), ["tailkit.tree/1"])
+    path = _write_npz(tmp_path / "list.npz", _arrays(tree), [TREE_FORMAT])
     with pytest.raises(TailkitError, match=r"metadata"):
         Tree.load(path)
     with pytest.raises(TailkitError, match=r"metadata"):
@@ -155,16 +155,16 @@ def test_inputs_digest_follows_content_not_paths(tmp_path):
     base = inputs_digest(PRIMS, WORLD)
     copy = tmp_path / "copy.json"
     shutil.copy(DATA / "paper_models.json", copy)
-    same = Primitives(PRIMS.system, load_models(copy, PRIMS.system))
+    same = PrimitiveSet(PRIMS.system, load_models(copy, PRIMS.system))
     assert inputs_digest(same, WORLD) == base
     doc = json.loads(copy.read_text())
     doc["models"]["U1"]["mean"][0] *= 1.01
     copy.write_text(json.dumps(doc))
-    changed = Primitives(PRIMS.system, load_models(copy, PRIMS.system))
+    changed = PrimitiveSet(PRIMS.system, load_models(copy, PRIMS.system))
     assert inputs_digest(changed, WORLD) != base
-    assert inputs_digest(Primitives(PRIMS.system.replace(mu_o=0.6), PRIMS.models), WORLD) != base
+    assert inputs_digest(PrimitiveSet(PRIMS.system.replace(mu_o=0.6), PRIMS.models), WORLD) != base
     assert inputs_digest(PRIMS, WORLD.with_obstacles(Circle((0.0, 0.0), 0.2))) != base
-    assert inputs_digest(Primitives(PRIMS.system, PRIMS.models, strike_turns=1.0), WORLD) != base
+    assert inputs_digest(PrimitiveSet(PRIMS.system, PRIMS.models, strike_turns=1.0), WORLD) != base
 
 
 def test_grown_tree_records_its_inputs(tree):

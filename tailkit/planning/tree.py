@@ -24,10 +24,12 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import NDArray
 
+from tailkit.command import Command
 from tailkit.errors import TailkitError
+from tailkit.motion_models import Primitive
 from tailkit.storage import atomic_write
 
-TREE_FORMAT = "tailkit.tree/1"
+TREE_FORMAT = "tailkit.tree/2"
 
 
 def accumulate(parents: NDArray[np.integer], values: NDArray) -> NDArray:
@@ -56,7 +58,7 @@ class Tree:
         states: (n, 3) predicted object poses (m, m, rad).
         robots: (n, 3) robot poses once the edge's primitive is complete.
         parents: (n,) parent vertex, -1 for the root.
-        primitives: (n,) primitive index of the incoming edge (0, 1, 2), -1 for the root.
+        kinds: (n,) primitive index of the incoming edge (0, 1, 2), -1 for the root.
         phis: (n,) drag direction of the incoming edge (rad).
         directions: (n,) rotation direction of the incoming edge (+1, -1), 0 for the root.
         distances: (n,) U0 drag distance d of the incoming edge (m), 0 for U1 and U2.
@@ -70,7 +72,7 @@ class Tree:
     states: NDArray[np.float64]
     robots: NDArray[np.float64]
     parents: NDArray[np.int32]
-    primitives: NDArray[np.int8]
+    kinds: NDArray[np.int8]
     phis: NDArray[np.float64]
     directions: NDArray[np.int8]
     distances: NDArray[np.float32]
@@ -87,6 +89,14 @@ class Tree:
     def n_particles(self) -> int:
         """Particles a vertex."""
         return self.particles.shape[1]
+
+    def command(self, node: int) -> Command:
+        """The command of the edge into ``node`` (not the root), as the tree's arrays hold it."""
+        if not 0 < node < len(self):
+            raise TailkitError(f"node must be a non-root vertex index in [1, {len(self)}), got {node}")
+        p = Primitive(int(self.kinds[node]))
+        d = float(self.distances[node]) if p is Primitive.U0 else None
+        return Command(p, float(self.phis[node]), int(self.directions[node]), d)
 
     def path_to(self, node: int) -> NDArray[np.intp]:
         """Vertex indices from the root to ``node`` (inclusive)."""
@@ -154,7 +164,7 @@ _DTYPES = {
     "states": np.float64,
     "robots": np.float64,
     "parents": np.int32,
-    "primitives": np.int8,
+    "kinds": np.int8,
     "phis": np.float64,
     "directions": np.int8,
     "distances": np.float32,
@@ -293,13 +303,13 @@ def _check_values(a: dict, path: str | os.PathLike) -> None:
 
     n = len(a["parents"])
     parents = a["parents"].astype(np.int64)
-    if parents[0] != -1 or a["primitives"][0] != -1 or a["directions"][0] != 0:
-        fail("the root (vertex 0) must have parent -1, primitive -1 and direction 0", np.ones(1, bool))
+    if parents[0] != -1 or a["kinds"][0] != -1 or a["directions"][0] != 0:
+        fail("the root (vertex 0) must have parent -1, kind -1 and direction 0", np.ones(1, bool))
     bad = (parents < 0) | (parents >= np.arange(n))
     bad[0] = False
     if bad.any():
         fail("every parent index must be >= 0 and smaller than its vertex's (parents[i] < i)", bad)
-    for name, allowed in (("primitives", (0, 1, 2)), ("directions", (1, -1))):
+    for name, allowed in (("kinds", (0, 1, 2)), ("directions", (1, -1))):
         bad = ~np.isin(a[name], allowed)
         bad[0] = False
         if bad.any():
@@ -322,14 +332,14 @@ def _check_values(a: dict, path: str | os.PathLike) -> None:
         fail("each vertex's weights must sum to 1", bad)
 
 
-def inputs_digest(primitives: object, world: object) -> str:
+def inputs_digest(primitive_set: object, world: object) -> str:
     """SHA-256 of what a tree's predictions depend on: the models' values, the system, the robot's
     primitive settings and the world (text such as a model's source is left out).
 
     Stored in a grown tree's metadata as ``inputs``; a tree file whose digest differs was grown for
     something else, whatever its file names say.
     """
-    doc = json.dumps({"primitives": _canonical(primitives), "world": _canonical(world)}, sort_keys=True)
+    doc = json.dumps({"primitive_set": _canonical(primitive_set), "world": _canonical(world)}, sort_keys=True)
     return hashlib.sha256(doc.encode()).hexdigest()
 
 
