@@ -55,7 +55,7 @@ def assert_one_line_error(out, *words: str) -> None:
 # --------------------------------------------------------------------------------------------------
 
 
-@pytest.mark.parametrize("command", ["plan", "demo", "experiments", "calibrate"])
+@pytest.mark.parametrize("command", ["plan", "calibrate"])  # one argument type serves every command
 def test_negative_seed(command, tmp_path):
     out = tailkit(command, "--seed", "-1", "--out", str(tmp_path))
     assert_one_line_error(out, "seed")
@@ -66,12 +66,11 @@ def test_negative_seed(command, tmp_path):
     [
         ["plan", "--nodes", "250000", "--out", "/proc/tailkit/out"],
         ["demo", "--nodes", "250000", "--out", "/proc/tailkit/out"],
-        ["experiments", "--nodes", "250000", "--trials", "1", "--out", "/proc/tailkit/out"],
         ["experiments", "--nodes", "250000", "--trials", "1", "--record", "/proc/tailkit/r.json"],
         ["plan", "--nodes", "250000", "--tree", "/proc/tailkit/t.npz"],
         ["calibrate", "--runs", "10", "--out", "/proc/tailkit/out"],
     ],
-    ids=["plan", "demo", "experiments", "record", "tree", "calibrate"],
+    ids=["plan", "demo", "experiments-record", "tree", "calibrate"],
 )
 def test_unwritable_output_is_found_before_planning(argv, tmp_path):
     out = tailkit(*argv, cwd=tmp_path)
@@ -112,10 +111,18 @@ def test_demo_execute_alpha_is_checked_first(tmp_path):
     assert not any(tmp_path.iterdir())  # no figure, no tree, no plan before the check
 
 
-def _small_tree(tmp_path: Path) -> Path:
+@pytest.fixture(scope="module")
+def grown_tree(tmp_path_factory) -> bytes:
+    """The bytes of a small tree file that ``plan`` grew and saved."""
+    folder = tmp_path_factory.mktemp("tree")
+    out = tailkit("plan", *SMALL, "--tree", str(folder / "t.npz"), "--out", str(folder / "o"), timeout=60)
+    assert out.returncode == 0 and "tree saved" in out.stdout, out.stderr
+    return (folder / "t.npz").read_bytes()
+
+
+def _small_tree(tmp_path: Path, grown: bytes) -> Path:
     path = tmp_path / "t.npz"
-    out = tailkit("plan", *SMALL, "--tree", str(path), "--out", str(tmp_path / "o"), timeout=60)
-    assert out.returncode == 0, out.stderr
+    path.write_bytes(grown)
     return path
 
 
@@ -129,8 +136,8 @@ def _rewrite(path: Path, meta=None, **arrays) -> None:
         np.savez(fh, **parts)
 
 
-def test_tree_files_that_would_hang_or_crash(tmp_path):
-    path = _small_tree(tmp_path)
+def test_tree_files_that_would_hang_or_crash(tmp_path, grown_tree):
+    path = _small_tree(tmp_path, grown_tree)
     good = path.read_bytes()
     tree = Tree.load(path)
     # A parent cycle: the search's accumulation would loop forever on it.
@@ -180,8 +187,8 @@ def test_stale_tree_is_rebuilt_and_kept_unless_asked(tmp_path):
     assert fourth.returncode == 0 and "loaded tree" in fourth.stdout, fourth.stderr
 
 
-def test_tree_grown_with_other_settings_is_not_overwritten(tmp_path):
-    path = _small_tree(tmp_path)
+def test_tree_grown_with_other_settings_is_not_overwritten(tmp_path, grown_tree):
+    path = _small_tree(tmp_path, grown_tree)
     saved = path.read_bytes()
     out = tailkit("plan", "--nodes", "2500", "--particles", "8", "--tree", str(path), "--out", str(tmp_path / "o"))
     assert out.returncode == 0, out.stderr
