@@ -63,11 +63,12 @@ def poses(value: ArrayLike, name: str, error: type[TailkitError] = GeometryError
     return a
 
 
-def generator(rng: object, name: str = "rng") -> np.random.Generator:
+def generator(rng: object, name: str = "rng", error: type[TailkitError] = TailkitError) -> np.random.Generator:
     """``rng`` if it is a ``numpy.random.Generator`` (every random draw of tailkit goes through one)."""
     if not isinstance(rng, np.random.Generator):
-        raise TailkitError(
-            f"{name} must be a numpy.random.Generator (e.g. numpy.random.default_rng(seed)), got {type(rng).__name__}"
+        raise error(
+            f"{name} must be a numpy.random.Generator, got {type(rng).__name__} "
+            "(make one with numpy.random.default_rng(seed))"
         )
     return rng
 

@@ -635,7 +635,7 @@ class World:
         """
         if isinstance(n, bool) or not isinstance(n, int | np.integer) or n < 0:
             raise GeometryError(f"n must be an integer >= 0, got {n!r}")
-        generator(rng)
+        generator(rng, error=GeometryError)
         c = _clearance_arg(clearance)
         n = int(n)
         hw, hh = 0.5 * self.width - c, 0.5 * self.height - c
