@@ -11,7 +11,7 @@ from tailkit.cli import FIG8_ALPHA1, PAPER_GOAL, PAPER_START
 from tailkit.errors import PlanningError
 from tailkit.motion_models import Primitive, ToleranceRegion
 from tailkit.planning.rrt import PlannerConfig, grow_tree
-from tailkit.planning.search import GOAL_REGION, TOLERANCE, Search, check_alpha
+from tailkit.planning.search import GOAL_REGION, J1_UNIT, TOLERANCE, Search, check_alpha
 from tailkit.planning.tree import Tree, accumulate
 from tailkit.primitives import Primitives
 from tailkit.world import Rectangle, World
@@ -40,7 +40,7 @@ def obstacle_tree():
 @pytest.fixture(scope="module")
 def fig8_tree():
     # Large enough that every Fig. 8 preference finds its own kind of plan; about 4 s.
-    return _grow(40_000, n_particles=32, seed=0)
+    return _grow(40_000, n_particles=32, seed=0, nearest="affinity")
 
 
 def test_tree_arrays(simple_tree):
@@ -139,10 +139,17 @@ def test_no_robot_path_or_object_crosses_the_obstacle(obstacle_tree):
 def test_particles_that_hit_the_obstacle_lose_their_weight():
     world = World.paper().with_obstacles(Rectangle((0.0, 0.0), (0.8, 0.8)))
     t = _grow(3000, world=world, mode="simple")
-    dead = t.weights == 0
-    assert dead.any()
-    hit = ~world.discs_free(t.particles[..., :2].reshape(-1, 2).astype(float), R).reshape(dead.shape)
-    assert np.all(dead[hit])
+    # A particle keeps its parent's weight times 1 - Phi(-c / h) (renormalized): a disc in collision (c < 0)
+    # keeps at most half of what the clearest particle keeps.
+    child = np.flatnonzero(t.parents >= 0)
+    ratio = t.weights[child] / np.maximum(t.weights[t.parents[child]], 1e-30)
+    c = world.clearance(t.particles[child, :, :2].reshape(-1, 2).astype(float)).reshape(ratio.shape) - R
+    alive = t.weights[t.parents[child]] > 1e-6
+    hit, clear = (c < 0) & alive, (c > 0.2) & alive
+    rows = np.flatnonzero(hit.any(axis=1) & clear.any(axis=1))
+    assert rows.size > 10
+    for i in rows:
+        assert ratio[i][hit[i]].max() <= 0.5 * ratio[i][clear[i]].max() * (1 + 1e-4)
     assert np.all(t.edge_collision[1:] >= 0) and np.all(t.edge_collision <= 1)
 
 
@@ -164,9 +171,10 @@ def test_plans_start_at_start_end_in_goal_and_costs_recompute(fig8_tree):
         assert GOAL_REGION.contains(plan.states[-1], PAPER_GOAL)
         # Recompute every objective from the plan's own paths and particles.
         motions = plan.robot_motions(PRIMS)
-        J1 = sum(m.time for m in motions) / search.time_unit
+        J1 = sum(m.time for m in motions) * 1000.0  # ms
         rel = TOLERANCE.fraction(plan.particles[1:], plan.states[1:], plan.weights[1:])
-        J2 = float(np.sum(1 - rel)) + 1 - float(GOAL_REGION.fraction(plan.particles[-1], PAPER_GOAL, plan.weights[-1]))
+        # Eq. 3: the goal term at every waypoint after the start.
+        J2 = float(np.sum(1 - rel) + np.sum(1 - GOAL_REGION.fraction(plan.particles[1:], PAPER_GOAL, plan.weights[1:])))
         J3 = float(t.edge_collision[plan.nodes[1:]].sum())
         assert plan.costs["J1"] == pytest.approx(J1, rel=1e-9)
         assert plan.costs["J2"] == pytest.approx(J2, rel=1e-5)
@@ -178,7 +186,7 @@ def test_plans_start_at_start_end_in_goal_and_costs_recompute(fig8_tree):
 
 def test_fig8_ordering(fig8_tree):
     """Fig. 8: as alpha1 grows, plans get faster and less accurate, from U0 only to U2."""
-    search = Search(fig8_tree, PAPER_GOAL)
+    search = Search(fig8_tree, PAPER_GOAL, goal_term="final")
     plans = [search.plan([a1, 1 - a1, 0.0]) for a1 in FIG8_ALPHA1]
     times = [p.time for p in plans]
     assert all(a >= b for a, b in zip(times, times[1:], strict=False))
@@ -193,7 +201,7 @@ def test_fig8_ordering(fig8_tree):
 
 def test_re_search_does_not_touch_the_tree(fig8_tree):
     before = fig8_tree.states.copy()
-    search = Search(fig8_tree, PAPER_GOAL)
+    search = Search(fig8_tree, PAPER_GOAL, goal_term="final")
     a, b = search.plan([1e-5, 1 - 1e-5]), search.plan([3e-4, 1 - 3e-4])
     assert len(a) != len(b)
     np.testing.assert_array_equal(fig8_tree.states, before)
@@ -286,3 +294,130 @@ def test_truncated_tree_file(tmp_path):
     (tmp_path / "t.npz").write_bytes(b"PK\x03\x04 truncated")
     with pytest.raises(TailkitError, match="cannot read tree"):
         Tree.load(tmp_path / "t.npz")
+
+
+# ----- the paper's definitions on hand-built trees -----------------------------------------------------------
+
+
+def _hand_tree(states, parents, times, collisions=None, particles=None, spread=0.0, seed=0):
+    """A tree with the given predicted states (n, 3), parents, edge times (s) and P = 64 particles a vertex."""
+    states = np.asarray(states, float)
+    n, P = len(states), 64
+    if particles is None:
+        rng = np.random.default_rng(seed)
+        particles = states[:, None, :] + spread * rng.standard_normal((n, P, 3)) * [1, 1, 0]
+    return Tree(
+        states=states,
+        robots=np.zeros((n, 3)),
+        parents=np.asarray(parents, np.int32),
+        primitives=np.r_[-1, np.ones(n - 1)].astype(np.int8),
+        phis=np.zeros(n),
+        directions=np.r_[0, -np.ones(n - 1)].astype(np.int8),
+        distances=np.zeros(n, np.float32),
+        particles=np.asarray(particles, np.float32),
+        weights=np.full((n, P), 1 / P, np.float32),
+        edge_time=np.asarray(times, float),
+        edge_collision=np.zeros(n) if collisions is None else np.asarray(collisions, float),
+    )
+
+
+GOAL = (1.0, -1.0, np.pi)
+
+
+def test_j1_counts_milliseconds():
+    t = _hand_tree([PAPER_START, (0.0, 0.0, 0.0), GOAL], [-1, 0, 1], [0.0, 2.5, 1.25])
+    plan = Search(t, GOAL).plan([1e-4, 1 - 1e-4, 0.0])
+    assert J1_UNIT == 1000.0
+    assert plan.time == pytest.approx(3.75) and plan.costs["J1"] == pytest.approx(3750.0)
+
+
+def test_j2_goal_term_summed_over_waypoints_as_eq3():
+    # Root -> a (far from the goal) -> b (at the goal); all particles on their predicted states.
+    t = _hand_tree([PAPER_START, (0.0, 0.0, 0.0), GOAL], [-1, 0, 1], [0.0, 1.0, 1.0])
+    every, final = Search(t, GOAL), Search(t, GOAL, goal_term="final")
+    a = [1e-4, 1 - 1e-4, 0.0]
+    assert every.plan(a).costs["J2"] == pytest.approx(1.0)  # waypoint a misses the goal, b hits it
+    assert final.plan(a).costs["J2"] == pytest.approx(0.0)
+    with pytest.raises(TailkitError, match="goal_term"):
+        Search(t, GOAL, goal_term="last")
+
+
+def test_j2_goal_heading_option():
+    # Two vertices at the goal's position: one with the goal's heading, one 0.5 rad off and one step quicker.
+    off = (GOAL[0], GOAL[1], GOAL[2] - 0.5)
+    t = _hand_tree([PAPER_START, off, GOAL], [-1, 0, 0], [0.0, 1.0, 2.0])
+    a = [1e-4, 1 - 1e-4, 0.0]
+    assert Search(t, GOAL).plan(a).nodes[-1] == 1  # any heading: the quicker one
+    headed = Search(t, GOAL, goal_region=ToleranceRegion(0.15, 0.2))
+    assert headed.candidates.tolist() == [2] and headed.plan(a).nodes[-1] == 2
+    # The goal term counts only particles within the heading window: half of them are turned 0.5 rad away.
+    turned = t.particles.copy()
+    turned[2, ::2, 2] -= 0.5
+    t2 = _hand_tree(t.states, t.parents, t.edge_time, particles=turned)
+    J2 = Search(t2, GOAL, goal_region=ToleranceRegion(0.15, 0.2), goal_term="final").plan(a).costs["J2"]
+    assert J2 == pytest.approx(1 - TOLERANCE.fraction(turned[2], GOAL) + 0.5, abs=1e-6)
+
+
+def test_j3_resolves_likelihoods_below_one_particle():
+    """At P = 64 a 0/1 count moves in steps of 1/64; the kernels tell 2 % from 0 % and stay monotone."""
+    from tailkit.planning.rrt import object_hit_probability
+
+    world = World.paper().with_obstacles(Rectangle((0.0, 0.0), (0.2, 2.0)))
+    rng = np.random.default_rng(3)
+    cloud = rng.standard_normal((64, 2)) * 0.03  # a 3 cm cloud
+    w = np.full(64, 1 / 64)
+    face = 0.1 + R  # object centre touching the rectangle's left face at x = -0.1 - R
+    likelihood, counts = [], []
+    for gap in (0.2, 0.09, 0.07, 0.05, 0.03):
+        xy = cloud + [-face - gap, 0.0]
+        counts.append(float(w @ ~world.discs_free(xy, R)))
+        likelihood.append(float(w @ object_hit_probability(world, xy[None], w[None], R)[0]))
+    assert likelihood[0] < 1e-4  # far: nothing
+    assert all(a < b for a, b in zip(likelihood, likelihood[1:], strict=False))
+    # 7 cm off the face no particle's disc touches it, so a 0/1 count says 0 %; the kernels say about 2 %.
+    assert counts[2] == 0.0 and 0.01 < likelihood[2] < 0.03
+
+
+def test_high_alpha3_takes_the_wide_detour_between_two_obstacles():
+    """Two obstacles; a fast path squeezing past them at 2 % collision, a slow detour at ~0 %."""
+    risky = [0.0, 2.0, 3.0]
+    safe = [0.0, 6.0, 9.0]
+    t = _hand_tree(
+        [PAPER_START, (0.0, 0.0, 0.0), GOAL, (-1.5, -1.5, 0.0), GOAL],
+        [-1, 0, 1, 0, 3],
+        [0.0, risky[1], risky[2], safe[1], safe[2]],
+        collisions=[0.0, 0.02, 0.0, 1e-6, 1e-6],
+    )
+    search = Search(t, GOAL)
+    assert search.plan([3e-4, 0.6, 0.4 - 3e-4]).nodes[-1] == 2  # speed wins
+    plan = search.plan([0.0, 0.01, 0.99])  # time weighs nothing: 0.99 * 2 % against 0.01 * 0
+    assert plan.nodes[-1] == 4 and plan.collision_likelihood < 1e-5
+
+
+def test_plain_nearest_is_algorithm_2():
+    """Every candidate extends the vertex whose predicted successor lies nearest its sample (whole tree)."""
+    from tailkit.planning import rrt
+
+    t = _grow(400, seed=5)
+    cfg = PlannerConfig(n_nodes=400, n_particles=24, directions=(-1,))
+    assert cfg.nearest == "plain"
+    index = {"all": rrt._NearestIndex(len(t))}
+    index["all"].add(np.arange(len(t)), rrt._embed(t.states, cfg.theta_weight))
+    b = rrt._extend(t.states, t.robots, index, OPEN, PRIMS, cfg, np.random.default_rng(9), 300)
+    delta = b.new - b.parent
+    query = rrt._embed(b.target - delta, cfg.theta_weight)
+    dist = np.linalg.norm(query[:, None, :] - rrt._embed(t.states, cfg.theta_weight)[None], axis=-1)
+    np.testing.assert_array_equal(b.near, np.argmin(dist, axis=1))
+    with pytest.raises(TailkitError, match="nearest"):
+        PlannerConfig(nearest="closest")
+
+
+def test_same_tree_whatever_the_thread_count(monkeypatch):
+    """The batch split (chunks), not the threads, fixes the result: one worker thread gives the same bytes."""
+    from tailkit.planning import rrt
+
+    a = _grow(3000, seed=4)
+    monkeypatch.setattr(rrt.os, "cpu_count", lambda: 1)
+    b = _grow(3000, seed=4)
+    for name in ("states", "parents", "particles", "weights", "edge_time", "edge_collision"):
+        assert getattr(a, name).tobytes() == getattr(b, name).tobytes(), name

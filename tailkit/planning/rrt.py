@@ -7,12 +7,14 @@ One pass of the loop below is Alg. 2's lines 4-9 for a batch of samples at once:
 * NEAREST(X_rand, U(phi)): the vertex whose predicted successor under U(phi) lies nearest X_rand. The
   models translate the object by the same mean for any start, so this is a k-d-tree query at
   X_rand - mean; poses are embedded as (x, y, w cos theta, w sin theta) with w = ``theta_weight`` m/rad.
-  NEAREST also depends on the primitive (as Alg. 2 writes it): with probability 1 - ``switch_probability``
-  it only considers the vertices whose whole path from the root used that same primitive (and the
-  root). Without this, a tree whose edges mix the primitives uniformly holds almost no pure U0 or pure
-  U1 path of 10-20 steps (about 3**-depth of its vertices), and the paper's single-primitive plans of
-  Fig. 8 could not exist in it; with it, every primitive grows a pure sub-tree, and the remaining
-  samples extend the nearest vertex of the whole tree and so mix the primitives.
+  This is Alg. 2's rule and the default (``nearest="plain"``). ``nearest="affinity"`` is an option that is
+  not in the paper: with probability 1 - ``switch_probability`` NEAREST only considers the vertices whose
+  whole path from the root used the sampled primitive (and the root). Measured reason it exists: a plain
+  tree whose edges mix the primitives uniformly holds almost no pure U0 or U1 path of 10-20 steps (about
+  3**-depth of its vertices); on 250,000 x 64 trees (seed 0) the plain rule left no pure-U0 and no pure-U1
+  vertex in the goal region (of 1,175 vertices there; 100 and 82 pure-U0 and pure-U1 vertices in the whole
+  tree), so Fig. 8's single-primitive plans cannot exist in such a tree; with the affinity rule at
+  ``switch_probability = 0.3`` the goal region held 411 pure-U0 and 342 pure-U1 vertices.
 * NEW_STATE: the predicted state X_near + mean, kept only if the object's disc stays free along its
   (straight) transition and the robot's u-, u, u+ keep ``robot_radius`` from walls and obstacles (checked
   at ``path_samples`` poses with half their spacing as margin, which bounds the path between them).
@@ -20,11 +22,16 @@ One pass of the loop below is Alg. 2's lines 4-9 for a batch of samples at once:
   ``simple`` mode every particle uses the edge's fixed phi, so the spread grows along a path; in
   ``adjustable`` mode phi is re-aimed from each particle's own pose at the predicted state (Alg. 2,
   line 7; Sec. VI-B).
-* UPDATE_WEIGHT: a particle whose object disc ends in collision loses its weight; the rest are
-  renormalized. UPDATE_COST: the edge's execution time and its collision likelihood: the object's
-  particles lost, or the robot's path, shifted with the object by a particle's offset, reaching an
-  obstacle (tested at the path's tightest point, along the direction towards the obstacle). The accuracy term
-  depends only on the stored particles, so the search computes it for the tolerance it is given.
+* UPDATE_WEIGHT: every particle stands for a Gaussian kernel (the kernel-density reading of a particle
+  set; bandwidth h = spread * P**(-1/6), Silverman's rule in 2-D, at least ``MIN_BANDWIDTH``). A particle
+  loses the share of its kernel whose object disc would overlap a wall or obstacle, Phi(-c / h) for a disc
+  clearance c (the clearance is a distance field, so locally linear); the weights are renormalized.
+  UPDATE_COST: the edge's execution time and its collision likelihood: the weight the object's particles
+  lost, or the robot's path, shifted with the object by a particle's offset, reaching an obstacle
+  (Phi((t - c) / h) for an offset t towards the obstacle at the path's tightest point, clearance c). A 0/1
+  count would move in steps of 1/P; the kernels (`object_hit_probability`) resolve likelihoods far below
+  that (a plan at 2 % and one at 0 % differ at P = 64). The accuracy term depends only on the stored
+  particles, so the search computes it for the tolerance it is given.
 
 Batches: NEAREST sees the tree as it stood at the start of its batch, and a batch adds at most
 ``batch_fraction`` of the tree, so the Voronoi bias of RRT is kept while numpy works on thousands of
@@ -40,6 +47,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy.spatial import cKDTree
+from scipy.special import ndtr
 from tqdm.auto import tqdm
 
 from tailkit.angles import TWO_PI, wrap_to_pi
@@ -52,6 +60,9 @@ from tailkit.world import World
 FloatArray = NDArray[np.float64]
 
 MODES = ("simple", "adjustable")
+NEAREST_RULES = ("plain", "affinity")
+#: Smallest kernel bandwidth (m) of a particle in the collision likelihood: the root's particles coincide.
+MIN_BANDWIDTH = 1e-3
 _MIXED = 3
 _MAX_EMPTY_BATCHES = 50
 
@@ -76,8 +87,9 @@ class PlannerConfig:
         max_batch: largest batch (vertices).
         chunks: parts a batch is split into, computed in parallel threads (the result depends on this
             number, not on the machine's cores).
-        switch_probability: chance that NEAREST looks at the whole tree rather than only at the vertices
-            reached by the sampled primitive (see the module docstring).
+        nearest: "plain" (Alg. 2, the default) or "affinity" (the option described in the module docstring).
+        switch_probability: with ``nearest="affinity"``, the chance that NEAREST looks at the whole tree
+            rather than only at the vertices reached by the sampled primitive.
     """
 
     n_nodes: int = 250_000
@@ -92,6 +104,7 @@ class PlannerConfig:
     batch_fraction: float = 0.125
     max_batch: int = 8192
     chunks: int = 2
+    nearest: str = "plain"
     switch_probability: float = 0.3
 
     def __post_init__(self) -> None:
@@ -99,6 +112,8 @@ class PlannerConfig:
             integer_at_least(getattr(self, name), name, low)
         if self.mode not in MODES:
             raise TailkitError(f"mode must be one of {MODES}, got {self.mode!r}")
+        if self.nearest not in NEAREST_RULES:
+            raise TailkitError(f"nearest must be one of {NEAREST_RULES}, got {self.nearest!r}")
         prims = tuple(Primitive.parse(p) for p in self.primitives)
         if not prims or len(set(prims)) != len(prims):
             raise TailkitError(f"primitives must name at least one of U0, U1, U2, each once; got {self.primitives!r}")
@@ -185,6 +200,7 @@ def check_pose_free(world: World, pose: ArrayLike, radius: float, name: str) -> 
 class _Batch:
     """Candidate edges of one batch (arrays over the candidates)."""
 
+    target: FloatArray  # the samples X_rand (n, 3)
     near: NDArray[np.intp]
     parent: FloatArray  # predicted state of each candidate's parent (n, 3)
     prim: NDArray[np.int8]
@@ -253,7 +269,7 @@ def grow_tree(
     particles[0], weights[0] = q0, 1.0 / P
 
     # NEAREST's indexes: the whole tree, and for each primitive the vertices of pure lineage (and the root).
-    index = {key: _NearestIndex(N) for key in ("all", *cfg.primitives)}
+    index = {key: _NearestIndex(N) for key in ("all", *(cfg.primitives if cfg.nearest == "affinity" else ()))}
     for key in index:
         index[key].add(np.zeros(1, np.intp), _embed(states[:1], cfg.theta_weight))
 
@@ -351,12 +367,13 @@ def _extend(
     delta = frame_to_world(local, phi, sign)
     query = _embed(target - delta, cfg.theta_weight)
     near = index["all"].query(query)
-    # Primitive affinity: most samples extend a vertex reached by the same primitive (or the root).
-    stay = rng.random(size) >= cfg.switch_probability
-    for p in cfg.primitives:
-        m = np.flatnonzero(stay & (prim == p))
-        if m.size:
-            near[m] = index[p].query(query[m])
+    if cfg.nearest == "affinity":
+        # Most samples extend a vertex reached by the same primitive only (or the root).
+        stay = rng.random(size) >= cfg.switch_probability
+        for p in cfg.primitives:
+            m = np.flatnonzero(stay & (prim == p))
+            if m.size:
+                near[m] = index[p].query(query[m])
     new = states[near] + delta
     new[:, 2] = wrap_to_pi(new[:, 2])
     ok = world.discs_free(new[:, :2], r) & world.segments_free(states[near, :2], new[:, :2], clearance=r)
@@ -388,7 +405,33 @@ def _extend(
         time[m] = batch.total_lengths / primitives.speed(p)
         robot[m] = batch.ends
     ok &= clear >= 0.0
-    return _Batch(near, states[near], prim, phi, sign, d, local, new, ok, time, robot, clear, away)
+    return _Batch(target, near, states[near], prim, phi, sign, d, local, new, ok, time, robot, clear, away)
+
+
+def kernel_bandwidth(xy: FloatArray, weights: FloatArray) -> FloatArray:
+    """Kernel bandwidth (m), (m,), of particle sets xy (m, P, 2) with weights (m, P): Silverman's rule in 2-D.
+
+    h = sigma * P**(-1/6) for a per-axis standard deviation sigma, at least ``MIN_BANDWIDTH``.
+    """
+    wsum = weights.sum(axis=1)
+    mean = (weights[..., None] * xy).sum(axis=1) / wsum[:, None]
+    var = (weights * ((xy - mean[:, None]) ** 2).sum(axis=-1)).sum(axis=1) / wsum
+    return np.maximum(np.sqrt(0.5 * var) * xy.shape[1] ** (-1.0 / 6.0), MIN_BANDWIDTH)
+
+
+def object_hit_probability(world: World, xy: FloatArray, weights: FloatArray, radius: float) -> FloatArray:
+    """Share of each particle's Gaussian kernel whose object disc overlaps a wall or obstacle, (m, P).
+
+    Args:
+        world: arena and obstacles.
+        xy: particle positions (m, P, 2) (m).
+        weights: their weights (m, P), for the bandwidth (`kernel_bandwidth`).
+        radius: the object's radius (m).
+    Returns:
+        Phi(-c / h) for each particle's disc clearance c (m) and its set's bandwidth h.
+    """
+    c = world.clearance(xy.reshape(-1, 2)).reshape(xy.shape[:-1]) - radius
+    return ndtr(-c / kernel_bandwidth(xy, weights)[:, None])
 
 
 def _propagate(
@@ -429,17 +472,19 @@ def _propagate(
     new = old + disp
     new[..., 2] = wrap_to_pi(new[..., 2])
     r = primitives.system.r
-    alive = world.discs_free(new[..., :2].reshape(-1, 2), r).reshape(-1, P)
-    lost = (w_old * ~alive).sum(axis=1)
-    w_new = w_old * alive
+    # Each particle is a Gaussian kernel of bandwidth h (module docstring): the share of its kernel whose disc
+    # would touch a wall or obstacle is lost, resolving collision likelihoods far below 1/P.
+    hit = object_hit_probability(world, new[..., :2], w_old, r)
+    lost = (w_old * hit).sum(axis=1)
+    w_new = w_old * (1.0 - hit)
     total = w_new.sum(axis=1)
-    good = total > 0.0
+    good = total > 1e-9
     w_new[good] /= total[good, None]
     # The robot's path was planned for the predicted state and moves with the object: a particle whose
     # offset from the prediction points towards the obstacle by more than the clearance would hit.
     offset = old[..., :2] - b.parent[rows, None, :2]
     towards = -(offset * b.away[rows, None, :]).sum(axis=-1)
-    risk = (w_old * (towards > b.clear[rows, None])).sum(axis=1)
+    risk = (w_old * ndtr((towards - b.clear[rows, None]) / kernel_bandwidth(old[..., :2], w_old)[:, None])).sum(axis=1)
     b.particles[rows], b.weights[rows] = new, w_new
     b.collision[rows] = np.clip(1.0 - (1.0 - lost) * (1.0 - risk), 0.0, 1.0)  # float32 weights round
     out = b.ok.copy()

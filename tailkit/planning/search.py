@@ -1,28 +1,34 @@
 """The search phase (Kim & Shell, Alg. 1 line 4; Eqs. 2-4): the cheapest plan in a tree for preferences alpha.
 
-Objectives, accumulated over the edges of a plan (Sec. VI-B):
+Objectives, accumulated over the waypoints X_0 ... X_N of a plan (Eq. 3; Sec. VI-B):
 
-* J1, execution time: the robot's navigation time of every <u-, u, u+>, counted in units of 8 ms
-  (``TIME_UNIT``; see below);
-* J2, accuracy: for every edge 1 - Pr(particles within the tolerance of the predicted state), and once
-  at the end 1 - Pr(particles within the goal region);
+* J1, execution time: the robot's navigation time of every <u-, u, u+> in milliseconds (``J1_UNIT``). The
+  paper gives no unit; milliseconds is the reading under which its alpha1 values (1e-5 ... 3e-4, against
+  probabilities in J2) weigh time and accuracy at all.
+* J2, accuracy: at every waypoint after the start 1 - Pr(particles within ``tolerance`` of the predicted
+  state) (the reliability of the transition), plus the goal term 1 - Pr(particles within the goal region).
+  Eq. 3 sums the whole J(X_i) over the waypoints, so with ``goal_term="every"`` (the default) the goal term
+  is summed over every waypoint after the start; ``goal_term="final"`` counts it at the last waypoint only.
+  The goal region may bound the heading too (``ToleranceRegion(radius, angle)``): a plan must then end
+  with its predicted heading within ``angle`` of the goal's, and the goal term counts only particles
+  within both.
 * J3, safety: for every edge the likelihood that the object's particles or the robot's path hit an
-  obstacle.
+  obstacle (`tailkit.planning.rrt`, kernel-resolved).
 
 J(X, alpha) = alpha1 J1 + alpha2 J2 + alpha3 J3 with alpha3 = 1 - alpha1 - alpha2. On a tree every vertex
 has one incoming edge, so Dijkstra's algorithm from the root settles each vertex at its parent's cost
 plus its edge's: `tailkit.planning.tree.accumulate` computes exactly that. The per-objective sums do not
 depend on alpha; a `Search` computes them once, and each new alpha is a weighted sum and an argmin over
-the vertices whose predicted state lies in the goal region: milliseconds on a 250,000-vertex tree.
+the vertices whose predicted state lies in the goal region.
 
-Units and tolerances (our choice, as the paper does not give them). The paper's alpha1 values (0.00001
-to 0.0003, with alpha2 = 1 - alpha1) weigh time against probabilities, which suggests J1 in
-milliseconds. With tailkit's robot motions a U0 step takes about 6 s, a U1 step 8.6 s and a U2 step
-3.3 s (the paper reports no step times); in milliseconds every boundary between regimes then falls
-about eight times lower in alpha1 than in Fig. 8. Counting J1 in 8 ms units, with a 10 cm tolerance
-(any heading) around predicted states and a 15 cm goal region, puts the four alpha1 values of Fig. 8
-into the paper's regimes on most 250,000-vertex trees: U0 only, U1 only, then U2 (the boundaries move
-with the tree's seed by a factor of about two; `benchmarks/bench_planner.py` reports the plans).
+What summing the goal term over every waypoint does (measured, 250,000 x 64 trees): a waypoint outside the
+goal region adds about 1 to J2, so J2 grows by about one a step whatever the primitive, and no alpha then
+prefers a 20-step U0 plan or a 12-step U1 plan to a 4-5-step U2 plan (the U2 plan's J2 is at most about
+2 a step, so at most about 10 against at least 20 for U0). ``goal_term="final"`` keeps the trade-off of
+Fig. 8. See the README's Fig. 8 table for the frequencies under each reading.
+
+Tolerances (the paper leaves them open): ``TOLERANCE`` and ``GOAL_REGION`` below, with their measured
+effect in the comments.
 """
 
 from __future__ import annotations
@@ -39,10 +45,14 @@ from tailkit.primitives import PrimitiveMotions, Primitives
 
 FloatArray = NDArray[np.float64]
 
-#: J1 counts time in this unit (s): 8 ms. See the module docstring.
-TIME_UNIT = 8e-3
-#: Tolerance of J2's reliability term around each predicted state: 10 cm, any heading.
-TOLERANCE = ToleranceRegion(0.10)
+#: J1 counts milliseconds of robot navigation time: seconds times this.
+J1_UNIT = 1e3
+#: Where J2's goal term counts: "every" waypoint after the start (Eq. 3 as written) or the "final" one.
+GOAL_TERMS = ("every", "final")
+#: Tolerance of J2's reliability term around each predicted state: 5 cm, any heading. Measured on 250,000 x
+#: 64 trees: at 10 cm a U1 step is nearly as reliable as a U0 step (unreliability 0.036 against 0.022) and
+#: alpha1 = 1e-5 picks U1; at 5 cm (0.18 against 0.05; U2 0.77) it picks U0.
+TOLERANCE = ToleranceRegion(0.05)
 #: Goal region: within 15 cm, any heading. The primitives' rotation is tied to their translation (U1
 #: turns about 4.9 rad in 27 cm), so the heading at the goal follows from the path rather than being
 #: steered; pass a ToleranceRegion with a smaller angle to ask for it.
@@ -76,7 +86,7 @@ class Plan:
         particles: (k+1, P, 3) the particle clouds; weights: (k+1, P).
         times: (k,) execution time of each step (s).
         collisions: (k,) each step's collision likelihood (J3's terms).
-        costs: the objectives J1 (in the search's time unit, default 8 ms), J2, J3 and the total J.
+        costs: the objectives J1 (ms), J2, J3 and the total J.
     """
 
     alpha: FloatArray
@@ -133,7 +143,7 @@ class Plan:
         ]
 
     def to_dict(self) -> dict:
-        """JSON-ready summary (SI units; J1 in the search's time unit)."""
+        """JSON-ready summary (SI units; J1 in ms)."""
         return {
             "alpha": self.alpha.tolist(),
             "primitives": [p.name for p in self.primitives],
@@ -158,7 +168,7 @@ class Search:
         goal: goal pose (3,).
         goal_region: where a plan must end (predicted state) and where J2's goal term counts particles.
         tolerance: the region around every predicted state that J2's reliability term counts particles in.
-        time_unit: the unit J1 counts time in (s); default 8 ms (see the module docstring).
+        goal_term: "every" (Eq. 3: J2's goal term at every waypoint after the start) or "final".
     """
 
     def __init__(
@@ -167,27 +177,31 @@ class Search:
         goal: ArrayLike,
         goal_region: ToleranceRegion = GOAL_REGION,
         tolerance: ToleranceRegion = TOLERANCE,
-        time_unit: float = TIME_UNIT,
+        goal_term: str = "every",
     ) -> None:
         g = np.asarray(goal, dtype=float)
         if g.shape != (3,) or not np.all(np.isfinite(g)):
             raise TailkitError(f"goal must be a finite pose (x, y, theta), got {goal!r}")
-        if not np.isfinite(time_unit) or time_unit <= 0:
-            raise TailkitError(f"time_unit must be > 0 s, got {time_unit!r}")
-        self.tree, self.goal, self.goal_region, self.time_unit = tree, g, goal_region, float(time_unit)
+        if goal_term not in GOAL_TERMS:
+            raise TailkitError(f"goal_term must be one of {GOAL_TERMS}, got {goal_term!r}")
+        self.tree, self.goal, self.goal_region, self.goal_term = tree, g, goal_region, goal_term
+        edge = tree.parents >= 0
         self.time = accumulate(tree.parents, tree.edge_time)  # s
         reliable = tolerance.fraction(tree.particles, tree.states, tree.weights)
-        self.accuracy = accumulate(tree.parents, np.where(tree.parents >= 0, 1.0 - reliable, 0.0))
+        miss = 1.0 - goal_region.fraction(tree.particles, g, tree.weights)
+        per_waypoint = 1.0 - reliable + (miss if goal_term == "every" else 0.0)
+        self.accuracy = accumulate(tree.parents, np.where(edge, per_waypoint, 0.0))
         self.collision = accumulate(tree.parents, tree.edge_collision)
-        self.goal_miss = 1.0 - goal_region.fraction(tree.particles, g, tree.weights)
+        # The final waypoint's goal term, when it is not already in the sum.
+        self.goal_miss = miss if goal_term == "final" else np.zeros(len(tree))
         self.candidates = np.flatnonzero(goal_region.contains(tree.states, g))
         self.candidates = self.candidates[self.candidates > 0]
 
     def objectives(self, nodes: ArrayLike | None = None) -> FloatArray:
-        """(m, 3) objectives J1 (time units), J2, J3 of the plans ending at ``nodes`` (default: the candidates)."""
+        """(m, 3) objectives J1 (ms), J2, J3 of the plans ending at ``nodes`` (default: the candidates)."""
         idx = self.candidates if nodes is None else np.asarray(nodes, dtype=np.intp)
         return np.column_stack(
-            [self.time[idx] / self.time_unit, self.accuracy[idx] + self.goal_miss[idx], self.collision[idx]]
+            [self.time[idx] * J1_UNIT, self.accuracy[idx] + self.goal_miss[idx], self.collision[idx]]
         )
 
     def costs(self, alpha: ArrayLike) -> FloatArray:
