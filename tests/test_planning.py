@@ -421,3 +421,16 @@ def test_same_tree_whatever_the_thread_count(monkeypatch):
     b = _grow(3000, seed=4)
     for name in ("states", "parents", "particles", "weights", "edge_time", "edge_collision"):
         assert getattr(a, name).tobytes() == getattr(b, name).tobytes(), name
+
+
+def test_compiled_region_fraction_matches_tolerance_region(obstacle_tree):
+    from tailkit.planning.search import region_fraction
+
+    t = obstacle_tree
+    for region in (TOLERANCE, GOAL_REGION, ToleranceRegion(0.3, 0.4)):
+        np.testing.assert_allclose(
+            region_fraction(t, region, t.states), region.fraction(t.particles, t.states, t.weights), atol=1e-6
+        )
+        np.testing.assert_allclose(
+            region_fraction(t, region, PAPER_GOAL), region.fraction(t.particles, PAPER_GOAL, t.weights), atol=1e-6
+        )
