@@ -378,6 +378,22 @@ def _alpha_option(p: argparse.ArgumentParser, flag: str, default: list[float], w
     )
 
 
+def _sweep(args: argparse.Namespace) -> int:
+    from tailkit import sweep
+
+    # Every task is validated here, before a cluster starts.
+    tasks = sweep.sweep_tasks(
+        args.figures, range(args.seed, args.seed + args.seeds), args.nodes, args.particles, args.nearest, args.goal_term
+    )
+    with sweep.dask_executor(args.scheduler, args.workers) as executor:
+        records = sweep.run_sweep(tasks, args.out, executor)
+    failed = len(tasks) - len(records)
+    print(sweep.frequency_table(records))
+    if failed:
+        print(f"{failed} task(s) failed; their errors are in {args.out}; run the same command again to retry them")
+    return 1 if failed else 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of ``python -m tailkit``."""
     parser = argparse.ArgumentParser(prog="tailkit", description=__doc__.splitlines()[0])
@@ -424,6 +440,21 @@ def build_parser() -> argparse.ArgumentParser:
     )
     _tree_options(plan, 50_000)
     plan.set_defaults(func=_plan)
+    from tailkit.planning.rrt import NEAREST_RULES
+    from tailkit.planning.search import GOAL_TERMS
+
+    sw = sub.add_parser("sweep", help="seed sweeps of Fig. 8 and Fig. 12 on Dask (resumable JSON lines)")
+    sw.add_argument("--figures", nargs="+", choices=("fig8", "fig12"), default=["fig8", "fig12"], help="figures")
+    sw.add_argument("--seeds", type=_positive_int, default=10, help="seeds a figure (default 10)")
+    sw.add_argument("--seed", type=int, default=0, help="first seed (default 0)")
+    sw.add_argument("--nodes", type=_positive_int, default=250_000, help="vertices a tree (default 250000)")
+    sw.add_argument("--particles", type=_positive_int, default=64, help="particles a vertex (default 64)")
+    sw.add_argument("--nearest", choices=NEAREST_RULES, default="plain", help="NEAREST rule (default plain)")
+    sw.add_argument("--goal-term", choices=GOAL_TERMS, default="every", help="J2's goal term (default every)")
+    sw.add_argument("--scheduler", default=None, metavar="ADDRESS", help="Dask scheduler (default: a LocalCluster)")
+    sw.add_argument("--workers", type=_positive_int, default=None, help="LocalCluster workers (default: one a core)")
+    sw.add_argument("--out", default="out/sweep.jsonl", help="JSON-lines results, appended and resumed")
+    sw.set_defaults(func=_sweep)
     return parser
 
 

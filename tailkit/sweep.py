@@ -1,0 +1,261 @@
+"""Seed sweeps of the planning figures (Fig. 8, Fig. 12) on any ``concurrent.futures`` executor, Dask by default.
+
+A sweep is a list of `SweepTask` (one tree: a figure, a seed, a size and the planner's options). `run_sweep`
+submits the tasks whose key is not yet in the JSON-lines results file, appends one line per task as it
+finishes (flushed, so an interrupted sweep loses at most the tasks that were running) and so resumes
+without redoing finished work. `dask_executor` gives a ``distributed`` client's executor on a
+``LocalCluster`` (default) or on the scheduler at an address. `fig8_frequencies` and `fig12_frequencies`
+count, over the seeds, how often each preference gives the paper's kind of plan.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import json
+import os
+from collections.abc import Iterable, Iterator, Sequence
+from concurrent.futures import Executor, as_completed
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+import numpy as np
+from tqdm.auto import tqdm
+
+from tailkit.errors import TailkitError, integer_at_least
+from tailkit.experiments import FIG12_PREFERENCES, GOAL, ROBOT_START, START
+from tailkit.planning.rrt import NEAREST_RULES, PlannerConfig, grow_tree
+from tailkit.planning.search import GOAL_TERMS, Search
+from tailkit.primitives import Primitives
+from tailkit.world import World
+
+FIGURES = ("fig8", "fig12")
+#: Fig. 8's preferences alpha1 (alpha2 = 1 - alpha1, alpha3 = 0).
+FIG8_ALPHA1 = (1e-5, 1e-4, 2e-4, 3e-4)
+#: The paper's plan of each Fig. 8 preference: (the primitives it uses, its step count or None, the +- share).
+FIG8_TARGETS = {1e-5: ({"U0"}, 20, 0.3), 1e-4: ({"U1"}, 12, 0.3), 2e-4: ({"U1", "U2"}, None, 0.0), 3e-4: ({"U2"}, 4, 0)}
+
+
+@dataclass(frozen=True)
+class SweepTask:
+    """One tree of a sweep and the plans searched in it.
+
+    Attributes:
+        figure: "fig8" (open arena, the four alpha1 values) or "fig12" (obstacle, the three paths).
+        seed: the tree's seed.
+        n_nodes, n_particles: tree size.
+        nearest: NEAREST rule (`tailkit.planning.rrt.NEAREST_RULES`).
+        goal_term: J2's goal term (`tailkit.planning.search.GOAL_TERMS`).
+    """
+
+    figure: str
+    seed: int
+    n_nodes: int = 250_000
+    n_particles: int = 64
+    nearest: str = "plain"
+    goal_term: str = "every"
+
+    def __post_init__(self) -> None:
+        if self.figure not in FIGURES:
+            raise TailkitError(f"figure must be one of {FIGURES}, got {self.figure!r}")
+        integer_at_least(self.seed, "seed", 0)
+        PlannerConfig(n_nodes=self.n_nodes, n_particles=self.n_particles, nearest=self.nearest)  # validates
+        if self.goal_term not in GOAL_TERMS:
+            raise TailkitError(f"goal_term must be one of {GOAL_TERMS}, got {self.goal_term!r}")
+
+    @property
+    def key(self) -> str:
+        """Identifies the task in a results file."""
+        return f"{self.figure}/{self.nearest}/{self.goal_term}/{self.n_nodes}x{self.n_particles}/seed{self.seed}"
+
+
+def sweep_tasks(
+    figures: Iterable[str],
+    seeds: Iterable[int],
+    n_nodes: int = 250_000,
+    n_particles: int = 64,
+    nearest: str = "plain",
+    goal_term: str = "every",
+) -> list[SweepTask]:
+    """Every figure x seed as a task."""
+    return [SweepTask(f, int(s), n_nodes, n_particles, nearest, goal_term) for f in figures for s in seeds]
+
+
+def _preferences(figure: str) -> dict[str, tuple[float, float, float]]:
+    if figure == "fig8":
+        return {f"{a1:g}": (a1, 1.0 - a1, 0.0) for a1 in FIG8_ALPHA1}
+    return dict(FIG12_PREFERENCES)
+
+
+def run_task(task: SweepTask) -> dict:
+    """Grow the task's tree and search its plans; a JSON-ready record (SI units, J1 in ms)."""
+    world = World.paper() if task.figure == "fig8" else World.fig12()
+    config = PlannerConfig(
+        n_nodes=task.n_nodes, n_particles=task.n_particles, directions=(-1,), nearest=task.nearest, chunks=2
+    )
+    tree = grow_tree(
+        START, world, Primitives.paper(), config, np.random.default_rng(task.seed), ROBOT_START, progress=False
+    )
+    search = Search(tree, GOAL, goal_term=task.goal_term)
+    plans = {}
+    for label, alpha in _preferences(task.figure).items():
+        plan = search.plan(alpha)
+        plans[label] = {
+            "primitives": [p.name for p in plan.primitives],
+            "counts": plan.counts,
+            "nodes": plan.nodes.tolist(),
+            "time_s": plan.time,
+            "collision_likelihood": plan.collision_likelihood,
+            "costs": plan.costs,
+        }
+    return {"key": task.key, "task": asdict(task), "plans": plans}
+
+
+def read_results(path: str | os.PathLike) -> list[dict]:
+    """The records of a JSON-lines results file (a torn last line, from an interruption, is skipped)."""
+    p = Path(path)
+    if not p.exists():
+        return []
+    out = []
+    with open(p) as fh:
+        for number, line in enumerate(fh, 1):
+            if not line.strip():
+                continue
+            try:
+                out.append(json.loads(line))
+            except json.JSONDecodeError as exc:
+                if fh.read().strip():  # only the last line may be torn
+                    raise TailkitError(f"{p} line {number} is not JSON: {exc}") from exc
+    return out
+
+
+def run_sweep(
+    tasks: Sequence[SweepTask], out: str | os.PathLike, executor: Executor, progress: bool = True
+) -> list[dict]:
+    """Run the tasks not yet finished in ``out`` on ``executor``, appending each record as it finishes.
+
+    Args:
+        tasks: the sweep.
+        out: JSON-lines file; finished tasks (records without "error") are not run again.
+        executor: any ``concurrent.futures.Executor`` (a Dask client's ``get_executor()``, a process pool).
+        progress: show a progress bar.
+    Returns:
+        The successful records of every task, in task order (failed tasks are recorded with their error and
+        run again on the next call).
+    """
+    out = Path(out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    _drop_torn_tail(out)
+    done = {r["key"]: r for r in read_results(out) if "error" not in r}
+    todo = [t for t in tasks if t.key not in done]
+    with open(out, "a") as fh:
+        futures = {executor.submit(run_task, t): t for t in todo}
+        bar = tqdm(total=len(tasks), initial=len(tasks) - len(todo), desc="sweep", unit="tree", disable=not progress)
+        with bar:
+            for fut in as_completed(futures):
+                task = futures[fut]
+                try:
+                    record = fut.result()
+                    done[task.key] = record
+                except Exception as exc:  # one failed tree must not lose the others
+                    record = {"key": task.key, "task": asdict(task), "error": f"{type(exc).__name__}: {exc}"}
+                fh.write(json.dumps(record) + "\n")
+                fh.flush()
+                bar.update(1)
+    return [done[t.key] for t in tasks if t.key in done]
+
+
+def _drop_torn_tail(path: Path) -> None:
+    """Cut a last line that an interruption left without its newline, so new records start on a line."""
+    if not path.exists():
+        return
+    data = path.read_bytes()
+    if data and not data.endswith(b"\n"):
+        with open(path, "r+b") as fh:
+            fh.truncate(data.rfind(b"\n") + 1)
+
+
+@contextlib.contextmanager
+def dask_executor(scheduler: str | None = None, n_workers: int | None = None) -> Iterator[Executor]:
+    """A ``concurrent.futures`` executor on Dask: a new ``LocalCluster`` (default) or the scheduler at an address.
+
+    The local cluster runs ``n_workers`` single-threaded worker processes (default: one a core); every
+    tree uses its own generator, so the results do not depend on where a task runs.
+    """
+    from distributed import Client, LocalCluster
+
+    if scheduler is None:
+        workers = n_workers or os.cpu_count() or 1
+        with (
+            LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None) as cluster,
+            Client(cluster) as client,
+        ):
+            yield client.get_executor()
+    else:
+        with Client(scheduler) as client:
+            yield client.get_executor()
+
+
+def _fig8_match(plan: dict, a1: float) -> bool:
+    kinds, steps, share = FIG8_TARGETS[a1]
+    used = {k for k, v in plan["counts"].items() if v > 0}
+    if used != kinds:
+        return False
+    n = sum(plan["counts"].values())
+    if a1 == 3e-4:
+        return 3 <= n <= 5
+    return steps is None or abs(n - steps) <= share * steps
+
+
+def fig8_frequencies(records: Sequence[dict]) -> dict[str, int]:
+    """Seeds (of the Fig. 8 records) whose plan is the paper's kind for each alpha1: {"1e-05": k, ...}."""
+    recs = [r for r in records if r["task"]["figure"] == "fig8"]
+    return {f"{a1:g}": sum(_fig8_match(r["plans"][f"{a1:g}"], a1) for r in recs) for a1 in FIG8_ALPHA1}
+
+
+def fig12_frequencies(records: Sequence[dict]) -> dict[str, int]:
+    """Seeds where Path-2 differs from Path-1, is safer, and takes a time between Path-1's and Path-3's."""
+    recs = [r for r in records if r["task"]["figure"] == "fig12"]
+    out = {"differs": 0, "safer": 0, "time_between": 0, "all": 0}
+    for r in recs:
+        p1, p2, p3 = (r["plans"][k] for k in ("Path-1", "Path-2", "Path-3"))
+        differs = p1["nodes"] != p2["nodes"]
+        safer = p2["collision_likelihood"] < p1["collision_likelihood"]
+        between = p1["time_s"] <= p2["time_s"] <= p3["time_s"]
+        for k, v in (("differs", differs), ("safer", safer), ("time_between", between)):
+            out[k] += bool(v)
+        out["all"] += bool(differs and safer and between)
+    return out
+
+
+def frequency_table(records: Sequence[dict]) -> str:
+    """A Markdown table of `fig8_frequencies` and `fig12_frequencies`."""
+    n8 = sum(r["task"]["figure"] == "fig8" for r in records)
+    n12 = sum(r["task"]["figure"] == "fig12" for r in records)
+    lines = ["| figure | preference | paper's plan | seeds matching |", "|---|---|---|---|"]
+    paper = {1e-5: "U0 only, 20 +- 30 %", 1e-4: "U1 only, 12 +- 30 %", 2e-4: "U1/U2 mix", 3e-4: "U2 only, 3-5"}
+    for a1, k in zip(FIG8_ALPHA1, fig8_frequencies(records).values(), strict=True):
+        lines.append(f"| Fig. 8 | alpha1 = {a1:g} | {paper[a1]} | {k} / {n8} |")
+    f12 = fig12_frequencies(records)
+    for name, what in (
+        ("differs", "Path-2 differs from Path-1"),
+        ("safer", "lower collision likelihood"),
+        ("time_between", "time between Path-1 and Path-3"),
+        ("all", "all three"),
+    ):
+        lines.append(f"| Fig. 12 | Path-2 | {what} | {f12[name]} / {n12} |")
+    return "\n".join(lines)
+
+
+__all__ = [
+    "FIGURES",
+    "NEAREST_RULES",
+    "SweepTask",
+    "dask_executor",
+    "fig8_frequencies",
+    "fig12_frequencies",
+    "frequency_table",
+    "read_results",
+    "run_sweep",
+    "run_task",
+    "sweep_tasks",
+]

@@ -1,0 +1,67 @@
+"""Seed sweeps on a 2-worker Dask LocalCluster: JSON lines appended as tasks finish, resume after an interruption."""
+
+import json
+from concurrent.futures import ThreadPoolExecutor
+
+import pytest
+
+from tailkit import TailkitError
+from tailkit.cli import main
+from tailkit.sweep import (
+    SweepTask,
+    dask_executor,
+    fig8_frequencies,
+    fig12_frequencies,
+    frequency_table,
+    read_results,
+    run_sweep,
+    run_task,
+    sweep_tasks,
+)
+
+TINY = {"n_nodes": 1500, "n_particles": 8, "nearest": "affinity", "goal_term": "final"}
+
+
+@pytest.fixture(scope="module")
+def executor():
+    with dask_executor(n_workers=2) as ex:
+        yield ex
+
+
+def test_dask_sweep_appends_and_resumes(executor, tmp_path):
+    out = tmp_path / "sweep.jsonl"
+    tasks = sweep_tasks(["fig8"], range(3), **TINY)
+    # An interrupted sweep: one finished record and a torn last line.
+    first = run_task(tasks[0])
+    out.write_text(json.dumps(first) + "\n" + '{"key": "fig8/aff')
+    records = run_sweep(tasks, out, executor, progress=False)
+    assert [r["key"] for r in records] == [t.key for t in tasks]
+    assert records[0] == first  # not redone
+    lines = [json.loads(line) for line in out.read_text().splitlines()[1:] if line.startswith('{"key": "fig8/affinity')]
+    assert len([r for r in read_results(out)]) == 3 and len(lines) == 2  # only the two missing tasks ran
+    # The same seed gives the same plans, wherever the task ran.
+    assert run_task(tasks[1])["plans"] == records[1]["plans"]
+    again = run_sweep(tasks, out, executor, progress=False)
+    assert again == records and len(read_results(out)) == 3
+    for plan in records[0]["plans"].values():
+        assert sum(plan["counts"].values()) == len(plan["primitives"]) > 0
+
+
+def test_any_executor_and_the_frequency_table(tmp_path):
+    tasks = sweep_tasks(["fig8", "fig12"], [4], **TINY)
+    with ThreadPoolExecutor(1) as pool:
+        records = run_sweep(tasks, tmp_path / "s.jsonl", pool, progress=False)
+    f8, f12 = fig8_frequencies(records), fig12_frequencies(records)
+    assert set(f8) == {"1e-05", "0.0001", "0.0002", "0.0003"} and all(0 <= v <= 1 for v in f8.values())
+    assert 0 <= f12["all"] <= min(f12["differs"], f12["safer"], f12["time_between"]) <= 1
+    table = frequency_table(records)
+    assert "| Fig. 8 | alpha1 = 1e-05 |" in table and "/ 1 |" in table
+
+
+def test_bad_sweep_input_is_a_clear_error(capsys):
+    with pytest.raises(TailkitError, match="figure must be one of"):
+        SweepTask("fig9", 0)
+    with pytest.raises(TailkitError, match="nearest"):
+        SweepTask("fig8", 0, nearest="closest")
+    assert main(["sweep", "--nodes", "1"]) == 2  # before any cluster starts
+    assert "n_nodes must be an integer >= 2" in capsys.readouterr().err
