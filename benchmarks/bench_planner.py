@@ -427,6 +427,9 @@ def main(argv: list[str] | None = None) -> int:
         rows.append(
             ("rate ratio tailkit / OMPL", f"{g['rate'] / o['rate']:.3f}", f"OMPL {o['rate'] / g['rate']:.1f}x faster")
         )
+        # Time to the same number of vertices (issue 10's target: at most 0.5).
+        t_ratio = (g["secs"] / g["vertices"]) / (o["secs"] / o["vertices"])
+        rows.append(("time ratio tailkit / OMPL", f"{t_ratio:.3f}", "per vertex; target <= 0.5"))
         if "ref_rate" in o:
             rows.append(
                 ("ratio vs C++-only OMPL", f"{g['rate'] / o['ref_rate']:.3f}", "tailkit / OMPL with the timed stop")

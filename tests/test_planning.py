@@ -434,3 +434,12 @@ def test_compiled_region_fraction_matches_tolerance_region(obstacle_tree):
         np.testing.assert_allclose(
             region_fraction(t, region, PAPER_GOAL), region.fraction(t.particles, PAPER_GOAL, t.weights), atol=1e-6
         )
+
+
+def test_non_dominated_front():
+    from tailkit.planning.search import non_dominated
+
+    pts = np.array([[1.0, 5.0], [2.0, 3.0], [3.0, 4.0], [4.0, 1.0], [2.0, 3.0], [5.0, 1.0]])
+    assert non_dominated(pts).tolist() == [True, True, False, True, True, False]
+    with pytest.raises(TailkitError, match="points"):
+        non_dominated([1.0, 2.0])

@@ -99,6 +99,22 @@ def region_fraction(tree: Tree, region: ToleranceRegion, targets: ArrayLike) -> 
     return _fractions(tree.particles, tree.weights, t, float(region.radius), float(region.angle))
 
 
+def non_dominated(points: ArrayLike) -> NDArray[np.bool_]:
+    """Which rows of ``points`` (m, k), objectives to minimize, no other row dominates (the Pareto front).
+
+    Row j dominates row i when it is no worse in every objective and better in one.
+    """
+    q = np.asarray(points, dtype=float)
+    if q.ndim != 2:
+        raise TailkitError(f"points must be an (m, k) array of objectives, got shape {q.shape}")
+    front = np.ones(len(q), bool)
+    for i in np.argsort(q[:, 0], kind="stable"):
+        if front[i]:
+            dominated = np.all(q[i] <= q, axis=1) & np.any(q[i] < q, axis=1)
+            front &= ~dominated
+    return front
+
+
 def check_alpha(alpha: ArrayLike) -> FloatArray:
     """Preferences (alpha1, alpha2) or (alpha1, alpha2, alpha3) -> (3,), each in [0, 1], summing to 1."""
     a = np.asarray(alpha, dtype=float).ravel()

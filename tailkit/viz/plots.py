@@ -21,7 +21,7 @@ from matplotlib.patches import Rectangle as RectanglePatch
 from numpy.typing import ArrayLike
 
 from tailkit.motion_models import Primitive
-from tailkit.planning.search import Plan
+from tailkit.planning.search import Plan, Search, non_dominated
 from tailkit.planning.tree import Tree
 from tailkit.primitives import PrimitiveMotions, Primitives
 from tailkit.pulley import DragProfile, tensions
@@ -280,6 +280,37 @@ def plot_plan(
     if goal is not None:
         g = np.asarray(goal, dtype=float)
         ax.plot(g[0], g[1], "*", color="gold", ms=14, mec="k", zorder=6, label="goal")
+    return ax
+
+
+def plot_pareto(search: Search, plan: Plan | None = None, ax: Axes | None = None, safety: bool | None = None) -> Axes:
+    """The goal plans of one tree: time (s) against J2 (and J3, in colour), their front, and ``plan`` marked.
+
+    Args:
+        search: the tree's search; its candidates are the plans shown.
+        plan: the plan to mark (e.g. the slider's).
+        ax: axes to draw on.
+        safety: include J3 in the front and colour the points by it (default: when the tree's world has
+            obstacles).
+    """
+    ax = _axes(ax)
+    J = search.objectives()
+    if safety is None:
+        safety = bool(search.tree.meta.get("world", {}).get("obstacles", 0))
+    cols = [0, 1, 2] if safety else [0, 1]
+    front = non_dominated(J[:, cols])
+    t = J[:, 0] / 1e3  # J1 is ms
+    kw = {"c": J[:, 2], "cmap": "viridis"} if safety else {"color": "0.7"}
+    pts = ax.scatter(t, J[:, 1], s=6, alpha=0.5, label="goal plans", **kw)
+    if safety:
+        plt.colorbar(pts, ax=ax, label="J3 (collision likelihood, summed)")
+    order = np.argsort(t[front])
+    ax.plot(t[front][order], J[front, 1][order], "o-", color="tab:red", ms=4, lw=1, label="non-dominated")
+    if plan is not None:
+        ax.plot(plan.time, plan.costs["J2"], "*", color="gold", ms=16, mec="k", zorder=6, label="this plan")
+    ax.set_xlabel("predicted execution time J1 (s)")
+    ax.set_ylabel("J2 (accuracy cost)")
+    ax.legend(loc="upper right", fontsize=8)
     return ax
 
 
