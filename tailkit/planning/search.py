@@ -60,9 +60,11 @@ TOLERANCE = ToleranceRegion(0.05)
 GOAL_REGION = ToleranceRegion(0.15)
 
 
-@numba.njit(cache=True, nogil=True, parallel=True)
+@numba.njit(cache=True, nogil=True)
 def _fractions(particles, weights, targets, radius, angle):  # pragma: no cover - compiled
     """Weighted fraction of each vertex's particles within (radius, angle) of its target, without temporaries.
+
+    Serial on purpose: numba's parallel (OpenMP) layer aborts processes forked after it ran (process pools).
 
     particles (n, P, 3) float32, weights (n, P) float32, targets (n, 3) or (1, 3) float64 -> (n,) float64.
     """
@@ -71,7 +73,7 @@ def _fractions(particles, weights, targets, radius, angle):  # pragma: no cover 
     # Positions in float32 like the stored particles (as ToleranceRegion.contains computes them).
     r2, two_pi = np.float32(radius * radius), 2.0 * np.pi
     step = 1 if targets.shape[0] > 1 else 0
-    for i in numba.prange(n):  # rows are independent: the result does not depend on the thread count
+    for i in range(n):
         t = targets[i * step]
         tx, ty = np.float32(t[0]), np.float32(t[1])
         inside = total = 0.0
@@ -92,7 +94,7 @@ def _fractions(particles, weights, targets, radius, angle):  # pragma: no cover 
 def region_fraction(tree: Tree, region: ToleranceRegion, targets: ArrayLike) -> FloatArray:
     """Weighted fraction of every vertex's particles within ``region`` of ``targets`` ((n, 3) or one (3,)), (n,).
 
-    The same numbers as ``region.fraction(tree.particles, targets, tree.weights)``, compiled: about 10x faster
+    The same numbers as ``region.fraction(tree.particles, targets, tree.weights)``, compiled: several times faster
     on a 250,000 x 64 tree, with no (n, P) temporaries.
     """
     t = np.atleast_2d(np.asarray(targets, dtype=np.float64))
