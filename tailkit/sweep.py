@@ -13,6 +13,7 @@ from __future__ import annotations
 import contextlib
 import json
 import os
+import tempfile
 from collections.abc import Iterable, Iterator, Sequence
 from concurrent.futures import Executor, as_completed
 from dataclasses import asdict, dataclass
@@ -181,12 +182,22 @@ def dask_executor(scheduler: str | None = None, n_workers: int | None = None) ->
     The local cluster runs ``n_workers`` single-threaded worker processes (default: one a core); every
     tree uses its own generator, so the results do not depend on where a task runs.
     """
+    import dask
     from distributed import Client, LocalCluster
 
     if scheduler is None:
         workers = n_workers or os.cpu_count() or 1
         with (
-            LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None) as cluster,
+            # Dask's scratch folders (workers' and scheduler's) go with the cluster, not stay in /tmp.
+            tempfile.TemporaryDirectory(prefix="tailkit-dask-") as scratch,
+            dask.config.set({"temporary-directory": scratch}),
+            LocalCluster(
+                n_workers=workers,
+                threads_per_worker=1,
+                processes=True,
+                dashboard_address=None,
+                local_directory=scratch,
+            ) as cluster,
             Client(cluster) as client,
         ):
             yield client.get_executor()
