@@ -22,16 +22,15 @@ from pathlib import Path
 import numpy as np
 from tqdm.auto import tqdm
 
-from tailkit.errors import TailkitError, integer_at_least
-from tailkit.experiments import FIG12_PREFERENCES, GOAL, ROBOT_START, START
+from tailkit.errors import TailkitError
+from tailkit.validation import integer_at_least
+from tailkit.paper import FIG8_ALPHA1, FIG12_PREFERENCES, GOAL, ROBOT_START, START
 from tailkit.planning.rrt import NEAREST_RULES, PlannerConfig, grow_tree
 from tailkit.planning.search import GOAL_TERMS, Search
-from tailkit.primitives import Primitives
+from tailkit.primitives import PrimitiveSet
 from tailkit.world import World
 
 FIGURES = ("fig8", "fig12")
-#: Fig. 8's preferences alpha1 (alpha2 = 1 - alpha1, alpha3 = 0).
-FIG8_ALPHA1 = (1e-5, 1e-4, 2e-4, 3e-4)
 #: The paper's plan of each Fig. 8 preference: (the primitives it uses, its step count or None, the +- share).
 FIG8_TARGETS = {1e-5: ({"U0"}, 20, 0.3), 1e-4: ({"U1"}, 12, 0.3), 2e-4: ({"U1", "U2"}, None, 0.0), 3e-4: ({"U2"}, 4, 0)}
 
@@ -94,14 +93,14 @@ def run_task(task: SweepTask) -> dict:
         n_nodes=task.n_nodes, n_particles=task.n_particles, directions=(-1,), nearest=task.nearest, chunks=2
     )
     tree = grow_tree(
-        START, world, Primitives.paper(), config, np.random.default_rng(task.seed), ROBOT_START, progress=False
+        START, world, PrimitiveSet.paper(), config, np.random.default_rng(task.seed), ROBOT_START, progress=False
     )
     search = Search(tree, GOAL, goal_term=task.goal_term)
     plans = {}
     for label, alpha in _preferences(task.figure).items():
         plan = search.plan(alpha)
         plans[label] = {
-            "primitives": [p.name for p in plan.primitives],
+            "primitives": [p.name for p in plan.kinds],
             "counts": plan.counts,
             "nodes": plan.nodes.tolist(),
             "time_s": plan.time,

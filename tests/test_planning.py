@@ -5,18 +5,16 @@ import pytest
 from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import dijkstra
 
-from tailkit import TailkitError
-from tailkit.calibration import to_model_frame
-from tailkit.cli import FIG8_ALPHA1, PAPER_GOAL, PAPER_START
+from tailkit import TailkitError, paper
 from tailkit.errors import PlanningError
-from tailkit.motion_models import Primitive, ToleranceRegion
+from tailkit.motion_models import Primitive, ToleranceRegion, to_model_frame
 from tailkit.planning.rrt import PlannerConfig, grow_tree
 from tailkit.planning.search import GOAL_REGION, J1_UNIT, TOLERANCE, Search, check_alpha
 from tailkit.planning.tree import Tree, accumulate
-from tailkit.primitives import Primitives
+from tailkit.primitives import PrimitiveSet
 from tailkit.world import Rectangle, World
 
-PRIMS = Primitives.paper()
+PRIMS = PrimitiveSet.paper()
 OPEN = World.paper()
 OBSTACLE = World.fig12()
 R = PRIMS.system.r
@@ -24,7 +22,7 @@ R = PRIMS.system.r
 
 def _grow(n=3000, world=OPEN, seed=1, **kw):
     cfg = PlannerConfig(n_nodes=n, n_particles=kw.pop("n_particles", 24), directions=kw.pop("directions", (-1,)), **kw)
-    return grow_tree(PAPER_START, world, PRIMS, cfg, np.random.default_rng(seed), progress=False)
+    return grow_tree(paper.START, world, PRIMS, cfg, np.random.default_rng(seed), progress=False)
 
 
 @pytest.fixture(scope="module")
@@ -46,11 +44,11 @@ def fig8_tree():
 def test_tree_arrays(simple_tree):
     t = simple_tree
     assert len(t) == 3000 and t.particles.shape == (3000, 24, 3)
-    np.testing.assert_allclose(t.states[0], PAPER_START)
+    np.testing.assert_allclose(t.states[0], paper.START)
     assert t.parents[0] == -1 and np.all(t.parents[1:] < np.arange(1, len(t))) and np.all(t.parents[1:] >= 0)
     np.testing.assert_allclose(t.weights.sum(axis=1), 1.0, rtol=1e-5)
-    # Primitives equally distributed (Sec. VI-C), up to the rejection of U2's wide strike near walls.
-    share = np.bincount(t.primitives[1:], minlength=3) / (len(t) - 1)
+    # PrimitiveSet equally distributed (Sec. VI-C), up to the rejection of U2's wide strike near walls.
+    share = np.bincount(t.kinds[1:], minlength=3) / (len(t) - 1)
     assert np.all(share > 0.2), share
     assert set(np.unique(t.directions[1:])) == {-1}
 
@@ -58,7 +56,7 @@ def test_tree_arrays(simple_tree):
 def test_predicted_states_follow_the_mean(simple_tree):
     t = simple_tree
     for p in Primitive:
-        m = np.flatnonzero(t.primitives == p)
+        m = np.flatnonzero(t.kinds == p)
         d = t.distances[m].astype(float) if p is Primitive.U0 else None
         mean = PRIMS.displacement_means(p, t.phis[m], t.directions[m], d)
         got = t.states[m] - t.states[t.parents[m]]
@@ -70,7 +68,7 @@ def test_predicted_states_follow_the_mean(simple_tree):
 def test_edge_particles_follow_the_model(simple_tree, p):
     """In simple mode every particle of an edge moves by a draw of the edge's model at the edge's phi."""
     t = simple_tree
-    m = np.flatnonzero(t.primitives == p)
+    m = np.flatnonzero(t.kinds == p)
     P = t.n_particles
     step = (t.particles[m] - t.particles[t.parents[m]]).astype(float).reshape(-1, 3)
     local = to_model_frame(step, np.repeat(t.phis[m], P), np.repeat(t.directions[m], P))
@@ -84,7 +82,7 @@ def test_edge_particles_follow_the_model(simple_tree, p):
 
 def test_u0_particles_move_by_eq8(simple_tree):
     t = simple_tree
-    m = np.flatnonzero(t.primitives == Primitive.U0)
+    m = np.flatnonzero(t.kinds == Primitive.U0)
     P = t.n_particles
     step = (t.particles[m] - t.particles[t.parents[m]]).astype(float).reshape(-1, 3)
     local = to_model_frame(step, np.repeat(t.phis[m], P), np.repeat(t.directions[m], P))
@@ -120,16 +118,7 @@ def test_no_robot_path_or_object_crosses_the_obstacle(obstacle_tree):
     rng = np.random.default_rng(0)
     for j in rng.choice(np.arange(1, len(t)), 60, replace=False):
         i = t.parents[j]
-        p = Primitive(int(t.primitives[j]))
-        m = PRIMS.motions(
-            p,
-            t.states[i],
-            t.robots[i],
-            t.phis[j],
-            int(t.directions[j]),
-            d=float(t.distances[j]) if p is Primitive.U0 else None,
-            object_after=t.states[j],
-        )
+        m = PRIMS.motions(t.command(int(j)), t.states[i], t.robots[i], object_after=t.states[j])
         # Exact check: the continuous path keeps the robot radius, so any fine sampling of it does too.
         assert OBSTACLE.path_free(m.sample(0.005), clearance=PlannerConfig().robot_radius - 1e-9)
         assert m.time == pytest.approx(t.edge_time[j], rel=1e-9)
@@ -164,17 +153,17 @@ def test_dijkstra_on_the_tree_is_accumulation(simple_tree):
 
 def test_plans_start_at_start_end_in_goal_and_costs_recompute(fig8_tree):
     t = fig8_tree
-    search = Search(t, PAPER_GOAL)
-    for a1 in FIG8_ALPHA1:
+    search = Search(t, paper.GOAL)
+    for a1 in paper.FIG8_ALPHA1:
         plan = search.plan([a1, 1 - a1, 0.0])
-        np.testing.assert_allclose(plan.states[0], PAPER_START)
-        assert GOAL_REGION.contains(plan.states[-1], PAPER_GOAL)
+        np.testing.assert_allclose(plan.states[0], paper.START)
+        assert GOAL_REGION.contains(plan.states[-1], paper.GOAL)
         # Recompute every objective from the plan's own paths and particles.
         motions = plan.robot_motions(PRIMS)
         J1 = sum(m.time for m in motions) * 1000.0  # ms
         rel = TOLERANCE.fraction(plan.particles[1:], plan.states[1:], plan.weights[1:])
         # Eq. 3: the goal term at every waypoint after the start.
-        J2 = float(np.sum(1 - rel) + np.sum(1 - GOAL_REGION.fraction(plan.particles[1:], PAPER_GOAL, plan.weights[1:])))
+        J2 = float(np.sum(1 - rel) + np.sum(1 - GOAL_REGION.fraction(plan.particles[1:], paper.GOAL, plan.weights[1:])))
         J3 = float(t.edge_collision[plan.nodes[1:]].sum())
         assert plan.costs["J1"] == pytest.approx(J1, rel=1e-9)
         assert plan.costs["J2"] == pytest.approx(J2, rel=1e-5)
@@ -186,8 +175,8 @@ def test_plans_start_at_start_end_in_goal_and_costs_recompute(fig8_tree):
 
 def test_fig8_ordering(fig8_tree):
     """Fig. 8: as alpha1 grows, plans get faster and less accurate, from U0 only to U2."""
-    search = Search(fig8_tree, PAPER_GOAL, goal_term="final")
-    plans = [search.plan([a1, 1 - a1, 0.0]) for a1 in FIG8_ALPHA1]
+    search = Search(fig8_tree, paper.GOAL, goal_term="final")
+    plans = [search.plan([a1, 1 - a1, 0.0]) for a1 in paper.FIG8_ALPHA1]
     times = [p.time for p in plans]
     assert all(a >= b for a, b in zip(times, times[1:], strict=False))
     assert plans[0].counts["U2"] == 0 and plans[0].counts["U0"] >= 15
@@ -201,7 +190,7 @@ def test_fig8_ordering(fig8_tree):
 
 def test_re_search_does_not_touch_the_tree(fig8_tree):
     before = fig8_tree.states.copy()
-    search = Search(fig8_tree, PAPER_GOAL, goal_term="final")
+    search = Search(fig8_tree, paper.GOAL, goal_term="final")
     a, b = search.plan([1e-5, 1 - 1e-5]), search.plan([3e-4, 1 - 3e-4])
     assert len(a) != len(b)
     np.testing.assert_array_equal(fig8_tree.states, before)
@@ -231,7 +220,7 @@ def test_tree_save_load_round_trip(simple_tree, tmp_path):
 
 def test_no_candidate_is_a_clear_error(simple_tree):
     with pytest.raises(PlanningError, match="no vertex of the tree"):
-        Search(simple_tree, PAPER_GOAL, goal_region=ToleranceRegion(1e-4)).plan([1e-4, 1 - 1e-4])
+        Search(simple_tree, paper.GOAL, goal_region=ToleranceRegion(1e-4)).plan([1e-4, 1 - 1e-4])
 
 
 @pytest.mark.parametrize(
@@ -256,7 +245,7 @@ def test_bad_planner_inputs():
     with pytest.raises(TailkitError, match="mode must be one of"):
         PlannerConfig(mode="clever")
     with pytest.raises(TailkitError, match="unknown primitive"):
-        PlannerConfig(primitives=("U0", "U5"))
+        PlannerConfig(allowed=("U0", "U5"))
     with pytest.raises(TailkitError, match="directions must be"):
         PlannerConfig(directions=(2,))
     with pytest.raises(TailkitError, match="n_nodes must be an integer >= 2"):
@@ -264,8 +253,8 @@ def test_bad_planner_inputs():
 
 
 def test_only_the_chosen_primitives():
-    t = _grow(500, primitives=("U1",))
-    assert set(np.unique(t.primitives[1:])) == {int(Primitive.U1)}
+    t = _grow(500, allowed=("U1",))
+    assert set(np.unique(t.kinds[1:])) == {int(Primitive.U1)}
 
 
 @pytest.mark.slow
@@ -277,10 +266,10 @@ def test_fig8_regimes_at_the_papers_scale():
     (at most about 6); the last assert records that gap and fails once it closes.
     """
     config = PlannerConfig(directions=(-1,), nearest="affinity")
-    tree = grow_tree(PAPER_START, OPEN, PRIMS, config, np.random.default_rng(0), progress=False)
+    tree = grow_tree(paper.START, OPEN, PRIMS, config, np.random.default_rng(0), progress=False)
     assert len(tree) == 250_000 and tree.n_particles == 64
-    search = Search(tree, PAPER_GOAL, goal_term="final")
-    u0, u1, mix, u2 = (search.plan([a1, 1 - a1, 0.0]).counts for a1 in FIG8_ALPHA1)
+    search = Search(tree, paper.GOAL, goal_term="final")
+    u0, u1, mix, u2 = (search.plan([a1, 1 - a1, 0.0]).counts for a1 in paper.FIG8_ALPHA1)
     assert u0["U0"] >= 15 and u0["U1"] == u0["U2"] == 0
     assert 3 <= u2["U2"] <= 5 and u2["U0"] == u2["U1"] == 0
     assert u1["U2"] > 0  # the measured gap: see the docstring
@@ -291,7 +280,7 @@ def test_a_tree_that_cannot_grow_is_a_clear_error():
     with pytest.raises(PlanningError, match="the tree stopped growing"):
         grow_tree((0.0, 0.0, 0.0), tiny, PRIMS, PlannerConfig(n_nodes=50), robot_start=(0.2, 0.0, 0.0), progress=False)
     with pytest.raises(TailkitError, match="u0_min_distance"):
-        grow_tree(PAPER_START, OPEN, PRIMS, PlannerConfig(n_nodes=50, u0_min_distance=0.5), progress=False)
+        grow_tree(paper.START, OPEN, PRIMS, PlannerConfig(n_nodes=50, u0_min_distance=0.5), progress=False)
 
 
 def test_truncated_tree_file(tmp_path):
@@ -314,7 +303,7 @@ def _hand_tree(states, parents, times, collisions=None, particles=None, spread=0
         states=states,
         robots=np.zeros((n, 3)),
         parents=np.asarray(parents, np.int32),
-        primitives=np.r_[-1, np.ones(n - 1)].astype(np.int8),
+        kinds=np.r_[-1, np.ones(n - 1)].astype(np.int8),
         phis=np.zeros(n),
         directions=np.r_[0, -np.ones(n - 1)].astype(np.int8),
         distances=np.zeros(n, np.float32),
@@ -329,7 +318,7 @@ GOAL = (1.0, -1.0, np.pi)
 
 
 def test_j1_counts_milliseconds():
-    t = _hand_tree([PAPER_START, (0.0, 0.0, 0.0), GOAL], [-1, 0, 1], [0.0, 2.5, 1.25])
+    t = _hand_tree([paper.START, (0.0, 0.0, 0.0), GOAL], [-1, 0, 1], [0.0, 2.5, 1.25])
     plan = Search(t, GOAL).plan([1e-4, 1 - 1e-4, 0.0])
     assert J1_UNIT == 1000.0
     assert plan.time == pytest.approx(3.75) and plan.costs["J1"] == pytest.approx(3750.0)
@@ -337,7 +326,7 @@ def test_j1_counts_milliseconds():
 
 def test_j2_goal_term_summed_over_waypoints_as_eq3():
     # Root -> a (far from the goal) -> b (at the goal); all particles on their predicted states.
-    t = _hand_tree([PAPER_START, (0.0, 0.0, 0.0), GOAL], [-1, 0, 1], [0.0, 1.0, 1.0])
+    t = _hand_tree([paper.START, (0.0, 0.0, 0.0), GOAL], [-1, 0, 1], [0.0, 1.0, 1.0])
     every, final = Search(t, GOAL), Search(t, GOAL, goal_term="final")
     a = [1e-4, 1 - 1e-4, 0.0]
     assert every.plan(a).costs["J2"] == pytest.approx(1.0)  # waypoint a misses the goal, b hits it
@@ -349,7 +338,7 @@ def test_j2_goal_term_summed_over_waypoints_as_eq3():
 def test_j2_goal_heading_option():
     # Two vertices at the goal's position: one with the goal's heading, one 0.5 rad off and one step quicker.
     off = (GOAL[0], GOAL[1], GOAL[2] - 0.5)
-    t = _hand_tree([PAPER_START, off, GOAL], [-1, 0, 0], [0.0, 1.0, 2.0])
+    t = _hand_tree([paper.START, off, GOAL], [-1, 0, 0], [0.0, 1.0, 2.0])
     a = [1e-4, 1 - 1e-4, 0.0]
     assert Search(t, GOAL).plan(a).nodes[-1] == 1  # any heading: the quicker one
     headed = Search(t, GOAL, goal_region=ToleranceRegion(0.15, 0.2))
@@ -387,7 +376,7 @@ def test_high_alpha3_takes_the_wide_detour_between_two_obstacles():
     risky = [0.0, 2.0, 3.0]
     safe = [0.0, 6.0, 9.0]
     t = _hand_tree(
-        [PAPER_START, (0.0, 0.0, 0.0), GOAL, (-1.5, -1.5, 0.0), GOAL],
+        [paper.START, (0.0, 0.0, 0.0), GOAL, (-1.5, -1.5, 0.0), GOAL],
         [-1, 0, 1, 0, 3],
         [0.0, risky[1], risky[2], safe[1], safe[2]],
         collisions=[0.0, 0.02, 0.0, 1e-6, 1e-6],
@@ -436,7 +425,7 @@ def test_compiled_region_fraction_matches_tolerance_region(obstacle_tree):
             region_fraction(t, region, t.states), region.fraction(t.particles, t.states, t.weights), atol=1e-6
         )
         np.testing.assert_allclose(
-            region_fraction(t, region, PAPER_GOAL), region.fraction(t.particles, PAPER_GOAL, t.weights), atol=1e-6
+            region_fraction(t, region, paper.GOAL), region.fraction(t.particles, paper.GOAL, t.weights), atol=1e-6
         )
 
 
