@@ -23,11 +23,11 @@ import numpy as np
 from tqdm.auto import tqdm
 
 from tailkit.errors import TailkitError
-from tailkit.validation import integer_at_least
 from tailkit.paper import FIG8_ALPHA1, FIG12_PREFERENCES, GOAL, ROBOT_START, START
 from tailkit.planning.rrt import NEAREST_RULES, PlannerConfig, grow_tree
 from tailkit.planning.search import GOAL_TERMS, Search
 from tailkit.primitives import PrimitiveSet
+from tailkit.validation import integer_at_least
 from tailkit.world import World
 
 FIGURES = ("fig8", "fig12")
