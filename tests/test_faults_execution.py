@@ -134,9 +134,7 @@ def test_numpy_durations_are_numbers(plan):
 
 
 def test_failing_stop_keeps_the_original_fault_and_the_partial_result(plan):
-    robot = Faulty(
-        _scripted(), observation=at(2, object_pose=(np.nan, 0, 0)), stop_error=RuntimeError("e-stop relay")
-    )
+    robot = Faulty(_scripted(), observation=at(2, object_pose=(np.nan, 0, 0)), stop_error=RuntimeError("e-stop relay"))
     with pytest.raises(ExecutionInterrupted, match=r"finite") as info:
         _run(robot, plan)
     exc = info.value
