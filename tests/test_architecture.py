@@ -12,8 +12,8 @@ PACKAGE = Path(tailkit.__file__).parent
 #: The layers, lowest first. A module may import from its own layer and the ones below, never above.
 LAYERS: list[set[str]] = [
     {  # core
-        "errors", "angles", "validation", "system", "world", "dubins", "paths", "paper", "datafiles", "shapes",
-        "trajectory",
+        "errors", "angles", "validation", "system", "world", "dubins", "paths", "paper", "datafiles", "storage",
+        "shapes", "trajectory",
     },
     {"pulley", "motion_models", "command", "calibration", "primitives"},  # models
     {"planning", "planning.tree", "planning.rrt", "planning.search"},  # planning
