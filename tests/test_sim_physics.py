@@ -8,7 +8,7 @@ import pytest
 
 from tailkit import ParameterError, TailkitError
 from tailkit.motion_models import Primitive
-from tailkit.sim.free_body import PulleyRun, laid_tail, pulley_experiment
+from tailkit.sim.free_body import SWEEP, PulleyRun, laid_tail, pulley_experiment, slip_sweep
 from tailkit.sim.physical_primitives import ExecutionConfig, PhysicalPrimitives
 from tailkit.sim.robot import simulated_primitives
 from tailkit.sim.scene import Scene, SimConfig
@@ -68,8 +68,9 @@ def test_phase_one_is_an_ideal_pulley(capstan_runs):
 def test_slip_onset_is_near_l_min(capstan_runs):
     run = capstan_runs[0.27]
     assert run.l_min == pytest.approx(0.201, abs=0.002)  # the capstan-corrected L_min of the paper system
-    onset = run.slip_onset()  # measured 0.14 m
-    assert 0.5 * run.l_min <= onset <= 1.5 * run.l_min
+    onset = run.slip_onset()  # measured 0.193 m; the paper measured about 20 cm
+    assert onset == pytest.approx(run.l_min, rel=0.15)
+    assert onset == pytest.approx(0.20, abs=0.02)
     # After the slip the free end follows the robot: it has moved a good part of the last window's travel.
     i = run.slip_index()
     assert run.end_travel[-1] - run.end_travel[i] > 0.3 * (run.robot_travel[-1] - run.robot_travel[i])
@@ -77,10 +78,18 @@ def test_slip_onset_is_near_l_min(capstan_runs):
 
 def test_more_tail_object_friction_slips_earlier(capstan_runs):
     """The capstan trend of the analysis: more mu_ot, less tension on the right side, shorter L_min."""
-    onsets = [capstan_runs[mu].slip_onset() for mu in (0.0, 0.27, 0.5)]  # measured 0.28, 0.14, 0.07 m
+    onsets = [capstan_runs[mu].slip_onset() for mu in (0.0, 0.27, 0.5)]  # measured 0.30, 0.19, 0.12 m
     l_mins = [capstan_runs[mu].l_min for mu in (0.0, 0.27, 0.5)]
     assert onsets[0] > onsets[1] > onsets[2], onsets
     assert l_mins[0] > l_mins[1] > l_mins[2], l_mins
+
+
+def test_slip_point_agrees_with_the_capstan_analysis_across_the_sweep():
+    """Issue 9, point 4: the paper's parameters and two others (a longer tail, a lighter object) within 15 %."""
+    rows = slip_sweep(SWEEP[:3])  # measured ratios 0.96, 0.95, 0.92
+    assert [(r["L"], r["M_o"]) for r in rows] == [(0.70, 0.030), (0.90, 0.030), (0.70, 0.020)]
+    for row in rows:
+        assert row["ratio"] == pytest.approx(1.0, abs=0.15), row
 
 
 def test_pulley_run_rejects_what_it_cannot_measure(capstan_runs):

@@ -7,7 +7,15 @@ phi and records what the pulley model predicts:
 
 * phase 1: the object moves half the robot's travel (`PulleyRun.ratio`);
 * the transition: the right side starts to slip once it is shorter than about L_min
-  (`PulleyRun.slip_onset`).
+  (`PulleyRun.slip_onset`); `slip_sweep` compares that with the analysis over L, M_o, mu_ot and r.
+
+The right side is measured from the physics' own contacts: it starts at the outermost point where a link
+touches the object (pymunk's contact points). An earlier version counted a chain joint as touching when it
+lay within 1.5 cm of the surface; the free strand leaves the object tangentially, so up to
+sqrt(2 (r + link radius) 1.5 cm) ~ 5 cm of it counted as wrapped (a link and more), and the measured slip
+point came out at 0.70 of the capstan L_min (0.14 against 0.20 m). Measured tensions at the chain joints
+showed the floor holding the right side exactly to mu_t M_t g L_R / L, i.e. the analysis was right and the
+measurement short. With contacts the sweep agrees within 15 % (0.193 against 0.201 m for the paper).
 
 Units: m, s, rad.
 """
@@ -17,6 +25,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+import pymunk
 from numpy.typing import NDArray
 
 from tailkit.errors import TailkitError, positive_number
@@ -126,6 +135,29 @@ class PulleyRun:
         return float(self.right_length[self.slip_index()])
 
 
+def _arbiters(body: pymunk.Body) -> list[pymunk.Arbiter]:
+    found: list[pymunk.Arbiter] = []
+    body.each_arbiter(found.append)
+    return found
+
+
+def right_side_length(scene: Scene) -> float:
+    """Length (m) of the chain from its outermost contact with the object to the free end; 0 without contact.
+
+    The contact is pymunk's: the last link with a contact point, measured along that link from its inner
+    joint, so the resolution is the solver's, not the link length.
+    """
+    pts = scene.tail_points
+    link = scene.system.L / scene.config.n_links
+    last, along = -1, 0.0
+    for i, body in enumerate(scene.links):
+        points = [np.array(c.point_a) for arb in _arbiters(body) for c in arb.contact_point_set.points]
+        if points:
+            u = (pts[i + 1] - pts[i]) / link
+            last, along = i, max(float((q - pts[i]) @ u) for q in points)
+    return (scene.config.n_links - last) * link - along if last >= 0 else 0.0
+
+
 def pulley_experiment(
     system: TailSystem,
     config: SimConfig | None = None,
@@ -140,16 +172,44 @@ def pulley_experiment(
     robot, joints = laid_tail(system, config, left)
     scene = Scene(system, World(), np.zeros(3), robot, tail=joints, config=config)
     end0 = joints[-1].copy()
-    contact = system.r + config.link_radius + 0.015
-    link = system.L / config.n_links
     rows: list[tuple[float, float, float, float]] = []
 
     def record(s: Scene) -> None:
-        pts, obj = s.tail_points, s.object_pose
-        touching = np.flatnonzero(np.linalg.norm(pts - obj[:2], axis=1) < contact)
-        right = (config.n_links - touching[-1]) * link if touching.size else 0.0
-        rows.append((s.robot_pose[0] - robot[0], obj[0], right, float(np.linalg.norm(pts[-1] - end0))))
+        end = float(np.linalg.norm(s.tail_points[-1] - end0))
+        rows.append((s.robot_pose[0] - robot[0], s.object_pose[0], right_side_length(s), end))
 
     scene.drive(RobotPath.straight(robot, positive_number(travel, "travel", "m", TailkitError)), speed, record)
     a = np.array(rows)
     return PulleyRun(a[:, 0], a[:, 1], a[:, 2], a[:, 3], l_min(system))
+
+
+#: The sweep of `slip_sweep`: (L m, M_o kg, mu_ot, r m), the paper's system first.
+SWEEP = (
+    (0.70, 0.030, 0.27, 0.075),
+    (0.90, 0.030, 0.27, 0.075),
+    (0.70, 0.020, 0.27, 0.075),
+    (0.70, 0.030, 0.15, 0.075),
+    (0.70, 0.030, 0.50, 0.075),
+    (0.70, 0.030, 0.27, 0.050),
+    (0.90, 0.020, 0.15, 0.050),
+)
+
+
+def slip_sweep(
+    cases: tuple[tuple[float, float, float, float], ...] = SWEEP, system: TailSystem | None = None
+) -> list[dict[str, float]]:
+    """Slip onset in the physics against the capstan L_min (`tailkit.pulley.l_min`) for each case.
+
+    Each case (L, M_o, mu_ot, r) replaces those fields of ``system`` (default the paper's); the tail is
+    dragged its own length. Returns one row a case: the four parameters, ``sim`` and ``analysis`` (m) and
+    their ``ratio``.
+    """
+    base = system or TailSystem.paper()
+    rows = []
+    for L, M_o, mu_ot, r in cases:
+        s = base.replace(L=L, M_o=M_o, mu_ot=mu_ot, r=r)
+        run = pulley_experiment(s, travel=L)
+        onset = run.slip_onset()
+        row = {"L": L, "M_o": M_o, "mu_ot": mu_ot, "r": r, "sim": onset, "analysis": run.l_min}
+        rows.append({**row, "ratio": onset / run.l_min})
+    return rows
