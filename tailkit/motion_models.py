@@ -373,22 +373,41 @@ class GaussianMotionModel:
         }
 
 
+#: Centre of U0's and U1's wrap circle relative to the object, in the model frame (m): 8 cm along phi and
+#: 8 cm to the left. The robot circles it once at steering lock and leaves it at its point ahead of the
+#: centre along phi, heading left across phi (`u0_grasp`), so the chain's lead from the object to the robot
+#: points along phi when the drag begins. Measured in the physics (12 runs from random starts, d uniform in
+#: [0.05, 0.25] m): with the object at the circle's centre and the drag tangent to it (the robot one turning
+#: radius to the side) the object moved -0.10 d on average (backwards in 4 of 12), 0.38 d sideways; with this
+#: centre it moved 1.02 d (fit 0.026 + 0.84 d), 0.12 d sideways (`README-sim.md`).
+U0_WRAP_CENTRE = (0.08, 0.08)
 #: U0's release u+ reverses d on a steering-lock arc of this turn (times the rotation direction): it swings
-#: the robot, which drags on the object's right for direction +1, away from the object.
+#: the robot, which drags on the object's left-front heading across phi for direction +1, away from it.
 U0_RELEASE_TURN = -1.0
+
+
+def u0_grasp(system: TailSystem) -> FloatArray:
+    """The robot's pose (3,) where U0's and U1's drag begins, relative to the object, in the model frame.
+
+    It is the end of the wrap circle (radius rho round `U0_WRAP_CENTRE`, counterclockwise in the model
+    frame): the circle's point ahead of its centre along phi, heading pi/2.
+    """
+    cx, cy = U0_WRAP_CENTRE
+    return np.array([cx + system.turning_radius, cy, 0.5 * np.pi])
 
 
 def u0_robot_offset(system: TailSystem, d: ArrayLike) -> FloatArray:
     """The robot's pose (n, 3) once U0 is complete, relative to the object's start, in the model frame.
 
-    The drag starts at the grasp pose (0, -rho, 0) (`tailkit.primitives`); the robot drags 2d straight,
-    then releases the tail by reversing d on a steering-lock arc that swings its body away from the object
-    (a straight reverse would run into an object that drifted towards the robot's line).
+    The drag starts at the grasp pose (`u0_grasp`); the robot drags 2d straight on, then releases the tail
+    by reversing d on a steering-lock arc that swings its body away from the object (a straight reverse
+    would run into the object, which the drag pulled towards the robot's line).
     """
     dd = np.atleast_1d(np.asarray(d, dtype=float))
     rho = system.turning_radius
-    x, y, th = advance(2 * dd, -rho, 0.0, U0_RELEASE_TURN, -dd, rho)
-    return np.column_stack([x, np.broadcast_to(y, dd.shape), th])
+    gx, gy, gth = u0_grasp(system)
+    x, y, th = advance(np.full(dd.shape, gx), gy + 2 * dd, gth, U0_RELEASE_TURN, -dd, rho)
+    return np.column_stack([x, y, np.broadcast_to(th, dd.shape)])
 
 
 @dataclass(frozen=True, eq=False)

@@ -3,20 +3,24 @@
 Geometry, for an object at X_o, drag direction phi (A = (cos phi, sin phi), N = its left normal), rotation
 direction s (+1 counterclockwise, -1 clockwise) and the robot's turning radius rho:
 
-* U0 and U1 (Fig. 5). u-: a Dubins path to the wrap entry, then ``wrap_turns`` rounds of the circle of
-  radius rho around the object, turning left for s = +1, that lay the tail around the object and leave the
-  robot at X_o - s*rho*N heading phi. The default half round is the planner's hairpin (entry X_o + s*rho*N,
-  heading phi + pi); the simulated robot wraps a full round (`tailkit.sim.robot`). u: the drag along phi.
-  For U0 it is the straight 2d of Eq. 8; u+ then reverses d over the tail on a steering-lock arc that
-  swings the robot away from the object, releasing the tail (`tailkit.motion_models.u0_robot_offset`).
+* U0 and U1 (Fig. 5). u-: a Dubins path to the wrap entry, then ``wrap_turns`` rounds (default one) of
+  the steering-lock circle round a centre 8 cm ahead of the object along phi and 8 cm to its s side
+  (`tailkit.motion_models.U0_WRAP_CENTRE`), turning left for s = +1. The chain dragged behind the turning
+  car cuts inside its path and winds round the object; the robot leaves the circle at its point ahead of
+  the centre, heading phi + s*pi/2 (`tailkit.motion_models.u0_grasp`), where the chain's lead from the
+  object to the robot points along phi. u: the drag, straight on from there.
+  For U0 it is the 2d of Eq. 8 (counted from the grasp: the wrap leaves no slack to take up); u+ then
+  reverses d over the tail on a steering-lock arc that swings the robot away from the object, releasing
+  the tail (`tailkit.motion_models.u0_robot_offset`).
   For U1 the robot drives (a Dubins path) to its stopping pose relative to where the object comes to
   rest (X_L of Eq. 9), and u+ is empty.
-* U2 (Fig. 6). u-: a Dubins path to X_o + s*reach*N heading phi, a point on a circle of radius
-  ``strike_radius`` (default rho, steering lock) whose centre lies that radius + reach from the object,
-  so the stiffened tail sweeping that circle hits the object tangentially, towards phi. u:
-  ``strike_turns`` rounds of that circle (default 1.125: one round to stiffen the tail, then the 45
-  degrees by which the tail lags the robot, our reading of Fig. 6).
-  u+: a Dubins path to the stand-off X_any of Eq. 10.
+* U2 (Fig. 6). u-: a Dubins path to the strike entry, a point of the steering-lock circle (radius rho,
+  Sec. V) ``strike_reach`` from the object on its -s side, heading phi + s*``strike_bearing``. u:
+  ``strike_turns`` rounds of that circle, turning against s (right for s = +1): the stiffened tail
+  sweeping outwards hits the object and, by its sliding friction, spins it in the direction s, as Appendix
+  A's +4.51 rad in the model frame. ``strike_bearing`` turns the whole strike about the object, so that
+  the object leaves along phi (the paper: "the robot approaches the object from an angle dependent on
+  phi"). Measured choices: `README-sim.md`. u+: a Dubins path to the stand-off X_any of Eq. 10.
 
 Execution times are path lengths over the paper's speeds (Sec. VI-A): 0.4 m/s for every motion of U0 and
 U1, 1.5 m/s for every motion of U2. Lengths in m, times in s, angles in rad.
@@ -38,6 +42,7 @@ from tailkit.motion_models import (
     Primitive,
     check_direction,
     frame_to_world,
+    u0_grasp,
 )
 from tailkit.paths import PathBatch, RobotPath, advance
 from tailkit.system import TailSystem
@@ -102,21 +107,20 @@ class Primitives:
         models: motion models of U0, U1, U2 (the paper's or fitted ones).
         drag_speed: robot speed for every motion of U0 and U1 (m/s).
         strike_speed: robot speed for every motion of U2 (m/s).
-        strike_turns: rounds of the steering-lock circle in U2's u.
-        strike_reach: distance (m) from the robot's strike circle out to the object's centre; default
-            half the tail, where the stiffened chain sweeps.
-        wrap_turns: rounds of the circle round the object in U0's and U1's u- (0.5: the hairpin).
-        strike_radius: radius of U2's strike circle (m); default the turning radius (steering lock).
+        strike_turns: rounds of the steering-lock circle in U2's u (see the module docstring).
+        strike_reach: distance (m) from the strike entry to the object's centre, in (0, L].
+        strike_bearing: angle (rad) by which the strike is turned about the object, times the direction.
+        wrap_turns: rounds of the wrap circle in U0's and U1's u-.
     """
 
     system: TailSystem
     models: MotionModels
     drag_speed: float = 0.4
     strike_speed: float = 1.5
-    strike_turns: float = 1.125
-    strike_reach: float | None = None
-    wrap_turns: float = 0.5
-    strike_radius: float | None = None
+    strike_turns: float = 1.25
+    strike_reach: float = 0.02
+    strike_bearing: float = 0.6
+    wrap_turns: float = 1.0
 
     def __post_init__(self) -> None:
         for name, unit in (
@@ -126,16 +130,13 @@ class Primitives:
             ("wrap_turns", "rounds"),
         ):
             object.__setattr__(self, name, positive_number(getattr(self, name), name, unit, TailkitError))
-        reach = 0.5 * self.system.L if self.strike_reach is None else float(self.strike_reach)
+        reach = float(self.strike_reach)
         if not 0.0 < reach <= self.system.L:
             raise TailkitError(f"strike_reach must lie in (0, L = {self.system.L}] m, got {reach!r}")
         object.__setattr__(self, "strike_reach", reach)
-        rs = self.system.turning_radius if self.strike_radius is None else self.strike_radius
-        rs = positive_number(rs, "strike_radius", "m", TailkitError)
-        if rs < self.system.turning_radius:
-            rho = self.system.turning_radius
-            raise TailkitError(f"strike_radius ({rs} m) cannot be below the turning radius {rho} m")
-        object.__setattr__(self, "strike_radius", rs)
+        if not np.isfinite(self.strike_bearing):
+            raise TailkitError(f"strike_bearing must be a finite angle (rad), got {self.strike_bearing!r}")
+        object.__setattr__(self, "strike_bearing", float(self.strike_bearing))
 
     @classmethod
     def paper(cls) -> Primitives:
@@ -202,7 +203,6 @@ class Primitives:
             else np.asarray(objects_after, dtype=float).reshape(obj.shape)
         )
         rho = self.system.turning_radius
-        N = np.stack([-np.sin(ph), np.cos(ph)], axis=-1)
         robot_after = self.model(p).robot_poses(after, ph, None, sign)
 
         def dubins_to(q0: FloatArray, q1: FloatArray) -> tuple[FloatArray, FloatArray]:
@@ -214,22 +214,24 @@ class Primitives:
 
         radii = np.full((n, 7), rho)
         if p is Primitive.U2:
-            entry = np.column_stack([obj[:, :2] + (sign * self.strike_reach)[:, None] * N, ph])
-            rs = self.strike_radius
-            strike = 2 * np.pi * self.strike_turns * rs
-            x, y, th = advance(entry[:, 0], entry[:, 1], entry[:, 2], sign, strike, rs)
+            # The strike circle turns against the direction (module docstring): its centre is on the -s side.
+            psi = ph + sign * self.strike_bearing
+            entry = np.column_stack(
+                [obj[:, :2] - (sign * self.strike_reach)[:, None] * np.stack([-np.sin(psi), np.cos(psi)], -1), psi]
+            )
+            strike = 2 * np.pi * self.strike_turns * rho
+            x, y, th = advance(entry[:, 0], entry[:, 1], entry[:, 2], -sign, strike, rho)
             pieces = [
                 dubins_to(robots, entry),
-                fixed(sign, strike),
+                fixed(-sign, strike),
                 dubins_to(np.column_stack([x, y, th]), robot_after),
             ]
             parts = (slice(0, 3), slice(3, 4), slice(4, 7))
-            radii[:, 3] = rs
         else:
-            grasp = np.column_stack([obj[:, :2] - (sign * rho)[:, None] * N, ph])
+            grasp = np.column_stack([obj[:, :2], ph]) + frame_to_world(u0_grasp(self.system), ph, sign)
             wrap = 2 * np.pi * self.wrap_turns * rho
             entry = np.column_stack(advance(grasp[:, 0], grasp[:, 1], grasp[:, 2], sign, -wrap, rho))
-            pieces = [dubins_to(robots, entry), fixed(sign, wrap)]  # the circle round the object that wraps it
+            pieces = [dubins_to(robots, entry), fixed(sign, wrap)]  # the circle that winds the tail on
             if p is Primitive.U0:
                 dd = np.broadcast_to(self.system.max_drag_distance if d is None else d, (n,))
                 # The robot drags 2d (Eq. 8), then reverses d on an arc away from the object (u0_robot_offset).

@@ -7,9 +7,9 @@ from hypothesis import strategies as st
 
 from tailkit import GeometryError, TailkitError, dubins
 from tailkit.angles import wrap_to_pi
-from tailkit.motion_models import u0_robot_offset
+from tailkit.motion_models import U0_WRAP_CENTRE, u0_grasp, u0_robot_offset
 from tailkit.paths import RobotPath
-from tailkit.primitives import Primitive, Primitives
+from tailkit.primitives import ROBOT_RADIUS, Primitive, Primitives
 
 P = Primitives.paper()
 RHO = P.system.turning_radius
@@ -94,34 +94,47 @@ def test_motions_are_continuous_and_consistent(prim, obj, robot, phi, direction)
 def test_u0_pulley_geometry():
     d = 0.2
     m = P.motions("U0", [0, 0, 0], [-1, 0, 0], 0.0, 1, d=d)
-    # Hairpin: a half circle of the turning radius around the object, leaving the robot beside it.
-    _close_pose(m.move.start, [0.0, -RHO, 0.0])
+    # The wrap: one steering-lock circle round U0_WRAP_CENTRE (8 cm ahead, 8 cm left of the object),
+    # left at the circle's point ahead of its centre, heading across phi (u0_grasp).
+    cx, cy = U0_WRAP_CENTRE
+    _close_pose(m.move.start, [cx + RHO, cy, np.pi / 2])
+    _close_pose(m.move.start, u0_grasp(P.system))
+    wrap = m.init.sample(0.01)[-int(2 * np.pi * RHO / 0.01) + 5 :, :2]
+    np.testing.assert_allclose(np.hypot(wrap[:, 0] - cx, wrap[:, 1] - cy), RHO, atol=1e-6)
+    assert m.init.lengths[-1] == pytest.approx(2 * np.pi * RHO) and m.init.turns[-1] == 1
+    # The car's body (0.15 m wide, side on to the object on the circle) passes 4 cm clear of the object;
+    # the planner's 0.12 m collision disc would graze it by 8 mm (it is a bound for walls and obstacles).
+    closest = np.hypot(*wrap.T).min()
+    assert closest == pytest.approx(RHO - np.hypot(cx, cy), abs=1e-3)
+    assert P.system.r + 0.075 + 0.03 < closest < P.system.r + ROBOT_RADIUS
     # The robot drags 2d (the object moves d, Eq. 8) and reverses d on an arc away from the object.
     assert m.move.length == pytest.approx(2 * d)
     assert m.term.length == pytest.approx(d)
     assert np.all(m.term.lengths < 0) and np.all(m.term.turns == -1)
     _close_pose(m.robot_end, u0_robot_offset(P.system, d)[0])
-    assert np.all(np.hypot(*m.term.sample(0.01)[:, :2].T) >= RHO - 1e-9)  # never nearer the object
-    # A full-round wrap ends at the same grasp pose, after a whole circle round the object.
-    full = Primitives(P.system, P.models, wrap_turns=1.0).motions("U0", [0, 0, 0], [-1, 0, 0], 0.0, 1, d=d)
-    _close_pose(full.move.start, [0.0, -RHO, 0.0])
-    assert full.init.lengths[-1] == pytest.approx(2 * np.pi * RHO) and m.init.lengths[-1] == pytest.approx(np.pi * RHO)
+    grasp_distance = np.hypot(cx + RHO, cy)
+    assert np.all(np.hypot(*m.term.sample(0.01)[:, :2].T) >= grasp_distance - 1e-9)  # never nearer the object
     # Mirror: clockwise wraps the other way.
     mm = P.motions("U0", [0, 0, 0], [-1, 0, 0], 0.0, -1, d=d)
-    _close_pose(mm.move.start, [0.0, RHO, 0.0])
+    _close_pose(mm.move.start, [cx + RHO, -cy, -np.pi / 2])
 
 
 def test_u2_strike_circle_geometry():
-    m = P.motions("U2", [0, 0, 0], [-1, 0, 0], np.pi / 2, 1)
-    # The strike circle has the turning radius and its centre lies rho + reach from the object.
+    phi = np.pi / 2
+    m = P.motions("U2", [0, 0, 0], [-1, 0, 0], phi, 1)
+    # The strike circle has the turning radius (steering lock) and turns against the direction: right for
+    # +1; its centre lies rho + reach from the object.
     xy = m.move.sample(0.01)[:, :2]
     start = m.move.start
-    c = start[:2] + RHO * np.array([-np.sin(start[2]), np.cos(start[2])])
+    c = start[:2] - RHO * np.array([-np.sin(start[2]), np.cos(start[2])])
     np.testing.assert_allclose(np.hypot(*(xy - c).T), RHO, atol=1e-9)
     assert np.hypot(*c) == pytest.approx(RHO + P.strike_reach)
-    # Heading at the start is phi: the swept tail moves the object towards phi.
-    assert start[2] == pytest.approx(np.pi / 2)
-    assert m.move.length == pytest.approx(2 * np.pi * 1.125 * RHO)
+    assert np.all(m.move.turns == -1)
+    # The entry heading is phi turned by the strike bearing, and the strike lasts strike_turns rounds.
+    assert start[2] == pytest.approx(phi + P.strike_bearing)
+    assert m.move.length == pytest.approx(2 * np.pi * P.strike_turns * RHO)
+    mirror = P.motions("U2", [0, 0, 0], [-1, 0, 0], phi, -1)
+    assert mirror.move.start[2] == pytest.approx(phi - P.strike_bearing) and np.all(mirror.move.turns == 1)
 
 
 def test_u2_is_faster_per_metre_than_u1():

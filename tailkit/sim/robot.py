@@ -1,17 +1,10 @@
 """The simulated robot: the `tailkit.robot.Robot` interface on the pymunk scene, and its setup.
 
-Setup (`simulated_primitives`). The physics decides how a car-like robot can lay a 0.7 m chain round a
-7.5 cm cylinder, and it rules out the planner's default geometry (0.30 m turning radius, half-circle
-hairpin): measured in this scene, such a hairpin moves the object about 1 cm for a 0.5 m drag and a full
-circle at 0.30 m about 9 cm (the chain slides off). The simulated car therefore turns at 0.20 m and wraps
-the object with a full circle (``wrap_turns = 1``). The wrap itself pulls the object back about 11 cm;
-the drag then moves it at about 0.45 of the robot's travel (the pulley's 1/2), so a U0 of d = 0.25 m moves
-it about 11 cm in all, and U1 about 13 cm. At 0.20 m the tail of the strike circle curls inside the
-circle and misses, so the strike drives a 0.40 m circle (below full lock) for 1.25 rounds with the object
-0.20 m outside it: about 0.6 m a strike (the paper's: 0.8 m). These are the settings plans for the
-simulated robot are made with; its motion models come from calibration runs
-(`tailkit.sim.calibration_runs`), as in the paper.
-The free-body check of the pulley itself, independent of the wrap, is `tailkit.sim.free_body`.
+Setup (`simulated_primitives`). One robot: the simulated car has the geometry the planner assumes,
+`tailkit.primitives.Primitives` with the paper's system (steering lock 0.30 m, a full wrap circle, the
+strike on the steering-lock circle), so any plan from the paper's or the fitted models executes as planned.
+Its motion models come from calibration runs (`tailkit.sim.calibration_runs`), as in the paper. The
+free-body check of the pulley itself, independent of the wrap, is `tailkit.sim.free_body`.
 
 Units: m, s, rad.
 """
@@ -36,31 +29,15 @@ from tailkit.world import World
 
 FloatArray = NDArray[np.float64]
 
-#: Turning radius of the simulated car (m); see the module docstring.
-SIM_TURNING_RADIUS = 0.20
-#: U0/U1 wrap, and U2's strike circle of the simulated car (see the module docstring).
-SIM_WRAP_TURNS = 1.0
-SIM_STRIKE_RADIUS = 0.40
-SIM_STRIKE_TURNS = 1.25
-SIM_STRIKE_REACH = 0.20
-
-
 def simulated_system(system: TailSystem | None = None) -> TailSystem:
-    """The paper's physical parameters (or ``system``'s) with the simulated car's turning radius."""
-    return (system or TailSystem.paper()).replace(turning_radius=SIM_TURNING_RADIUS)
+    """The simulated robot's physical parameters: the paper's (or ``system``), the planner's turning radius."""
+    return system or TailSystem.paper()
 
 
 def simulated_primitives(models: MotionModels | None = None, system: TailSystem | None = None) -> Primitives:
-    """Primitives of the simulated robot: its geometry, with ``models`` (default: the paper's models)."""
+    """Primitives of the simulated robot: the planner's geometry, with ``models`` (default the paper's)."""
     system = simulated_system(system)
-    return Primitives(
-        system,
-        models or MotionModels.paper(system),
-        wrap_turns=SIM_WRAP_TURNS,
-        strike_radius=SIM_STRIKE_RADIUS,
-        strike_turns=SIM_STRIKE_TURNS,
-        strike_reach=SIM_STRIKE_REACH,
-    )
+    return Primitives(system, models or MotionModels.paper(system))
 
 
 def load_sim_models(path: str | os.PathLike | None = None) -> MotionModels:
