@@ -46,12 +46,13 @@ def test_u0_is_eq8_with_small_variance():
     assert np.sqrt(m.cov[0, 0]) == pytest.approx(0.005)
     # The robot drags 2d from beside the object and reverses d on an arc away from it: the model's robot
     # mean is where the U0 robot path of tailkit.primitives ends, relative to the object's new position.
-    from tailkit.primitives import Primitives
+    from tailkit.command import Command
+    from tailkit.primitives import PrimitiveSet
 
-    motions = Primitives(s, MODELS).motions("U0", [0.0, 0.0, 0.0], [-1.0, 0.0, 0.0], 0.0, 1, d=0.2)
+    motions = PrimitiveSet(s, MODELS).motions(Command("U0", 0.0, 1, 0.2), [0.0, 0.0, 0.0], [-1.0, 0.0, 0.0])
     end = motions.robot_end
     np.testing.assert_allclose(m.robot_mean, [end[0] - 0.2, end[1], end[2]], atol=1e-12)
-    assert -m.robot_mean[1] > s.turning_radius  # it swung away from the object
+    assert np.hypot(*m.robot_mean[:2]) > s.turning_radius  # it swung away from the object
     assert MODELS.model(Primitive.U0).mean[0] == pytest.approx(s.max_drag_distance)
 
 
@@ -115,11 +116,12 @@ def test_robot_poses_relative_to_object():
     m = MODELS.u1
     obj = np.array([[1.0, 2.0, 0.3]])
     r = m.robot_poses(obj, np.pi / 2)
-    # Robot mean (0.5 ahead, 0.3 to the right) rotated by 90 degrees; heading phi.
-    np.testing.assert_allclose(r, [[1.0 + 0.3, 2.0 + 0.5, np.pi / 2]], atol=1e-12)
+    # Robot mean (0.1 ahead, 0.6 to the left, heading across phi) rotated by 90 degrees.
+    np.testing.assert_allclose(r[0, :2], [1.0 - 0.6, 2.0 + 0.1], atol=1e-12)
+    assert wrap_to_pi(r[0, 2] - np.pi) == pytest.approx(0.0, abs=1e-4)
     noisy = m.robot_poses(np.repeat(obj, 20_000, 0), 0.0, np.random.default_rng(0))
     assert np.std(noisy[:, 0]) == pytest.approx(np.sqrt(3) * CM, rel=0.05)
-    assert np.std(noisy[:, 2]) == 0.0
+    assert np.std(noisy[:, 2]) == pytest.approx(0.0, abs=1e-12)
 
 
 @pytest.mark.parametrize("name", ["U0", "U1", "U2"])

@@ -1,7 +1,7 @@
 """The simulated robot: the `tailkit.robot.Robot` interface on the pymunk scene, and its setup.
 
-Setup (`simulated_primitives`). One robot: the simulated car has the geometry the planner assumes,
-`tailkit.primitives.Primitives` with the paper's system (steering lock 0.30 m, a full wrap circle, the
+Setup (`simulated_primitive_set`). One robot: the simulated car has the geometry the planner assumes,
+`tailkit.primitives.PrimitiveSet` with the paper's system (steering lock 0.30 m, a full wrap circle, the
 strike on the steering-lock circle), so any plan from the paper's or the fitted models executes as planned.
 Its motion models come from calibration runs (`tailkit.sim.calibration_runs`), as in the paper. The
 free-body check of the pulley itself, independent of the wrap, is `tailkit.sim.free_body`.
@@ -16,33 +16,52 @@ from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
-from numpy.typing import ArrayLike, NDArray
+from numpy.typing import ArrayLike
 
+from tailkit.command import Command
+from tailkit.datafiles import data_dir
 from tailkit.errors import TailkitError
-from tailkit.motion_models import MotionModels, Primitive, data_dir, load_models
-from tailkit.primitives import Primitives
+from tailkit.motion_models import MotionModels, load_models
+from tailkit.primitives import PrimitiveSet
 from tailkit.robot import TRACKER_ERROR, TRACKER_HEADING_ERROR, Observation
-from tailkit.sim.physical_primitives import ExecutionConfig, PhysicalPrimitives, PrimitiveRun, Trajectory
+from tailkit.sim.physical_primitives import DriveRules, PrimitiveDriver, PrimitiveRun
 from tailkit.sim.scene import Scene, SimConfig
 from tailkit.system import TailSystem
+from tailkit.trajectory import Trajectory
+from tailkit.validation import generator
 from tailkit.world import World
 
-FloatArray = NDArray[np.float64]
 
 def simulated_system(system: TailSystem | None = None) -> TailSystem:
     """The simulated robot's physical parameters: the paper's (or ``system``), the planner's turning radius."""
     return system or TailSystem.paper()
 
 
-def simulated_primitives(models: MotionModels | None = None, system: TailSystem | None = None) -> Primitives:
-    """Primitives of the simulated robot: the planner's geometry, with ``models`` (default the paper's)."""
+def simulated_primitive_set(models: MotionModels | None = None, system: TailSystem | None = None) -> PrimitiveSet:
+    """PrimitiveSet of the simulated robot: the planner's geometry, with ``models`` (default the paper's)."""
     system = simulated_system(system)
-    return Primitives(system, models or MotionModels.paper(system))
+    return PrimitiveSet(system, models or MotionModels.paper(system))
 
 
 def load_sim_models(path: str | os.PathLike | None = None) -> MotionModels:
     """The models fitted to the simulated robot (default ``data/sim_models.json``, see `tailkit calibrate`)."""
     return load_models(Path(path) if path is not None else data_dir() / "sim_models.json", simulated_system())
+
+
+def robot_primitive_set(robot: str, models_path: str | None = None) -> PrimitiveSet:
+    """The primitive set of the ``paper``'s robot or the ``simulated`` one, with models from ``models_path``.
+
+    Default models: the paper's (``data/paper_models.json``) for the paper's robot, the fitted ones
+    (``data/sim_models.json``) for the simulated robot; any model file (e.g. fitted to a real car's runs)
+    can take their place.
+    """
+    if robot == "paper":
+        system = TailSystem.paper()
+        return PrimitiveSet.paper() if models_path is None else PrimitiveSet(system, load_models(models_path, system))
+    if robot == "simulated":
+        models = load_sim_models() if models_path is None else load_models(models_path, simulated_system())
+        return simulated_primitive_set(models)
+    raise TailkitError(f"robot must be 'paper' or 'simulated', got {robot!r}")
 
 
 class SimulatedRobot:
@@ -55,12 +74,12 @@ class SimulatedRobot:
     Args:
         world: arena and obstacles.
         object_pose, robot_pose: true start poses (3,).
-        primitives: the robot's geometry (default `simulated_primitives()`).
+        primitive_set: the robot's geometry (default `simulated_primitive_set()`).
         rng: generator of the tracker's errors (required: same seed, same run).
         tracker_error: half-width of the uniform position error (m); 0 for a perfect tracker.
         heading_error: half-width of the uniform heading error (rad).
         tail: initial chain joints (n_links + 1, 2); default straight behind the robot.
-        sim_config, exec_config: numerical settings and execution rules.
+        sim_config, drive_rules: numerical settings and execution rules.
     """
 
     def __init__(
@@ -69,34 +88,33 @@ class SimulatedRobot:
         object_pose: ArrayLike,
         robot_pose: ArrayLike,
         rng: np.random.Generator,
-        primitives: Primitives | None = None,
+        primitive_set: PrimitiveSet | None = None,
         tracker_error: float = TRACKER_ERROR,
         heading_error: float = TRACKER_HEADING_ERROR,
         tail: ArrayLike | None = None,
         sim_config: SimConfig | None = None,
-        exec_config: ExecutionConfig | None = None,
+        drive_rules: DriveRules | None = None,
     ) -> None:
-        if not isinstance(rng, np.random.Generator):
-            raise TailkitError(f"rng must be a numpy.random.Generator, got {type(rng).__name__}")
+        generator(rng)
         for name, v in (("tracker_error", tracker_error), ("heading_error", heading_error)):
             if not np.isfinite(v) or v < 0:
                 raise TailkitError(f"{name} must be finite and >= 0, got {v!r}")
-        self.primitives = primitives or simulated_primitives()
+        self.primitive_set = primitive_set or simulated_primitive_set()
         self.world, self.rng = world, rng
         self.tracker_error, self.heading_error = float(tracker_error), float(heading_error)
-        self.scene = Scene(self.primitives.system, world, object_pose, robot_pose, tail, sim_config)
-        self.executor = PhysicalPrimitives(self.scene, self.primitives, exec_config)
+        self.scene = Scene(self.primitive_set.system, world, object_pose, robot_pose, tail, sim_config)
+        self.driver = PrimitiveDriver(self.scene, self.primitive_set, drive_rules)
         self.runs: list[PrimitiveRun] = []
         self._last: Observation | None = None
 
     @property
     def trajectory(self) -> Trajectory:
         """Everything the scene did so far (recorded samples)."""
-        return self.executor.trajectory
+        return self.driver.trajectory
 
     def subscribe(self, listener: Callable[[Scene], None]) -> None:
         """Call ``listener(scene)`` at every recorded sample (e.g. a live meshcat view)."""
-        self.executor.subscribe(listener)
+        self.driver.subscribe(listener)
 
     def observe(self) -> Observation:
         """True poses plus uniform tracker errors."""
@@ -106,12 +124,10 @@ class SimulatedRobot:
         self._last = Observation(obj, rob, self.scene.time)
         return self._last
 
-    def execute(
-        self, primitive: Primitive | int | str, phi: float, direction: int = 1, d: float | None = None
-    ) -> float:
-        """Run one primitive planned from the latest observed object pose; returns its simulated time (s)."""
+    def execute(self, command: Command) -> float:
+        """Run one command planned from the latest observed object pose; returns its simulated time (s)."""
         believed = (self._last or self.observe()).object_pose
-        run = self.executor.execute(primitive, phi, direction, d, believed_object=believed)
+        run = self.driver.execute(command, believed_object=believed)
         self.runs.append(run)
         self._last = None
         return run.duration
