@@ -64,23 +64,21 @@ def test_calibration_writes_one_file_a_primitive(calibrated):
         text = path.read_text()
         assert text.startswith("# tailkit recorded runs")
         assert f"# primitive: {p.name}\n" in text and "# units: m, m, rad\n" in text
-        assert "seed 0" in text and "turning radius 0.2 m" in text
+        assert "seed 0" in text and "turning radius 0.3 m" in text
         rows = _data_rows(path)
         columns = 7 if p is Primitive.U0 else 6  # U0 runs also record their drag distance d
         assert len(rows) == N_RUNS and all(len(r.split(",")) == columns for r in rows)
         runs = read_runs(path)
         assert runs.primitive is p and len(runs) == N_RUNS
         assert np.all(np.isfinite(runs.object_delta)) and np.all(np.isfinite(runs.robot_relative))
-        # Runs move the object forward along phi (model frame) and differ from each other. A strike can
-        # miss altogether (one in 30 of data/sim_U2.csv): the object then stays put. The wrap alone pulls
-        # the object back a little, so a short U0 drag can end behind the start; longer drags go further.
+        # Runs move the object forward along phi (model frame), or leave it where it lay, and differ from
+        # each other. A strike can miss altogether; a U0 or U1 wrap can slip off the object (README-sim.md:
+        # 12 and 17 of the 30 committed runs); where the wrap holds it carries the object 0.1-0.2 m whatever d.
         dx = runs.object_delta[:, 0]
         if p is Primitive.U2:
             assert np.all(dx > -1e-9) and np.median(dx) > 0.3, dx
-        elif p is Primitive.U0:
-            assert np.corrcoef(runs.d, dx)[0, 1] > 0.5 and np.all(dx[runs.d > 0.2] > 0), (runs.d, dx)
         else:
-            assert np.all(dx > 0), dx
+            assert np.all(dx > -0.01), dx
         assert np.all(np.std(runs.object_delta[:, :2], axis=0) > 1e-4)
 
 

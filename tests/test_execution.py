@@ -25,6 +25,7 @@ from tailkit.motion_models import Primitive, aim
 from tailkit.paper import GOAL, ROBOT_START, START
 from tailkit.planning.rrt import PlannerConfig, grow_tree
 from tailkit.planning.search import GOAL_REGION, Search
+from tailkit.primitives import PrimitiveSet
 from tailkit.robot import TRACKER_ERROR, TRACKER_HEADING_ERROR, Observation, Robot
 from tailkit.sim.robot import SimulatedRobot, load_sim_models, simulated_primitive_set
 from tailkit.world import Circle, World
@@ -353,3 +354,33 @@ def test_replaced_plan_states_are_checked_too(plan):
     with pytest.raises(PlanningError, match=rf"its state {len(plan)} at \[3.0, 0.0\] m"):
         execute_plan(robot, replace(plan, states=states), PRIMS, "simple", WORLD)
     assert robot.runs == []
+
+
+# --------------------------------------------------------------------------------------------------
+# One robot (issue 9): plans from the paper's models execute on the simulated robot as planned
+# --------------------------------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize(
+    ("kind", "goal_offset"), [(Primitive.U0, (0.45, 0.0, 0.0)), (Primitive.U2, None)], ids=["U0", "U2"]
+)
+def test_a_plan_from_the_paper_models_executes_on_the_simulated_robot(kind, goal_offset):
+    paper = PrimitiveSet.paper()
+    goal = GOAL if goal_offset is None else np.asarray(START) + goal_offset
+    config = PlannerConfig(n_nodes=3000, n_particles=16, directions=(-1,), allowed=(kind,))
+    tree = grow_tree(START, WORLD, paper, config, np.random.default_rng(0), robot_start=ROBOT_START, progress=False)
+    plan = Search(tree, goal).plan(ALPHA)
+    assert len(plan) >= 1 and set(plan.kinds) == {kind}
+    robot = SimulatedRobot(WORLD, START, ROBOT_START, np.random.default_rng(1), paper)
+    result = execute_plan(robot, plan, paper, "simple", WORLD)
+    # Executed without translation: the commands are the plan's, on the planner's own geometry.
+    assert robot.driver.primitive_set is paper
+    assert [s.command for s in result.steps] == list(plan.commands)
+    for step, run in zip(result.steps, robot.runs, strict=True):
+        assert run.duration > 0 and step.command == run.command
+    # The robot drove the planned motions from its true pose: the first run's u- starts where it stood.
+    assert robot.runs[0].robot_before == pytest.approx(np.asarray(ROBOT_START))
+    if kind is Primitive.U2:
+        # The strike moves the object towards the goal (README-sim.md: 0.65 m a strike along phi).
+        start_gap = np.hypot(*(np.asarray(GOAL)[:2] - np.asarray(START)[:2]))
+        assert np.hypot(*(robot.scene.object_pose[:2] - np.asarray(GOAL)[:2])) < start_gap - 0.3

@@ -25,6 +25,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+import pymunk
 
 from tailkit.errors import TailkitError
 from tailkit.paths import RobotPath
