@@ -1,0 +1,406 @@
+"""JupyterLab in a real browser: a private JupyterLab server and Debian's chromium driven by Playwright.
+
+The recipe is in ``../shared/notes/browser-testing.md``. The server runs on 127.0.0.1 with a random token,
+a fresh HOME (settings, runtime and IPython folders) and a scratch copy of the notebooks, since JupyterLab
+autosaves outputs. The browser is the system chromium (Playwright's own browser download is not used).
+Every server, kernel and browser process these fixtures start is stopped afterwards, and a test fails if
+one is left behind. Without chromium or the playwright package the tests skip and say why.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import re
+import secrets
+import shutil
+import signal
+import socket
+import subprocess
+import sys
+import tempfile
+import time
+import urllib.error
+import urllib.request
+from collections.abc import Iterator
+from pathlib import Path
+from typing import Any
+
+import psutil
+import pytest
+
+ROOT = Path(__file__).resolve().parents[2]
+CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
+CHROMIUM_ARGS = [
+    "--headless",
+    "--no-sandbox",  # CI runs as root
+    "--disable-gpu",  # WebGL through SwiftShader (Playwright's default --enable-unsafe-swiftshader)
+    "--disable-quic",
+    "--no-first-run",
+    "--disable-background-networking",
+    "--disable-component-update",
+    "--disable-sync",
+]
+SERVER_START = 60.0  # s for JupyterLab to answer /api/status
+KERNEL_STOP = 20.0  # s for the server to stop its kernels when asked to exit
+# JupyterLab's own notices are not the notebooks' errors: none is expected, but these name the known
+# harmless ones of a headless browser with no network.
+IGNORED_CONSOLE = (re.compile(r"Failed to load resource: net::ERR_(INTERNET_DISCONNECTED|NAME_NOT_RESOLVED)"),)
+
+USER_SETTINGS = {
+    # No news or update toast over the page.
+    "apputils-extension/notification.jupyterlab-settings": {"fetchNews": "false", "checkForUpdates": False},
+    # Every cell stays in the DOM (no virtual scrolling), and cells record their run times.
+    "notebook-extension/tracker.jupyterlab-settings": {"windowingMode": "none", "recordTiming": True},
+}
+
+
+def _require_browser() -> str:
+    if CHROMIUM is None:
+        pytest.skip("browser tests need Debian's chromium (apt-get install -y chromium); none on PATH")
+    try:
+        import playwright.sync_api  # noqa: F401  (test extra)
+    except ImportError:
+        pytest.skip("browser tests need the playwright package (pip install playwright); not installed")
+    return CHROMIUM
+
+
+def _free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return int(s.getsockname()[1])
+
+
+def _descendants(pid: int) -> list[psutil.Process]:
+    try:
+        return psutil.Process(pid).children(recursive=True)
+    except psutil.NoSuchProcess:
+        return []
+
+
+def _alive(procs: list[psutil.Process]) -> list[psutil.Process]:
+    out = []
+    for p in procs:
+        try:
+            if p.is_running() and p.status() != psutil.STATUS_ZOMBIE:
+                out.append(p)
+        except psutil.NoSuchProcess:
+            continue
+    return out
+
+
+def _kill_all(procs: list[psutil.Process]) -> None:
+    for p in procs:
+        try:
+            p.kill()
+        except psutil.NoSuchProcess:
+            continue
+    psutil.wait_procs(procs, timeout=10)
+
+
+class JupyterLab:
+    """A JupyterLab server on 127.0.0.1 serving a scratch copy of the repository's notebooks."""
+
+    def __init__(self, folder: Path) -> None:
+        self.folder = folder
+        self.port = _free_port()
+        self.token = secrets.token_hex(16)
+        self.url = f"http://127.0.0.1:{self.port}"
+        self.log = folder / "jupyterlab.log"
+        shutil.copytree(ROOT / "notebooks", folder / "notebooks", ignore=shutil.ignore_patterns(".*"))
+        home = folder / "home"
+        env = dict(os.environ)
+        env.update(
+            HOME=str(home),
+            JUPYTER_CONFIG_DIR=str(home / ".jupyter"),
+            JUPYTER_DATA_DIR=str(home / ".local/share/jupyter"),
+            JUPYTER_RUNTIME_DIR=str(home / ".local/share/jupyter/runtime"),
+            IPYTHONDIR=str(home / ".ipython"),
+            MPLCONFIGDIR=str(home / ".config/matplotlib"),
+            # The kernel imports this checkout of tailkit, in the test mode (small workloads).
+            PYTHONPATH=os.pathsep.join(p for p in (str(ROOT), env.get("PYTHONPATH", "")) if p),
+            TAILKIT_FAST="1",
+        )
+        env.pop("MPLBACKEND", None)  # the notebooks choose the inline backend themselves
+        settings = home / ".jupyter/lab/user-settings/@jupyterlab"
+        for name, value in USER_SETTINGS.items():
+            (settings / name).parent.mkdir(parents=True, exist_ok=True)
+            (settings / name).write_text(json.dumps(value))
+        args = [
+            sys.executable, "-m", "jupyter", "lab", "--no-browser", "--ip=127.0.0.1", f"--port={self.port}",
+            "--ServerApp.port_retries=0", f"--IdentityProvider.token={self.token}", "--allow-root",
+            "--LabApp.extension_manager=readonly", f"--ServerApp.root_dir={folder}", "--LabApp.news_url=None",
+            "--LabApp.check_for_updates_class=jupyterlab.NeverCheckForUpdate", "--LabApp.expose_app_in_browser=True",
+        ]  # fmt: skip
+        with self.log.open("wb") as log:
+            # Its own session, so that stopping it reaches every process it started.
+            self.proc = subprocess.Popen(args, env=env, stdout=log, stderr=subprocess.STDOUT, start_new_session=True)
+        self._wait_ready()
+
+    def api(self, method: str, path: str) -> Any:
+        req = urllib.request.Request(f"{self.url}/api/{path}", method=method)
+        req.add_header("Authorization", f"token {self.token}")
+        with urllib.request.urlopen(req, timeout=10) as resp:
+            body = resp.read()
+        return json.loads(body) if body else None
+
+    def _wait_ready(self) -> None:
+        deadline = time.monotonic() + SERVER_START
+        while time.monotonic() < deadline:
+            if self.proc.poll() is not None:
+                raise RuntimeError(f"JupyterLab exited with code {self.proc.returncode}:\n{self.log.read_text()}")
+            try:
+                self.api("GET", "status")
+                return
+            except (urllib.error.URLError, ConnectionError, TimeoutError):
+                time.sleep(0.25)
+        self.stop()
+        raise RuntimeError(f"JupyterLab did not answer within {SERVER_START:g} s:\n{self.log.read_text()}")
+
+    def stop_kernels(self) -> None:
+        for session in self.api("GET", "sessions"):
+            self.api("DELETE", f"sessions/{session['id']}")
+
+    def stop(self) -> list[int]:
+        """Stop the server and its kernels; return the pids that had to be killed (none if all went well)."""
+        started = [psutil.Process(self.proc.pid), *_descendants(self.proc.pid)]
+        if self.proc.poll() is None:
+            os.killpg(self.proc.pid, signal.SIGTERM)  # the server shuts its kernels down on SIGTERM
+            try:
+                self.proc.wait(timeout=KERNEL_STOP)
+            except subprocess.TimeoutExpired:
+                os.killpg(self.proc.pid, signal.SIGKILL)
+                self.proc.wait(timeout=10)
+        _, alive = psutil.wait_procs(_alive(started), timeout=5)
+        leaked = _alive(alive)
+        _kill_all(leaked)
+        return [p.pid for p in leaked]
+
+
+@pytest.fixture(scope="session")
+def chromium() -> str:
+    return _require_browser()
+
+
+@pytest.fixture(scope="session")
+def scratch() -> Iterator[Path]:
+    folder = Path(tempfile.mkdtemp(prefix="tailkit-browser-"))
+    yield folder
+    shutil.rmtree(folder, ignore_errors=True)
+
+
+@pytest.fixture(scope="session")
+def lab(chromium: str, scratch: Path) -> Iterator[JupyterLab]:
+    server = JupyterLab(scratch)
+    try:
+        yield server
+    finally:
+        leaked = server.stop()
+    assert not leaked, f"JupyterLab left processes behind: {leaked}"
+
+
+@pytest.fixture(scope="session")
+def browser(chromium: str, scratch: Path) -> Iterator[Any]:
+    """A headless chromium (persistent profile in the scratch folder) driven by Playwright."""
+    from playwright.sync_api import sync_playwright
+
+    before = psutil.Process().children(recursive=True)
+    pw = sync_playwright().start()
+    try:
+        context = pw.chromium.launch_persistent_context(
+            str(scratch / "chromium-profile"), executable_path=chromium, headless=True, args=CHROMIUM_ARGS,
+            viewport={"width": 1400, "height": 1000},
+        )  # fmt: skip
+        try:
+            yield context
+        finally:
+            context.close()
+    finally:
+        pw.stop()
+    # New processes, leaving out those that processes started before the browser (a server) made since.
+    theirs = {p.pid for p in before} | {d.pid for p in before for d in _descendants(p.pid)}
+    started = [p for p in psutil.Process().children(recursive=True) if p.pid not in theirs]
+    _, alive = psutil.wait_procs(_alive(started), timeout=10)
+    leaked = _alive(alive)
+    _kill_all(leaked)
+    assert not leaked, f"the browser left processes behind: {[(p.pid, p.name()) for p in leaked]}"
+
+
+# --------------------------------------------------------------------------------------------------
+# A notebook open in the browser
+# --------------------------------------------------------------------------------------------------
+
+_OUTPUTS_JS = """() => {
+    const cells = window.jupyterapp.shell.currentWidget.content.model.cells;
+    const out = [];
+    for (let i = 0; i < cells.length; i++) {
+        const c = cells.get(i);
+        out.push(c.type === 'code' ? c.outputs.toJSON() : []);
+    }
+    return out;
+}"""
+
+_KERNEL_READY_JS = """() => {
+    const panel = window.jupyterapp.shell.currentWidget;
+    const kernel = panel && panel.sessionContext && panel.sessionContext.session
+        && panel.sessionContext.session.kernel;
+    return !!kernel && kernel.connectionStatus === 'connected' && kernel.status === 'idle';
+}"""
+
+# Per cell: its execution count, null for markdown, false for a code cell that has not run.
+_COUNTS_JS = """() => {
+    const cells = window.jupyterapp.shell.currentWidget.content.model.cells;
+    const out = [];
+    for (let i = 0; i < cells.length; i++) {
+        const c = cells.get(i);
+        out.push(c.type === 'code' ? (c.executionCount || false) : null);
+    }
+    return out;
+}"""
+
+_EXECUTE_JS = """async (code) => {
+    const kernel = window.jupyterapp.shell.currentWidget.sessionContext.session.kernel;
+    const future = kernel.requestExecute({code: code, silent: false, store_history: false});
+    let text = '';
+    future.onIOPub = (msg) => {
+        const t = msg.header.msg_type;
+        if (t === 'stream') text += msg.content.text;
+        if (t === 'error') text += 'ERROR ' + msg.content.ename + ': ' + msg.content.evalue;
+    };
+    await future.done;
+    return text;
+}"""
+
+# The newest <img> drawn inside each interactive widget's output, counted by a MutationObserver.
+_WATCH_IMAGES_JS = """() => {
+    window.__redraws = 0;
+    new MutationObserver((records) => {
+        for (const r of records) for (const n of r.addedNodes)
+            if (n.nodeType === 1 && (n.tagName === 'IMG' || n.querySelector('img'))) window.__redraws++;
+    }).observe(document.body, {childList: true, subtree: true});
+}"""
+
+
+class Notebook:
+    """One notebook open in its own JupyterLab workspace, with its console errors collected."""
+
+    def __init__(self, context: Any, lab: JupyterLab, path: str, workspace: str) -> None:
+        self.lab = lab
+        self.path = path
+        self.page = context.new_page()
+        self.console_errors: list[str] = []
+        self.page.on("console", self._on_console)
+        self.page.on("pageerror", lambda exc: self.console_errors.append(f"page error: {exc}"))
+        self.page.goto(f"{lab.url}/lab/workspaces/{workspace}/tree/{path}?token={lab.token}")
+        self.page.wait_for_selector(".jp-Notebook-ExecutionIndicator[data-status='idle']", timeout=60_000)
+        self.page.wait_for_function(_KERNEL_READY_JS, timeout=60_000)  # cells run before this are lost
+        self.page.evaluate(_WATCH_IMAGES_JS)
+
+    def _on_console(self, msg: Any) -> None:
+        if msg.type == "error" and not any(p.search(msg.text) for p in IGNORED_CONSOLE):
+            self.console_errors.append(f"console error: {msg.text}")
+
+    # ----- running ----------------------------------------------------------------------------------
+
+    def command(self, name: str) -> None:
+        self.page.evaluate("(name) => window.jupyterapp.commands.execute(name)", name)
+
+    def busy(self) -> bool:
+        """Whether a cell is queued or running, or the kernel is busy."""
+        return bool(
+            self.page.evaluate(
+                """() => {
+                const prompts = [...document.querySelectorAll('.jp-InputPrompt')].map(p => p.textContent);
+                const ind = document.querySelector('.jp-Notebook-ExecutionIndicator');
+                return prompts.some(t => t.includes('[*]')) || !ind || ind.dataset.status !== 'idle';
+            }"""
+            )
+        )
+
+    def wait_idle(self, timeout: float = 120.0) -> None:
+        """Wait until no cell is queued or running and the kernel stayed idle for three polls."""
+        deadline = time.monotonic() + timeout
+        quiet = 0
+        while quiet < 3:
+            if time.monotonic() > deadline:
+                raise AssertionError(f"{self.path} still running after {timeout:g} s")
+            quiet = 0 if self.busy() else quiet + 1
+            time.sleep(0.2)
+
+    def run_all(self, timeout: float = 120.0) -> None:
+        self.command("notebook:run-all-cells")
+        time.sleep(0.5)
+        self.wait_idle(timeout)
+
+    def run_cell_by_cell(self, timeout: float = 120.0, pause: float = 0.5) -> int:
+        """Run the cells one at a time with Shift+Enter, as a student does; returns how many ran.
+
+        Each cell's output (a widget, say) is in the browser before the next cell is run.
+        """
+        active = "() => window.jupyterapp.shell.currentWidget.content.activeCellIndex"
+        n = self.page.locator(".jp-Notebook .jp-Cell").count()
+        self.page.locator(".jp-Notebook .jp-Cell .jp-InputPrompt").first.click()  # select cell 0
+        self.page.keyboard.press("Escape")  # command mode
+        for i in range(n):
+            assert self.page.evaluate(active) == i, f"cell {i} is not the selected cell"
+            self.page.keyboard.press("Shift+Enter")
+            time.sleep(pause)
+            self.wait_idle(timeout)
+        # (Shift+Enter on the last cell adds an empty one below it.)
+        unrun = [i for i, c in enumerate(self.page.evaluate(_COUNTS_JS)[:n]) if c is False]
+        assert not unrun, f"{self.path}: cells {unrun} did not run"
+        return n
+
+    def execute(self, code: str) -> str:
+        """Run ``code`` in the notebook's kernel (not as a cell) and return what it printed."""
+        return str(self.page.evaluate(_EXECUTE_JS, code))
+
+    # ----- checking ---------------------------------------------------------------------------------
+
+    def outputs(self) -> list[list[dict[str, Any]]]:
+        return list(self.page.evaluate(_OUTPUTS_JS))
+
+    def problems(self) -> list[str]:
+        """Error outputs, widgets that failed to display, and JavaScript errors; empty when all is well."""
+        found = list(self.console_errors)
+        for i, outs in enumerate(self.outputs()):
+            for o in outs:
+                if o.get("output_type") == "error":
+                    found.append(f"cell {i}: {o['ename']}: {o['evalue']}")
+        text = self.page.inner_text(".jp-Notebook")
+        for bad in ("Error displaying widget", "interactive(children="):
+            if bad in text:
+                found.append(f"the page shows {bad!r}")
+        return found
+
+    def assert_clean(self) -> None:
+        problems = self.problems()
+        assert not problems, f"{self.path}:\n" + "\n".join(problems)
+
+    def slider(self, label: str) -> Any:
+        """The noUiSlider handle of the widget slider whose label is ``label``."""
+        box = self.page.locator(".widget-slider").filter(has=self.page.locator(".widget-label", has_text=label))
+        return box.first.locator(".noUi-handle").first
+
+    def redraws(self) -> int:
+        """Images added to the page since it was opened (a redrawn interactive plot adds one)."""
+        return int(self.page.evaluate("() => window.__redraws"))
+
+    def close(self) -> None:
+        self.page.close()
+
+
+@pytest.fixture
+def open_notebook(lab: JupyterLab, browser: Any) -> Iterator[Any]:
+    """Open notebooks by path (relative to the scratch folder); their kernels are shut down afterwards."""
+    opened: list[Notebook] = []
+
+    def _open(path: str) -> Notebook:
+        nb = Notebook(browser, lab, path, f"ws{secrets.token_hex(4)}")
+        opened.append(nb)
+        return nb
+
+    yield _open
+    for nb in opened:
+        nb.close()
+    lab.stop_kernels()
