@@ -228,6 +228,59 @@ def test_animate_and_export_html(view: MeshcatView, tmp_path: Path) -> None:
     np.testing.assert_allclose(track[5]["value"][0], -0.2 + 0.1, atol=1e-9)  # t = 0.5 s: 2nd frame
 
 
+def _last_transforms(html: str) -> dict[str, np.ndarray]:
+    """Each node's last set transform (4x4) in a static page: what the page shows before playing."""
+    return {c["path"]: np.array(c["matrix"]).reshape(4, 4).T for c in _commands(html) if c["type"] == "set_transform"}
+
+
+def test_a_paused_animation_shows_where_the_run_ended(view: MeshcatView) -> None:
+    frames = [_frame(t=0.5 * k, shift=0.1 * k) for k in range(5)]
+    view.animate(frames, fps=10, play=False)
+    shown = _last_transforms(view.static_html())
+    np.testing.assert_allclose(shown["/meshcat/robot"][:2, 3], frames[-1].robot[:2], atol=1e-9)
+
+
+def _camera(html: str) -> tuple[np.ndarray, list[float], float]:
+    """The scene shift (x, y), and the camera's last position and field of view, in a static page."""
+    props = {(c["path"], c["property"]): c["value"] for c in _commands(html) if c["type"] == "set_property"}
+    camera = "/Cameras/default/rotated/<object>"
+    return _last_transforms(html)["/meshcat"][:2, 3], props[(camera, "position")], props[(camera, "fov")]
+
+
+def test_the_camera_frames_the_arena_then_the_run(view: MeshcatView) -> None:
+    shift, position, fov = _camera(view.static_html())
+    np.testing.assert_allclose(shift, [0.0, 0.0], atol=1e-12)  # the arena is centred on the origin
+    arena_distance = math.hypot(position[1], position[2])
+    assert fov == pytest.approx(math.degrees(mv.CAMERA_FOV))
+    assert math.atan2(position[1], position[2]) == pytest.approx(mv.CAMERA_ELEVATION)  # y is up, z is -y
+    frames = [_frame(t=0.5 * k, shift=0.1 * k) for k in range(5)]
+    view.animate(frames, fps=10)
+    shift, position, _ = _camera(view.static_html())
+    xy = np.vstack([np.vstack([f.robot[:2], f.links[:, :2], f.obj[:2]]) for f in frames])
+    np.testing.assert_allclose(-shift, 0.5 * (xy.min(axis=0) + xy.max(axis=0)), atol=1e-9)
+    assert math.hypot(position[1], position[2]) < 0.6 * arena_distance  # closer: the run is smaller
+    # Every corner of the run's box (and the margin) is inside the field of view of a 2:1 view.
+    e, t = mv.CAMERA_ELEVATION, math.tan(0.5 * mv.CAMERA_FOV)
+    d = math.hypot(position[1], position[2])
+    hw, hh = 0.5 * np.ptp(xy, axis=0) + mv.CAMERA_MARGIN
+    for y in (-hh, hh):
+        depth = d + y * math.cos(e)
+        assert abs(y * math.sin(e)) <= t * depth + 1e-9 and hw <= 2.0 * t * depth + 1e-9
+
+
+@pytest.mark.parametrize(
+    ("box", "message"),
+    [
+        ((0.0, 0.0, 1.0), "xmin, ymin, xmax, ymax"),
+        ((1.0, 0.0, 0.0, 1.0), "xmin <= xmax"),
+        ((0, 0, math.nan, 1), "finite"),
+    ],
+)
+def test_bad_camera_boxes_raise(view: MeshcatView, box: tuple[float, ...], message: str) -> None:
+    with pytest.raises(GeometryError, match=message):
+        view.look_at(box)
+
+
 def test_resampling_interpolates_angles_the_short_way() -> None:
     times = np.array([0.0, 1.0])
     poses = np.zeros((2, 1, 3))

@@ -82,6 +82,14 @@ WALL_HEIGHT = 0.15
 WALL_THICKNESS = 0.05
 """Thickness (m) of the arena walls, which stand just outside ``world.bounds``."""
 
+CAMERA_ELEVATION = math.radians(60.0)
+"""Angle (rad) above the floor from which the camera looks at the scene, from the arena's -y side."""
+CAMERA_FOV = math.radians(40.0)
+"""The camera's vertical field of view (rad); narrower than meshcat's 75 degrees, so that the far side of
+the arena is drawn less shrunk than the near side."""
+CAMERA_MARGIN = 0.2
+"""Margin (m) the camera leaves around the box it frames."""
+
 _START_TIMEOUT = 20.0  # s to wait for the server to report its URLs
 _REPLY_TIMEOUT = 30.0  # s to wait for the server to answer one request
 _STOP_TIMEOUT = 10.0  # s to wait for the killed server to be reaped
@@ -594,10 +602,10 @@ class MeshcatView:
     def _draw_static(self) -> None:
         vis = self._vis
         vis["/Grid"].set_property("visible", False)  # the floor replaces meshcat's grid
-        # The camera's node is y-up: (x, y, z) here is (x, -z, y) in the scene, i.e. behind -y, above.
-        vis["/Cameras/default/rotated/<object>"].set_property("position", [0.0, 4.0, 4.5])
-
+        vis["/Axes"].set_property("visible", False)  # and the arena's walls show its frame
         xmin, ymin, xmax, ymax = self._world.bounds
+        self.look_at((xmin, ymin, xmax, ymax))
+
         w, h = xmax - xmin, ymax - ymin
         cx, cy = 0.5 * (xmin + xmax), 0.5 * (ymin + ymax)
         self._put(
@@ -674,6 +682,33 @@ class MeshcatView:
 
     # ----- public drawing -----------------------------------------------------------------------
 
+    def look_at(self, box: Sequence[float], aspect: float = 2.0) -> None:
+        """Point the camera at the floor box ``(xmin, ymin, xmax, ymax)`` (m) and fit the box in the view.
+
+        The camera looks at the box's centre from its -y side, :data:`CAMERA_ELEVATION` above the floor,
+        from the nearest distance at which the box and :data:`CAMERA_MARGIN` around it fit in a view
+        ``aspect`` times as wide as it is high (an output cell's iframe is about 2). meshcat's orbit
+        controls turn about the world origin, so the scene is shifted to put the box's centre there.
+        """
+        self._require_open()
+        try:
+            xmin, ymin, xmax, ymax = (float(v) for v in box)
+        except (TypeError, ValueError):
+            raise GeometryError(f"box must be (xmin, ymin, xmax, ymax) in m, got {box!r}") from None
+        if not all(math.isfinite(v) for v in (xmin, ymin, xmax, ymax)) or xmin > xmax or ymin > ymax:
+            raise GeometryError(f"box must be finite with xmin <= xmax and ymin <= ymax, got {box!r}")
+        aspect = positive_number(aspect, "aspect")
+        hw, hh = 0.5 * (xmax - xmin) + CAMERA_MARGIN, 0.5 * (ymax - ymin) + CAMERA_MARGIN
+        tan, sin, cos = math.tan(0.5 * CAMERA_FOV), math.sin(CAMERA_ELEVATION), math.cos(CAMERA_ELEVATION)
+        # A floor point (x, y) relative to the centre lies at depth d + y cos(e), height y sin(e) and
+        # offset x from the view axis; the near edge y = -hh is the tightest, in height and in width.
+        distance = max(hh * (sin / tan + cos), hw / (tan * aspect) + hh * cos)
+        self._vis.set_transform(_translation(-0.5 * (xmin + xmax), -0.5 * (ymin + ymax), 0.0))
+        # The camera's node is y-up: (x, y, z) there is (x, -z, y) in the scene, behind -y and above.
+        camera = self._vis["/Cameras/default/rotated/<object>"]
+        camera.set_property("fov", math.degrees(CAMERA_FOV))
+        camera.set_property("position", [0.0, distance * sin, distance * cos])
+
     def show(self, frame: Frame) -> None:
         """Move the robot, the links and the object to the poses of ``frame``; they rest on the floor."""
         self._require_open()
@@ -713,9 +748,11 @@ class MeshcatView:
 
         The frames' times (s) must increase strictly. They are resampled to ``fps`` by linear
         interpolation of every pose (angles along the shorter way round), from the first frame's
-        time to the last one's. The animation replaces any previous one; the scene is left at the
-        first frame. ``repetitions`` is how many times the browser plays it. Returns the number of
-        recorded animation frames.
+        time to the last one's. The animation replaces any previous one. ``repetitions`` is how many
+        times the browser plays it. Returns the number of recorded animation frames.
+
+        The scene is left at the last frame, so a view recorded with ``play=False`` shows where the run
+        ended until it is played, and the camera frames every pose of the run (:meth:`look_at`).
         """
         self._require_open()
         fps = positive_number(fps, "fps", unit="frames per second")
@@ -742,8 +779,10 @@ class MeshcatView:
             with anim.at_frame(self._vis, k) as at:
                 for path, (x, y, th) in zip(paths, pose_k, strict=True):
                     at[path].set_transform(_pose_matrix(x, y, th))
-        self.show(frame_list[0])
         self._vis.set_animation(anim, play=play, repetitions=int(repetitions))
+        self.show(frame_list[-1])  # a paused animation applies no frame: this pose is what shows
+        xy = poses[..., :2].reshape(-1, 2)
+        self.look_at((*xy.min(axis=0), *xy.max(axis=0)))
         return len(samples)
 
     @staticmethod
