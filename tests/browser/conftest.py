@@ -284,10 +284,15 @@ _WATCH_IMAGES_JS = """() => {
 class Notebook:
     """One notebook open in its own JupyterLab workspace, with its console errors collected."""
 
-    def __init__(self, context: Any, lab: JupyterLab, path: str, workspace: str) -> None:
+    def __init__(self, context: Any, lab: JupyterLab, path: str, workspace: str, local_only: bool = False) -> None:
         self.lab = lab
         self.path = path
         self.page = context.new_page()
+        self.blocked: list[str] = []
+        if local_only:
+            # The browser reaches JupyterLab only: anything on another host or port is cut off, as for a
+            # browser on another machine than the kernel's (a JupyterHub, a remote JupyterLab, a tunnel).
+            self.page.route("**/*", self._only_jupyterlab)
         self.console_errors: list[str] = []
         self.page.on("console", self._on_console)
         self.page.on("pageerror", lambda exc: self.console_errors.append(f"page error: {exc}"))
@@ -295,6 +300,14 @@ class Notebook:
         self.page.wait_for_selector(".jp-Notebook-ExecutionIndicator[data-status='idle']", timeout=60_000)
         self.page.wait_for_function(_KERNEL_READY_JS, timeout=60_000)  # cells run before this are lost
         self.page.evaluate(_WATCH_IMAGES_JS)
+
+    def _only_jupyterlab(self, route: Any) -> None:
+        url = route.request.url
+        if url.startswith(self.lab.url + "/") or not url.startswith(("http:", "https:", "ws:", "wss:")):
+            route.continue_()
+        else:
+            self.blocked.append(url)
+            route.abort("addressunreachable")
 
     def _on_console(self, msg: Any) -> None:
         if msg.type == "error" and not any(p.search(msg.text) for p in IGNORED_CONSOLE):
@@ -351,11 +364,35 @@ class Notebook:
         assert not unrun, f"{self.path}: cells {unrun} did not run"
         return n
 
+    def run_cells(self, last: int, timeout: float = 240.0) -> None:
+        """Run cells 0 to ``last`` in order (Shift+Enter from the first), waiting for the kernel at the end."""
+        self.page.locator(".jp-Notebook .jp-Cell .jp-InputPrompt").first.click()
+        self.page.keyboard.press("Escape")
+        for _ in range(last + 1):
+            self.page.keyboard.press("Shift+Enter")
+        time.sleep(0.5)
+        self.wait_idle(timeout)
+        unrun = [i for i, c in enumerate(self.page.evaluate(_COUNTS_JS)[: last + 1]) if c is False]
+        assert not unrun, f"{self.path}: cells {unrun} did not run"
+
     def execute(self, code: str) -> str:
         """Run ``code`` in the notebook's kernel (not as a cell) and return what it printed."""
         return str(self.page.evaluate(_EXECUTE_JS, code))
 
     # ----- checking ---------------------------------------------------------------------------------
+
+    def sources(self) -> list[str]:
+        """Every cell's source text, in order."""
+        return list(
+            self.page.evaluate(
+                """() => {
+                const cells = window.jupyterapp.shell.currentWidget.content.model.cells;
+                const out = [];
+                for (let i = 0; i < cells.length; i++) out.push(cells.get(i).sharedModel.getSource());
+                return out;
+            }"""
+            )
+        )
 
     def outputs(self) -> list[list[dict[str, Any]]]:
         return list(self.page.evaluate(_OUTPUTS_JS))
@@ -395,8 +432,8 @@ def open_notebook(lab: JupyterLab, browser: Any) -> Iterator[Any]:
     """Open notebooks by path (relative to the scratch folder); their kernels are shut down afterwards."""
     opened: list[Notebook] = []
 
-    def _open(path: str) -> Notebook:
-        nb = Notebook(browser, lab, path, f"ws{secrets.token_hex(4)}")
+    def _open(path: str, local_only: bool = False) -> Notebook:
+        nb = Notebook(browser, lab, path, f"ws{secrets.token_hex(4)}", local_only)
         opened.append(nb)
         return nb
 

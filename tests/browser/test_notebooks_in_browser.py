@@ -7,8 +7,16 @@ run-all gives, and that the meshcat views draw.
 
 from __future__ import annotations
 
+import io
 import json
 import time
+
+import numpy as np
+from PIL import Image  # matplotlib's dependency
+
+from tailkit.system import TailSystem
+from tailkit.viz.meshcat_view import Frame, MeshcatView
+from tailkit.world import World
 
 REDRAW_TIMEOUT = 30.0  # s for a slider move to come back as a new plot
 
@@ -87,3 +95,76 @@ def test_notebook_06_alpha_sliders(open_notebook):
     same = _kernel_json(nb, "search.plan(w.result.alpha).counts == w.result.counts")
     assert same
     nb.assert_clean()
+
+
+# --------------------------------------------------------------------------------------------------
+# meshcat
+# --------------------------------------------------------------------------------------------------
+
+WEBGL_SETTLE = 3.0  # s for meshcat to load its scene and draw
+
+
+def _colours(png: bytes) -> tuple[int, int]:
+    """Distinct colours in a screenshot, and the width (px) of the robot's blue box in it."""
+    image = np.asarray(Image.open(io.BytesIO(png)).convert("RGB")).astype(float)
+    distinct = len(np.unique(image.reshape(-1, 3), axis=0))
+    r, g, b = image[..., 0], image[..., 1], image[..., 2]
+    # The robot body's hue (0x1F77B4: r/b 0.17, g/b 0.66) at any shade; meshcat's sky has more red or less green.
+    blue = (b > 100) & (r < 0.3 * b) & (g > 0.5 * b) & (g < 0.8 * b)
+    cols = np.flatnonzero(blue.any(axis=0))
+    return distinct, int(cols.max() - cols.min() + 1) if cols.size else 0
+
+
+def _frame_png(nb, index: int) -> bytes:
+    frames = nb.page.locator(".jp-OutputArea-output iframe")
+    frames.nth(index).scroll_into_view_if_needed()
+    time.sleep(WEBGL_SETTLE)
+    return frames.nth(index).screenshot()
+
+
+def test_notebook_07_views_from_another_machine(open_notebook, browser):
+    """Notebook 07 up to its replay, in a browser that reaches nothing but JupyterLab's port: the replay
+    embedded in the notebook draws the run; the live view (kernel's machine only) still draws when the
+    browser is on that machine, after the run."""
+    nb = open_notebook("notebooks/07_live_execution.ipynb", local_only=True)
+    replay_cell = next(i for i, src in enumerate(nb.sources()) if "render_static" in src)
+    nb.run_cells(replay_cell)
+    nb.assert_clean()
+    url = _kernel_json(nb, "view.url")
+    assert any(u.startswith(url.split("/static")[0]) for u in nb.blocked), "the live view was not cut off"
+    distinct, robot_px = _colours(_frame_png(nb, 1))  # 0: the live view, blank here; 1: the replay
+    assert distinct > 200, f"the embedded replay looks blank ({distinct} colours)"
+    assert robot_px >= 30, f"the robot is {robot_px} px wide: the camera does not frame the run"
+    live = browser.new_page()
+    try:
+        live.goto(url)
+        time.sleep(WEBGL_SETTLE)
+        distinct, robot_px = _colours(live.screenshot())
+    finally:
+        live.close()
+    assert distinct > 200 and robot_px >= 30, (distinct, robot_px)
+
+
+def test_exported_replay_draws(browser, scratch):
+    """A replay exported to a file draws the scene when opened on its own."""
+    n = 8
+    frames = []
+    for k, s in enumerate(np.linspace(0.0, 1.0, 10)):
+        robot = np.array([-1.6 + 2.0 * s, 1.0 - 1.5 * s, -0.6])
+        links = robot + np.outer(np.arange(1, n + 1), [-0.09 * np.cos(-0.6), -0.09 * np.sin(-0.6), 0.0])
+        frames.append(Frame(0.5 * k, robot, links, [-1.0 + 1.8 * s, 1.0 - 1.8 * s, 2.0 * s]))
+    with MeshcatView(World.paper(), TailSystem.paper(), n) as view:
+        view.animate(frames, fps=10, play=False)
+        path = view.export_html(scratch / "replay.html")
+    page = browser.new_page()
+    errors = []
+    page.on("pageerror", lambda exc: errors.append(str(exc)))
+    page.on("console", lambda m: errors.append(m.text) if m.type == "error" else None)
+    try:
+        page.goto(path.as_uri())
+        time.sleep(WEBGL_SETTLE)
+        distinct, robot_px = _colours(page.screenshot())
+    finally:
+        page.close()
+    assert not errors, errors
+    assert distinct > 200 and robot_px >= 30, (distinct, robot_px)
