@@ -109,6 +109,8 @@ class JupyterLab:
         self.log = folder / "jupyterlab.log"
         shutil.copytree(ROOT / "notebooks", folder / "notebooks", ignore=shutil.ignore_patterns(".*"))
         home = folder / "home"
+        self.tmp = folder / "tmp"
+        self.tmp.mkdir()
         env = dict(os.environ)
         env.update(
             HOME=str(home),
@@ -120,6 +122,8 @@ class JupyterLab:
             # The kernel imports this checkout of tailkit, in the test mode (small workloads).
             PYTHONPATH=os.pathsep.join(p for p in (str(ROOT), env.get("PYTHONPATH", "")) if p),
             TAILKIT_FAST="1",
+            # The kernels' temporary files go here, so that the test can check none is left behind.
+            TMPDIR=str(self.tmp),
         )
         env.pop("MPLBACKEND", None)  # the notebooks choose the inline backend themselves
         settings = home / ".jupyter/lab/user-settings/@jupyterlab"
@@ -197,6 +201,8 @@ def lab(chromium: str, scratch: Path) -> Iterator[JupyterLab]:
     finally:
         leaked = server.stop()
     assert not leaked, f"JupyterLab left processes behind: {leaked}"
+    left = sorted(p.name for p in server.tmp.iterdir())
+    assert not left, f"the notebooks left temporary files or folders behind: {left}"
 
 
 @pytest.fixture(scope="session")
