@@ -12,6 +12,7 @@ import json
 import time
 
 import numpy as np
+import pytest
 from PIL import Image  # matplotlib's dependency
 
 from tailkit.system import TailSystem
@@ -94,6 +95,24 @@ def test_notebook_06_alpha_sliders(open_notebook):
     # What the title shows is the plan the kernel searched for the slider's value.
     same = _kernel_json(nb, "search.plan(w.result.alpha).counts == w.result.counts")
     assert same
+    # alpha3 searches the obstacle tree: weight moves from accuracy to safety, so the chosen plan's
+    # J3 - J2 cannot grow, and each redraw is the plan searched for the slider's values.
+    state = (
+        "[w12.kwargs['alpha3'], w12.result.costs['J3'] - w12.result.costs['J2'], "
+        "search12.plan(w12.result.alpha).counts == w12.result.counts]"
+    )
+    previous = _kernel_json(nb, state)
+    assert previous[0] == 0.0 and previous[2]
+    handle = nb.slider("alpha3")
+    handle.focus()
+    for _ in range(4):
+        before = nb.redraws()
+        handle.press("ArrowRight")
+        _wait_redraw(nb, before)
+        now = _kernel_json(nb, state)
+        assert now[0] == pytest.approx(previous[0] + 0.05) and now[2], (previous, now)
+        assert now[1] <= previous[1] + 1e-9, (previous, now)
+        previous = now
     nb.assert_clean()
 
 
