@@ -3,9 +3,15 @@
 * ``simple``: the plan's own phis, open loop (the robot still drives its u- to where it sees the object);
 * ``adjustable``: before each primitive, phi is re-aimed from the observed object pose at the plan's next
   predicted state (`tailkit.motion_models.aim`, as the adjustable tree re-aims its particles);
-* ``replanning``: adjustable, and when the observed object lies more than ``replan_distance`` from the
-  state the plan predicted (or the plan is used up outside the goal region), a new tree is grown from the
-  observed state and a new plan searched with the same preferences.
+* ``replanning`` ("adjustable + replanning"): adjustable, and after each motion a new tree is grown from the
+  observed state and a new plan searched with the same preferences, as the paper does
+  (``replan_rule="every_motion"``, the default). ``replan_rule="threshold"`` replans only when the observed
+  object lies more than ``replan_distance`` from the state the plan predicted (or the plan is used up
+  outside the goal region), which costs fewer trees.
+
+The plan a planner executes is the caller's: the paper's *simple* planner executes a plan searched in a
+simple-mode tree (`tailkit.planning.rrt.PlannerConfig.mode`), the other two a plan of an adjustable tree
+(`tailkit.experiments` does so).
 
 The robot is anything with the `tailkit.robot.Robot` interface. Units: m, s, rad.
 """
@@ -22,13 +28,14 @@ from tailkit.command import Command
 from tailkit.errors import PlanningError, TailkitError
 from tailkit.motion_models import Primitive, ToleranceRegion, aim
 from tailkit.planning.rrt import PlannerConfig, grow_tree
-from tailkit.planning.search import GOAL_REGION, Plan, Search
+from tailkit.planning.search import GOAL_REGION, GOAL_TERMS, Plan, Search
 from tailkit.primitives import PrimitiveSet
 from tailkit.robot import TRACKER_ERROR, Observation, Robot
 from tailkit.validation import FloatArray, integer_at_least
 from tailkit.world import World
 
 PLANNERS = ("simple", "adjustable", "replanning")
+REPLAN_RULES = ("every_motion", "threshold")
 
 
 @dataclass(frozen=True)
@@ -36,21 +43,30 @@ class ClosedLoopSettings:
     """Settings of closed-loop execution.
 
     Attributes:
-        replan_distance: replan when the observed object is this far from the predicted state (m).
+        replan_rule: when the replanning planner replans: "every_motion" (Sec. VI-B) or "threshold".
+        replan_distance: with the threshold rule, replan when the observed object is this far from the
+            predicted state (m).
         max_replans: most replanning attempts a run.
         replan_nodes, replan_particles: size of a replanning tree (vertices, particles a vertex).
         start_tolerance: largest distance (m) between the plan's start and the observed object.
         max_steps: most primitives a run executes (a guard against endless replanning).
+        goal_term: the J2 goal term of replanning searches (`tailkit.planning.search.Search`).
     """
 
+    replan_rule: str = "every_motion"
     replan_distance: float = 0.15
-    max_replans: int = 4
+    max_replans: int = 30
     replan_nodes: int = 20_000
     replan_particles: int = 32
     start_tolerance: float = 0.10 + 2 * TRACKER_ERROR
     max_steps: int = 60
+    goal_term: str = "every"
 
     def __post_init__(self) -> None:
+        if self.replan_rule not in REPLAN_RULES:
+            raise TailkitError(f"replan_rule must be one of {REPLAN_RULES}, got {self.replan_rule!r}")
+        if self.goal_term not in GOAL_TERMS:
+            raise TailkitError(f"goal_term must be one of {GOAL_TERMS}, got {self.goal_term!r}")
         for name in ("replan_distance", "start_tolerance"):
             v = getattr(self, name)
             if not np.isfinite(v) or v <= 0:
@@ -192,7 +208,8 @@ def execute_plan(
                 i < len(plan) and np.hypot(*(obs.object_pose[:2] - plan.states[i, :2])) > settings.replan_distance
             )
             unfinished = i >= len(plan) and not goal_region.contains(obs.object_pose[None], goal)[0]
-            if planner == "replanning" and (off_plan or unfinished) and attempts < settings.max_replans:
+            moved = settings.replan_rule == "every_motion" and i > 0  # the robot has finished a motion
+            if planner == "replanning" and (moved or off_plan or unfinished) and attempts < settings.max_replans:
                 t0 = _time.perf_counter()
                 new = _replan(obs, goal, plan, world, primitive_set, rng, settings, goal_region, replan_config)
                 planning_time += _time.perf_counter() - t0
@@ -243,7 +260,7 @@ def _replan(
         return None
     try:
         tree = grow_tree(obj, world, primitive_set, config, rng, robot_start=robot_pose, progress=False)
-        return Search(tree, goal, goal_region).plan(plan.alpha)
+        return Search(tree, goal, goal_region, goal_term=settings.goal_term).plan(plan.alpha)
     except PlanningError:
         return None
 

@@ -1,19 +1,21 @@
 """The experiments of Kim & Shell, Sec. VI-C, with the simulated robot (Figs. 9-12).
 
 * Fig. 9-11: from X_S = (-1 m, 1 m, 0) to X_G = (1 m, -1 m, pi), clockwise primitives, four preferences
-  x three planners (`tailkit.execution.PLANNERS`) x 10 trials. The paper's four columns are U0-only,
-  U1-only, U1 + U2 and U2-only plans, which its 250,000-vertex tree gave for alpha1 = 1e-5, 1e-4, 2e-4,
-  3e-4. With the models fitted to the simulated robot, the calibrated U1 (about 0.14 m a step at U0's
-  pace) is never the cheapest choice in a tree of all three primitives, so those alphas give only U0- and
-  U2-plans there. To compare the planners on each of the paper's kinds of plan, a preference here is the
-  paper's alpha together with the primitives its column used (`COLUMN_PRIMITIVES`): its tree holds only those.
+  x three planners (`tailkit.execution.PLANNERS`) x 10 trials. As in the paper, the preferences are the
+  alphas of Fig. 8 (`tailkit.paper.FIG9_PREFERENCES`) searched in one 250,000-vertex tree of all three
+  primitives; the *simple* planner executes the plan of a simple-mode tree grown with the same seed, the
+  other two the plan of the adjustable tree (Sec. VI-B). A column whose kind of plan (U0-only, U1-only,
+  U1 + U2, U2-only: `COLUMN_PRIMITIVES`) that tree does not give is planned in a tree of only its
+  primitives, and the trials' ``replan_config.allowed`` says so (`fig9_trials` prints which and why).
 * Fig. 12: the obstacle scenario (`tailkit.world.World.fig12`), the paper's three preferences Path-1..3 on
-  one tree of all three primitives, each planner x 10 trials; collisions and arrivals (within 0.30 m)
-  counted.
+  one tree of all three primitives (a simple-mode tree for the simple planner), each planner x 10 trials;
+  collisions and arrivals (within 0.30 m) counted.
 
-Trials run in parallel processes through any `concurrent.futures.Executor` (default a local
-``ProcessPoolExecutor``); a cluster's executor can take its place. Each trial is a picklable `Trial`;
-`run_trial` is a top-level function. Same seeds, same results. Units: m, s, rad.
+The trees use the NEAREST and J2 options that reproduce Fig. 8's plan kinds (`NEAREST`, `GOAL_TERM`: the
+measured reasons are in `tailkit.planning.rrt` and the README). Trials run in parallel processes through
+any `concurrent.futures.Executor` (default a local ``ProcessPoolExecutor``; a Dask client's
+``get_executor()`` takes its place). Each trial is a picklable `Trial`; `run_trial` is a top-level function.
+Same seeds, same results. Units: m, s, rad.
 """
 
 from __future__ import annotations
@@ -22,7 +24,7 @@ import os
 import time
 from collections.abc import Iterable, Sequence
 from concurrent.futures import Executor, ProcessPoolExecutor, as_completed
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, replace
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -45,7 +47,10 @@ from tailkit.primitives import PrimitiveSet
 from tailkit.sim.robot import SimulatedRobot
 from tailkit.world import World
 
-#: The primitives each Fig. 9 column's tree may use (its alpha is `tailkit.paper.FIG9_PREFERENCES`).
+#: NEAREST rule and J2 goal term of the experiments' trees and searches (see the module docstring).
+NEAREST = "affinity"
+GOAL_TERM = "final"
+#: The primitives of each Fig. 9 column's kind of plan (its alpha is `tailkit.paper.FIG9_PREFERENCES`).
 COLUMN_PRIMITIVES: dict[str, tuple[Primitive, ...]] = {
     "U0-only": (Primitive.U0,),
     "U1-only": (Primitive.U1,),
@@ -198,6 +203,24 @@ def run_trials(
     return out  # type: ignore[return-value]
 
 
+def make_search(
+    primitive_set: PrimitiveSet,
+    world: World,
+    config: PlannerConfig,
+    seed: int,
+    start: ArrayLike = paper.START,
+    goal: ArrayLike = paper.GOAL,
+    robot_start: ArrayLike = paper.ROBOT_START,
+    progress: bool = True,
+) -> Search:
+    """A `Search` to ``goal`` (3,) on a tree grown from the object pose ``start`` (3,) with seed ``seed``, the
+    robot at ``robot_start`` (3,) (for plans of several alphas). Poses in m, m, rad."""
+    tree = grow_tree(
+        start, world, primitive_set, config, np.random.default_rng(seed), robot_start=robot_start, progress=progress
+    )
+    return Search(tree, goal, goal_term=GOAL_TERM)
+
+
 def make_plan(
     primitive_set: PrimitiveSet,
     alpha: tuple[float, float, float],
@@ -209,46 +232,64 @@ def make_plan(
     robot_start: ArrayLike = paper.ROBOT_START,
     progress: bool = True,
 ) -> Plan:
-    """Grow a tree from the object pose ``start`` (3,) and search the plan to ``goal`` (3,) for ``alpha``;
-    the robot starts at ``robot_start`` (3,). Poses in m, m, rad."""
+    """The plan for ``alpha`` of `make_search`'s tree."""
     return make_search(primitive_set, world, config, seed, start, goal, robot_start, progress).plan(alpha)
 
 
-def make_search(
-    primitive_set: PrimitiveSet,
-    world: World,
-    config: PlannerConfig,
-    seed: int,
-    start: ArrayLike = paper.START,
-    goal: ArrayLike = paper.GOAL,
-    robot_start: ArrayLike = paper.ROBOT_START,
-    progress: bool = True,
-) -> Search:
-    """A `Search` to ``goal`` on a tree grown from ``start`` with seed ``seed`` (for plans of several alphas)."""
-    tree = grow_tree(
-        start, world, primitive_set, config, np.random.default_rng(seed), robot_start=robot_start, progress=progress
-    )
-    return Search(tree, goal)
+def _is_kind(plan: Plan, allowed: tuple[Primitive, ...]) -> bool:
+    """Whether a plan is of a column's kind: only its primitives, each of them used."""
+    return set(plan.kinds) == set(allowed)
 
 
 def _expand(
     scenario: str,
-    plans: dict[str, tuple[Plan, PlannerConfig]],
+    plans: dict[str, dict[str, tuple[Plan, PlannerConfig]]],
     primitive_set: PrimitiveSet,
     world: World,
-    planners: list[str],
     trials: int,
     seed: int,
     settings: ClosedLoopSettings | None,
 ) -> list[Trial]:
-    """Every plan x planner x trial as a `Trial` (trial t of every case has the same seed)."""
-    settings = settings or ClosedLoopSettings()
+    """Every preference x planner x trial as a `Trial` (trial t of every case has the same seed);
+    ``plans[label][planner]`` is the plan that planner executes and the tree settings it came from."""
+    settings = settings or ClosedLoopSettings(goal_term=GOAL_TERM)
     return [
-        Trial(scenario, label, planner, seed * 1000 + t, plan, primitive_set, world, config, settings)
-        for label, (plan, config) in plans.items()
-        for planner in planners
+        Trial(
+            scenario,
+            label,
+            planner,
+            seed * 1000 + t,
+            plan,
+            primitive_set,
+            world,
+            replace(config, mode="adjustable"),
+            settings,
+        )
+        for label, by_planner in plans.items()
+        for planner, (plan, config) in by_planner.items()
         for t in range(trials)
     ]
+
+
+def _plans_by_planner(
+    primitive_set: PrimitiveSet,
+    world: World,
+    config: PlannerConfig,
+    seed: int,
+    preferences: dict[str, tuple[float, float, float]],
+    planners: list[str],
+    progress: bool,
+) -> dict[str, dict[str, tuple[Plan, PlannerConfig]]]:
+    """Each preference's plan for each planner: simple from a simple-mode tree, the others from the
+    adjustable tree (both grown with ``seed``)."""
+    searches = {
+        mode: make_search(primitive_set, world, replace(config, mode=mode), seed, progress=progress)
+        for mode in {"simple" if p == "simple" else "adjustable" for p in planners}
+    }
+    return {
+        label: {p: (searches["simple" if p == "simple" else "adjustable"].plan(alpha), config) for p in planners}
+        for label, alpha in preferences.items()
+    }
 
 
 def fig9_trials(
@@ -260,14 +301,23 @@ def fig9_trials(
     settings: ClosedLoopSettings | None = None,
     progress: bool = True,
 ) -> list[Trial]:
-    """The trials of Figs. 9-11: each preference's plan (its own tree) x planners x ``trials``."""
+    """The trials of Figs. 9-11: the Fig. 8 preferences in one tree of all three primitives x planners x
+    ``trials``; a column whose kind of plan that tree cannot give is planned in a tree of its primitives."""
     planners = _check_planners(planners)
-    plans = {}
+    world = World.paper()
+    config = PlannerConfig(n_nodes=n_nodes, directions=paper.DIRECTIONS, nearest=NEAREST)
+    plans = _plans_by_planner(primitive_set, world, config, seed, paper.FIG9_PREFERENCES, planners, progress)
     for k, (label, alpha) in enumerate(paper.FIG9_PREFERENCES.items()):
-        prims = COLUMN_PRIMITIVES[label]
-        config = PlannerConfig(n_nodes=n_nodes, allowed=prims, directions=(-1,))
-        plans[label] = (make_plan(primitive_set, alpha, World.paper(), config, seed + k, progress=progress), config)
-    return _expand("open", plans, primitive_set, World.paper(), planners, trials, seed, settings)
+        allowed = COLUMN_PRIMITIVES[label]
+        if all(_is_kind(plan, allowed) for plan, _ in plans[label].values()):
+            continue
+        got = {p: dict(plan.counts) for p, (plan, _) in plans[label].items()}
+        print(f"{label}: the tree of all three primitives gives {got}; planning it in a tree of {allowed} only")
+        own = replace(config, allowed=allowed)
+        plans[label] = _plans_by_planner(primitive_set, world, own, seed + 1 + k, {label: alpha}, planners, progress)[
+            label
+        ]
+    return _expand("open", plans, primitive_set, world, trials, seed, settings)
 
 
 def fig12_trials(
@@ -282,10 +332,9 @@ def fig12_trials(
     """The trials of Fig. 12: one tree in the obstacle world, the three paths x planners x ``trials``."""
     planners = _check_planners(planners)
     world = World.fig12()
-    config = PlannerConfig(n_nodes=n_nodes, directions=(-1,))
-    search = make_search(primitive_set, world, config, seed, progress=progress)
-    plans = {label: (search.plan(alpha), config) for label, alpha in paper.FIG12_PREFERENCES.items()}
-    return _expand("obstacle", plans, primitive_set, world, planners, trials, seed, settings)
+    config = PlannerConfig(n_nodes=n_nodes, directions=paper.DIRECTIONS, nearest=NEAREST)
+    plans = _plans_by_planner(primitive_set, world, config, seed, paper.FIG12_PREFERENCES, planners, progress)
+    return _expand("obstacle", plans, primitive_set, world, trials, seed, settings)
 
 
 def _check_planners(planners: Iterable[str]) -> list[str]:

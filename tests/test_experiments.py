@@ -201,26 +201,42 @@ def test_summarize_needs_a_result_per_trial(trials, process_results):
 # --------------------------------------------------------------------------------------------------
 
 
+class _FakeSearch:
+    """Stands in for a tree's search: its plan is ``plans[mode]`` whatever the alpha."""
+
+    def __init__(self, plan):
+        self._plan = plan
+
+    def plan(self, alpha):
+        return self._plan
+
+
 @pytest.fixture
-def fake_plans(monkeypatch, plan):
-    """make_plan replaced by a recorder returning the small plan (fig9_trials grows four trees otherwise)."""
-    calls = []
+def fake_searches(monkeypatch, plan):
+    """make_search replaced by a recorder (fig9_trials grows 250k trees otherwise); ``kinds[allowed]`` picks
+    the plan a tree of those primitives gives (default: the small U2 plan)."""
+    calls, kinds = [], {}
 
-    def fake(primitives, alpha, world, config, seed, progress=True, **kw):
-        calls.append((alpha, config, seed))
-        return plan
+    def fake(primitive_set, world, config, seed, progress=True, **kw):
+        calls.append((config, seed))
+        return _FakeSearch(kinds.get(config.allowed, plan))
 
-    monkeypatch.setattr(ex, "make_plan", fake)
-    return calls
+    monkeypatch.setattr(ex, "make_search", fake)
+    return calls, kinds
 
 
-def test_fig9_trials_cover_every_preference_planner_and_seed(fake_plans):
+def test_fig9_plans_come_from_one_tree_of_all_primitives_and_a_simple_tree(fake_searches, plan):
+    calls, kinds = fake_searches
+    kinds[tuple(Primitive)] = plan  # a U2-only plan: only the U2-only column is of its kind
     out = ex.fig9_trials(PRIMS, n_nodes=1234, trials=2, seed=3, planners=("simple", "replanning"), progress=False)
     assert len(out) == len(paper.FIG9_PREFERENCES) * 2 * 2
-    assert [c[0] for c in fake_plans] == list(paper.FIG9_PREFERENCES.values())
-    assert [c[2] for c in fake_plans] == [3, 4, 5, 6]  # one seed a tree
-    for (label, prims), (_, config, _) in zip(ex.COLUMN_PRIMITIVES.items(), fake_plans, strict=True):
-        assert config.allowed == prims and config.directions == (-1,) and config.n_nodes == 1234
+    shared = [c for c in calls if c[0].allowed == tuple(Primitive)]
+    assert sorted(c[0].mode for c in shared) == ["adjustable", "simple"] and {c[1] for c in shared} == {3}
+    assert all(c[0].directions == (-1,) and c[0].n_nodes == 1234 and c[0].nearest == ex.NEAREST for c in calls)
+    # The three columns the shared tree cannot give are planned in trees of their own primitives.
+    own = {c[0].allowed for c in calls} - {tuple(Primitive)}
+    assert own == {ex.COLUMN_PRIMITIVES[k] for k in ("U0-only", "U1-only", "U1+U2")}
+    for label in paper.FIG9_PREFERENCES:
         mine = [t for t in out if t.preference == label]
         assert sorted((t.planner, t.seed) for t in mine) == [
             ("replanning", 3000),
@@ -228,7 +244,9 @@ def test_fig9_trials_cover_every_preference_planner_and_seed(fake_plans):
             ("simple", 3000),
             ("simple", 3001),
         ]
-        assert all(t.scenario == "open" and t.world == World.paper() and t.replan_config == config for t in mine)
+        allowed = tuple(Primitive) if label == "U2-only" else ex.COLUMN_PRIMITIVES[label]
+        assert all(t.scenario == "open" and t.world == World.paper() for t in mine)
+        assert all(t.replan_config.allowed == allowed and t.replan_config.mode == "adjustable" for t in mine)
 
 
 def test_fig12_trials_plan_around_the_obstacle():
@@ -244,19 +262,19 @@ def test_fig12_trials_plan_around_the_obstacle():
         np.testing.assert_allclose(t.plan.alpha, paper.FIG12_PREFERENCES[t.preference])
 
 
-def test_unknown_planners_raise(fake_plans):
+def test_unknown_planners_raise(fake_searches):
     with pytest.raises(TailkitError, match=r"planners must be a non-empty selection of \('simple'"):
         ex.fig9_trials(PRIMS, planners=("bogus",), progress=False)
     with pytest.raises(TailkitError, match="planners must be a non-empty selection"):
         ex.fig9_trials(PRIMS, planners=(), progress=False)
 
 
-def test_unknown_planners_raise_before_any_tree_is_grown(fake_plans):
+def test_unknown_planners_raise_before_any_tree_is_grown(fake_searches):
     with pytest.raises(TailkitError, match="planners must be"):
         ex.fig9_trials(PRIMS, planners=("bogus",), progress=False)
-    assert fake_plans == []
+    assert fake_searches[0] == []
 
 
-def test_planners_may_be_any_iterable(fake_plans):
+def test_planners_may_be_any_iterable(fake_searches):
     out = ex.fig9_trials(PRIMS, trials=1, planners=(p for p in ("simple", "adjustable")), progress=False)
     assert len(out) == len(paper.FIG9_PREFERENCES) * 2
