@@ -271,7 +271,7 @@ def _execute(args: argparse.Namespace, out: Path) -> None:
     """Plan for the simulated robot with its fitted models and execute the plan in the simulation."""
     import matplotlib.pyplot as plt
 
-    from tailkit.execution import ClosedLoopSettings, final_error
+    from tailkit.execution import ClosedLoopSettings, ExecutionInterrupted, final_error
     from tailkit.experiments import Trial, execute_trial, make_plan, trial_robot
     from tailkit.sim.robot import robot_primitive_set
     from tailkit.viz import plots
@@ -288,11 +288,14 @@ def _execute(args: argparse.Namespace, out: Path) -> None:
         args.scenario, "demo", args.planner, args.seed, plan, primitive_set, world, config, ClosedLoopSettings()
     )
     robot = trial_robot(trial)
-    result = execute_trial(trial, robot)
+    try:
+        result, stopped = execute_trial(trial, robot), ""
+    except ExecutionInterrupted as exc:  # the partial run is shown, not lost
+        result, stopped = exc.result, f"; interrupted: {exc}"
     final = robot.scene.object_pose
     print(
         f"executed ({args.planner}): {result.counts} in {result.time:.1f} s simulated, {result.replans} replans; "
-        f"the object ends {final_error(result, final):.3f} m from the goal"
+        f"the object ends {final_error(result, final):.3f} m from the goal{stopped}"
     )
     fig, ax = plt.subplots(figsize=(7, 6))
     plots.plot_execution(result.plans[0], robot.trajectory, primitive_set, world, ax, goal=paper.GOAL)
