@@ -86,7 +86,8 @@ def _run(robot, plan, planner="adjustable"):
 
 
 def test_scripted_robot_runs_the_whole_plan(plan):
-    for planner in PLANNERS:
+    """Without faults the wrapper changes nothing: the open-loop planners run the plan step by step."""
+    for planner in ("simple", "adjustable"):
         result = _run(Faulty(_scripted()), plan, planner)
         assert len(result.steps) == len(plan)
         assert result.time == pytest.approx(plan.time)
