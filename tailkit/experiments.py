@@ -50,6 +50,10 @@ from tailkit.world import World
 #: NEAREST rule and J2 goal term of the experiments' trees and searches (see the module docstring).
 NEAREST = "affinity"
 GOAL_TERM = "final"
+#: Closed-loop settings of the trials. Replanning after every motion (Sec. VI-B) grows one tree a motion, so
+#: the replanning trees are small: 5,000 vertices x 16 particles (about 0.5 s each; at the default 20,000 x 32
+#: a 30-step U0 trial took 50-90 s on 2 cores, too long for 10 trials a case).
+SETTINGS = ClosedLoopSettings(goal_term=GOAL_TERM, replan_nodes=5_000, replan_particles=16)
 #: The primitives of each Fig. 9 column's kind of plan (its alpha is `tailkit.paper.FIG9_PREFERENCES`).
 COLUMN_PRIMITIVES: dict[str, tuple[Primitive, ...]] = {
     "U0-only": (Primitive.U0,),
@@ -252,7 +256,7 @@ def _expand(
 ) -> list[Trial]:
     """Every preference x planner x trial as a `Trial` (trial t of every case has the same seed);
     ``plans[label][planner]`` is the plan that planner executes and the tree settings it came from."""
-    settings = settings or ClosedLoopSettings(goal_term=GOAL_TERM)
+    settings = settings or SETTINGS
     return [
         Trial(
             scenario,
