@@ -378,7 +378,7 @@ class GaussianMotionModel:
 #: points along phi when the drag begins. Measured in the physics (12 runs from random starts, d uniform in
 #: [0.05, 0.25] m): with the object at the circle's centre and the drag tangent to it (the robot one turning
 #: radius to the side) the object moved -0.10 d on average (backwards in 4 of 12), 0.38 d sideways; with this
-#: centre it moved 1.02 d (fit 0.026 + 0.84 d), 0.12 d sideways (`README-sim.md`).
+#: centre it moved 1.02 d (fit 0.026 + 0.84 d), 0.12 d sideways (the README (one robot, calibration)).
 U0_WRAP_CENTRE = (0.08, 0.08)
 #: U0's release u+ reverses d on a steering-lock arc of this turn (times the rotation direction): it swings
 #: the robot, which drags on the object's left-front heading across phi for direction +1, away from it.

@@ -72,7 +72,7 @@ def test_calibration_writes_one_file_a_primitive(calibrated):
         assert runs.primitive is p and len(runs) == N_RUNS
         assert np.all(np.isfinite(runs.object_delta)) and np.all(np.isfinite(runs.robot_relative))
         # Runs move the object forward along phi (model frame), or leave it where it lay, and differ from
-        # each other. A strike can miss altogether; a U0 or U1 wrap can slip off the object (README-sim.md:
+        # each other. A strike can miss altogether; a U0 or U1 wrap can slip off the object (the README:
         # 12 and 17 of the 30 committed runs); where the wrap holds it carries the object 0.1-0.2 m whatever d.
         dx = runs.object_delta[:, 0]
         if p is Primitive.U2:

@@ -381,6 +381,6 @@ def test_a_plan_from_the_paper_models_executes_on_the_simulated_robot(kind, goal
     # The robot drove the planned motions from its true pose: the first run's u- starts where it stood.
     assert robot.runs[0].robot_before == pytest.approx(np.asarray(ROBOT_START))
     if kind is Primitive.U2:
-        # The strike moves the object towards the goal (README-sim.md: 0.65 m a strike along phi).
+        # The strike moves the object towards the goal (the README: 0.65 m a strike along phi).
         start_gap = np.hypot(*(np.asarray(GOAL)[:2] - np.asarray(START)[:2]))
         assert np.hypot(*(robot.scene.object_pose[:2] - np.asarray(GOAL)[:2])) < start_gap - 0.3

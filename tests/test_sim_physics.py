@@ -143,7 +143,7 @@ def test_every_primitive_moves_the_object_along_phi(primitive_runs, p, low, high
     assert np.all(dx > 0), dx
     assert low < dx.mean() < high, dx
     for r in runs:
-        # A U1 whose chain slipped off in the wrap (README-sim.md: 17 of 30 calibration runs) drags on for
+        # A U1 whose chain slipped off in the wrap (the README: 17 of 30 calibration runs) drags on for
         # DriveRules.max_drag (2 m) and may reach a wall; the object, left behind, does not.
         assert not (r.object_hit if p is Primitive.U1 else r.collided), "mid-arena starts touch no wall"
         assert r.duration > 0 and r.travel > 0

@@ -1,6 +1,6 @@
 """Issue 9, point 3: the committed calibration runs (data/sim_U*.csv, `tailkit calibrate --runs 30 --seed 0`)
 against the targets. Targets the physics reaches are asserted as targets; the ones it does not reach are
-asserted at the measured value documented in README-sim.md, with the reason, so that a change of the
+asserted at the measured value documented in the README, with the reason, so that a change of the
 physics that moves them fails here."""
 
 import numpy as np
@@ -31,7 +31,7 @@ def test_u0_targets_met_and_missed():
     assert delta[:, 0].mean() > 0 and np.all(delta[:, 0] > -0.01)
     assert np.mean(np.abs(delta[:, 1]) / d) <= 0.3
     assert delta[:, 2].mean() > 0
-    # Missed (README-sim.md): the wound chain slips off during the wrap in a third or more of the runs
+    # Missed (the README): the wound chain slips off during the wrap in a third or more of the runs
     # (the object moves < 2 cm), and where it holds the object moves 0.15-0.20 m whatever d, so forward/d
     # lies within +-25 % in only about a third of the runs and the heading sd is about 1.1 rad, not <= 0.5.
     missed = delta[:, 0] < 0.02
@@ -45,7 +45,7 @@ def test_u0_targets_met_and_missed():
 
 def test_u1_targets_missed_by_the_same_bimodality():
     forward = _runs("U1").object_delta[:, 0]
-    # Missed (README-sim.md): not one cluster, the same slip-off as U0's wrap: a third to two thirds of
+    # Missed (the README): not one cluster, the same slip-off as U0's wrap: a third to two thirds of
     # the runs move the object < 2.5 cm, the others 0.1-0.25 m; the mean is below the 0.15 m target.
     slipped = forward < 0.025
     assert 0.3 <= slipped.mean() <= 0.7
