@@ -36,8 +36,8 @@ from tailkit import paper
 from tailkit.errors import TailkitError
 from tailkit.execution import PLANNERS
 from tailkit.motion_models import Primitive
-from tailkit.planning.rrt import MODES, PlannerConfig, check_pose_free, grow_tree
-from tailkit.planning.search import Plan, Search, check_alpha
+from tailkit.planning.rrt import MODES, NEAREST_RULES, PlannerConfig, check_pose_free, grow_tree
+from tailkit.planning.search import GOAL_TERMS, Plan, Search, check_alpha
 from tailkit.planning.tree import Tree, check_tree_memory, inputs_digest
 from tailkit.primitives import PrimitiveSet
 from tailkit.storage import check_writable_folder, write_json
@@ -141,6 +141,7 @@ def _tree_request(args: argparse.Namespace, world: World, primitive_set: Primiti
         mode=args.mode,
         allowed=args.primitives,
         directions=tuple(args.directions),
+        nearest=args.nearest,
     )
     want = {
         "config": config.to_dict(),
@@ -256,7 +257,7 @@ def _demo(args: argparse.Namespace) -> int:
     print(f"figure written to {out / 'primitives.png'}\n")
 
     tree = _tree(args, world, primitive_set, start, request)
-    search = Search(tree, goal)
+    search = Search(tree, goal, goal_term=args.goal_term)
     plans = [search.plan([a1, 1.0 - a1, 0.0]) for a1 in paper.FIG8_ALPHA1]
     print(f"\nFig. 8: plans from {paper.START} to (1, -1, pi) in a tree of {len(tree)} vertices")
     _print_plans(plans, paper.FIG8_PAPER)
@@ -280,7 +281,9 @@ def _execute(args: argparse.Namespace, out: Path) -> None:
     primitive_set = robot_primitive_set("simulated")
     world = scenario(args.scenario)
     alpha = check_alpha(args.execute_alpha)
-    config = PlannerConfig(n_nodes=args.nodes, n_particles=args.particles, directions=tuple(args.directions))
+    config = PlannerConfig(
+        n_nodes=args.nodes, n_particles=args.particles, directions=tuple(args.directions), nearest=args.nearest
+    )
     print(f"\nSimulated robot: a tree of {args.nodes} vertices with its fitted models (data/sim_models.json)")
     plan = make_plan(primitive_set, alpha, world, config, args.seed)
     _print_plans([plan])
@@ -371,7 +374,7 @@ def _plan(args: argparse.Namespace) -> int:
     start = check_pose_free(world, args.start, primitive_set.system.r, "start")
     goal = check_pose_free(world, args.goal, primitive_set.system.r, "goal")
     tree = _tree(args, world, primitive_set, start, _tree_request(args, world, primitive_set, start))
-    plan = Search(tree, goal).plan(alpha)
+    plan = Search(tree, goal, goal_term=args.goal_term).plan(alpha)
     _print_plans([plan])
     print(
         f"{'step':>4} {'primitive':>9} {'phi (rad)':>10} {'dir':>4} {'time (s)':>9} {'spread (m)':>11}  predicted state"
@@ -389,7 +392,7 @@ def _plan(args: argparse.Namespace) -> int:
     return 0
 
 
-def _tree_options(p: argparse.ArgumentParser, nodes: int) -> None:
+def _tree_options(p: argparse.ArgumentParser, nodes: int, nearest: str = "plain", goal_term: str = "every") -> None:
     p.add_argument("--scenario", choices=SCENARIOS, default="open", help="world: open arena or Fig. 12 obstacle")
     p.add_argument("--nodes", type=_positive_int, default=nodes, help=f"tree vertices (default {nodes})")
     p.add_argument("--particles", type=_positive_int, default=64, help="particles a vertex (default 64)")
@@ -408,6 +411,8 @@ def _tree_options(p: argparse.ArgumentParser, nodes: int) -> None:
         default=[-1],
         help="rotation directions: -1 clockwise (the paper's), 1 counterclockwise (default -1)",
     )
+    p.add_argument("--nearest", choices=NEAREST_RULES, default=nearest, help=f"NEAREST rule (default {nearest})")
+    p.add_argument("--goal-term", choices=GOAL_TERMS, default=goal_term, help=f"J2's goal term (default {goal_term})")
     p.add_argument("--seed", type=_seed, default=0, help="seed of the random generator (default 0)")
     p.add_argument(
         "--tree",
@@ -464,7 +469,8 @@ def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(prog="tailkit", description=__doc__.splitlines()[0])
     sub = parser.add_subparsers(dest="command", required=True)
     demo = sub.add_parser("demo", help="primitives and the Fig. 8 plans for the paper's scenario")
-    _tree_options(demo, 250_000)
+    # The demo reproduces Fig. 8 with the options that give its kinds of plan (README, 'Objectives').
+    _tree_options(demo, 250_000, nearest="affinity", goal_term="final")
     _alpha_option(demo, "--execute-alpha", [0.0002, 0.9998], "preferences of the plan executed in the simulation")
     demo.add_argument(
         "--planner", choices=PLANNERS, default="replanning", help="closed-loop planner (default replanning)"
@@ -510,9 +516,6 @@ def build_parser() -> argparse.ArgumentParser:
     )
     _tree_options(plan, 50_000)
     plan.set_defaults(func=_plan)
-    from tailkit.planning.rrt import NEAREST_RULES
-    from tailkit.planning.search import GOAL_TERMS
-
     sw = sub.add_parser("sweep", help="seed sweeps of Fig. 8 and Fig. 12 on Dask (resumable JSON lines)")
     sw.add_argument("--figures", nargs="+", choices=("fig8", "fig12"), default=["fig8", "fig12"], help="figures")
     sw.add_argument("--seeds", type=_positive_int, default=10, help="seeds a figure (default 10)")
