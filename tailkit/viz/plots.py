@@ -416,3 +416,27 @@ def plot_summary(summaries: Sequence[Summary]) -> plt.Figure:
     b.set_title("(b) error, mean, min and max")
     fig.tight_layout()
     return fig
+
+
+def plot_snapshots(
+    trajectory: Trajectory, radius: float, times: ArrayLike, axes: Sequence[Axes] | None = None, span: float = 0.6
+) -> list[Axes]:
+    """A strip of snapshots of a recorded run at ``times`` (s): robot, every chain joint and the object (a disc
+    of ``radius`` m), each panel ``span`` m wide round the object; the title gives the chain's contact (its
+    links within 1 cm of the object's surface)."""
+    t, robot, links, obj = trajectory.arrays()
+    times = np.atleast_1d(np.asarray(times, dtype=float))
+    if axes is None:
+        _, axes = plt.subplots(1, len(times), figsize=(3.2 * len(times), 3.4), sharex=True, sharey=True)
+    axes = list(np.atleast_1d(axes))
+    for ax, when in zip(axes, times, strict=True):
+        k = int(np.argmin(np.abs(t - when)))
+        ax.plot(links[k][:, 0], links[k][:, 1], ".-", color="tab:purple", lw=1.2, ms=3)
+        plot_robot(robot[k], ax)
+        plot_object(obj[k], radius, ax, color="tab:blue")
+        touching = int(np.sum(np.hypot(*(links[k][:, :2] - obj[k][:2]).T) < radius + 0.01))
+        ax.set_title(f"t = {t[k]:.1f} s: {touching} links touch", fontsize=9)
+        ax.set_xlim(obj[0][0] - span, obj[0][0] + span)
+        ax.set_ylim(obj[0][1] - span, obj[0][1] + span)
+        ax.set_aspect("equal")
+    return axes
