@@ -1,0 +1,208 @@
+"""The graded lab exercises (notebooks/exercises, nbgrader format).
+
+nbval runs the instructor versions (notebooks/exercises/source) with the other notebooks. Here nbgrader
+itself, offline in a temporary course folder, generates the student versions and autogrades both the
+instructor versions (full points) and the unmodified student versions (zero points, the grader intact); the
+points are read from nbgrader's gradebook database. The notebooks run in the fast test mode (conftest.py).
+"""
+
+from __future__ import annotations
+
+import os
+import re
+import shutil
+import subprocess
+import sys
+import tempfile
+from collections.abc import Iterator
+from dataclasses import dataclass
+from pathlib import Path
+
+import nbformat
+import pytest
+
+nbgrader_api = pytest.importorskip("nbgrader.api", reason="nbgrader is in tailkit's test extra")
+from nbgrader.nbgraderformat import MetadataValidator  # noqa: E402
+
+ROOT = Path(__file__).resolve().parents[1]
+COURSE = ROOT / "notebooks" / "exercises"
+SOURCE = COURSE / "source"
+INSTRUCTOR, STUDENT = "instructor", "student"
+
+SOLUTION = re.compile(r"### BEGIN SOLUTION\n(.*?)### END SOLUTION", re.S)
+HIDDEN = re.compile(r"### BEGIN HIDDEN TESTS\n(.*?)### END HIDDEN TESTS", re.S)
+STUB = "raise NotImplementedError()"
+
+
+def _notebooks(folder: Path) -> dict[str, nbformat.NotebookNode]:
+    """Notebooks under folder/<lab>/, keyed 'lab/name'."""
+    return {f"{p.parent.name}/{p.stem}": nbformat.read(p, as_version=4) for p in sorted(folder.glob("*/*.ipynb"))}
+
+
+def _nbgrader(cell: nbformat.NotebookNode) -> dict:
+    return cell.metadata.get("nbgrader", {})
+
+
+def _blocks(pattern: re.Pattern, nb: nbformat.NotebookNode) -> list[str]:
+    return [m for cell in nb.cells for m in pattern.findall(cell.source + "\n")]
+
+
+def _marked_lines(nb: nbformat.NotebookNode) -> set[str]:
+    """Lines that only the instructor's version holds: in solutions or hidden tests and nowhere else."""
+    lines = {line.strip() for block in _blocks(SOLUTION, nb) + _blocks(HIDDEN, nb) for line in block.splitlines()}
+    shown = set()
+    for cell in nb.cells:
+        text = HIDDEN.sub("", SOLUTION.sub("", cell.source + "\n"))
+        shown |= {line.strip() for line in text.splitlines()}
+    # Short lines ("else:", "return x") and imports may as well appear in any notebook.
+    return {line for line in lines - shown if len(line) >= 25 and not line.startswith(("import ", "from ", "#"))}
+
+
+INSTRUCTOR_NBS = _notebooks(SOURCE)
+LABS = sorted({key.split("/")[0] for key in INSTRUCTOR_NBS})
+
+
+@dataclass(frozen=True)
+class Course:
+    """A graded copy of the course: the generated student versions and the gradebook's scores."""
+
+    release: dict[str, nbformat.NotebookNode]
+    autograded: dict[str, dict[str, nbformat.NotebookNode]]  # student -> 'lab/name' -> notebook
+    scores: dict[str, dict[str, tuple[float, float]]]  # student -> 'lab/name' -> (score, max_score)
+
+
+def _run_nbgrader(course: Path, *args: str) -> None:
+    env = dict(os.environ)
+    # nbgrader's database migration runs the `alembic` script of this environment.
+    env["PATH"] = os.pathsep.join([str(Path(sys.executable).parent), env.get("PATH", "")])
+    env["JUPYTER_RUNTIME_DIR"] = str(course / ".runtime")  # kernel connection files stay in the course copy
+    env["PYTHONPATH"] = os.pathsep.join(p for p in (str(ROOT), env.get("PYTHONPATH", "")) if p)
+    proc = subprocess.run(
+        [sys.executable, "-m", "nbgrader", *args, "--force"],
+        cwd=course,
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
+    assert proc.returncode == 0 and "ERROR" not in proc.stderr, f"nbgrader {' '.join(args)} failed:\n{proc.stderr}"
+
+
+@pytest.fixture(scope="module")
+def course() -> Iterator[Course]:
+    with tempfile.TemporaryDirectory(prefix="tailkit-exercises-") as tmp:
+        root = Path(tmp)
+        shutil.copy(COURSE / "nbgrader_config.py", root)
+        shutil.copytree(SOURCE, root / "source")
+        _run_nbgrader(root, "generate_assignment", "*")
+        for lab in LABS:
+            shutil.copytree(root / "source" / lab, root / "submitted" / INSTRUCTOR / lab)
+            shutil.copytree(root / "release" / lab, root / "submitted" / STUDENT / lab)
+        _run_nbgrader(root, "autograde", "*")
+        scores: dict[str, dict[str, tuple[float, float]]] = {}
+        with nbgrader_api.Gradebook(f"sqlite:///{root / 'gradebook.db'}") as gb:
+            for student in (INSTRUCTOR, STUDENT):
+                scores[student] = {
+                    f"{lab}/{nb.name}": (nb.score, nb.max_score)
+                    for lab in LABS
+                    for nb in gb.find_submission(lab, student).notebooks
+                }
+        yield Course(
+            release=_notebooks(root / "release"),
+            autograded={s: _notebooks(root / "autograded" / s) for s in (INSTRUCTOR, STUDENT)},
+            scores=scores,
+        )
+
+
+def test_exercise_set() -> None:
+    assert 5 <= len(INSTRUCTOR_NBS) <= 6 and len(LABS) >= 3
+
+
+@pytest.mark.parametrize("key", sorted(INSTRUCTOR_NBS))
+def test_instructor_version_format(key: str) -> None:
+    nb = INSTRUCTOR_NBS[key]
+    MetadataValidator().validate_nb(nb)  # nbgrader's own schema check (raises on bad metadata)
+    assert nb.metadata.kernelspec.name == "python3"
+    code = [c for c in nb.cells if c.cell_type == "code"]
+    assert all(not c.outputs and c.execution_count is None for c in code), "commit the notebooks without outputs"
+    tasks = [c for c in nb.cells if _nbgrader(c).get("solution")]
+    tests = [c for c in nb.cells if _nbgrader(c).get("grade")]
+    assert tasks and tests
+    for c in nb.cells:
+        meta = _nbgrader(c)
+        assert meta.get("schema_version") == 3, c.source[:60]
+        assert meta["locked"] != meta["solution"], "every cell is either the student's or locked"
+    for c in tasks:
+        assert len(SOLUTION.findall(c.source + "\n")) == 1, c.source[:60]
+    for c in tests:
+        assert c.metadata.nbgrader["points"] > 0 and c.metadata.nbgrader["locked"]
+        # Visible checks first, then hidden ones that compare with tailkit on random inputs and edge cases.
+        visible, _, _ = c.source.partition("### BEGIN HIDDEN TESTS")
+        hidden = HIDDEN.findall(c.source + "\n")
+        assert "assert" in visible and len(hidden) == 1 and "assert" in hidden[0], c.metadata.nbgrader["grade_id"]
+
+
+def test_grade_ids_unique() -> None:
+    ids = [_nbgrader(c)["grade_id"] for nb in INSTRUCTOR_NBS.values() for c in nb.cells]
+    assert len(ids) == len(set(ids))
+
+
+def test_student_versions(course: Course) -> None:
+    assert sorted(course.release) == sorted(INSTRUCTOR_NBS)
+    for key, nb in course.release.items():
+        text = "\n".join(c.source for c in nb.cells)
+        assert "### BEGIN" not in text and "### END" not in text, key
+        assert not (_marked_lines(INSTRUCTOR_NBS[key]) & {line.strip() for line in text.splitlines()}), key
+        tasks = [c for c in nb.cells if _nbgrader(c).get("solution")]
+        assert tasks and all(STUB in c.source for c in tasks), key
+
+
+def test_instructor_versions_get_full_points(course: Course) -> None:
+    scores = course.scores[INSTRUCTOR]
+    assert sorted(scores) == sorted(INSTRUCTOR_NBS)
+    expected = {
+        key: sum(_nbgrader(c).get("points", 0) for c in nb.cells if _nbgrader(c).get("grade"))
+        for key, nb in INSTRUCTOR_NBS.items()
+    }
+    assert {k: v[1] for k, v in scores.items()} == expected
+    assert all(score == top for score, top in scores.values()), scores
+    # And the instructor versions ran clean under the grader: no cell raised.
+    for key, nb in course.autograded[INSTRUCTOR].items():
+        errors = [o for c in nb.cells if c.cell_type == "code" for o in c.outputs if o.output_type == "error"]
+        assert not errors, f"{key}: {errors[0].ename}: {errors[0].evalue}"
+
+
+def test_unmodified_student_versions_get_zero_points(course: Course) -> None:
+    scores = course.scores[STUDENT]
+    assert sorted(scores) == sorted(INSTRUCTOR_NBS)
+    assert all(score == 0 and top > 0 for score, top in scores.values()), scores
+    for key, nb in course.autograded[STUDENT].items():
+        # The hidden tests were put back for grading, and every task failed on the stub.
+        assert any("### BEGIN HIDDEN TESTS" in c.source for c in nb.cells), key
+        errors = {o.ename for c in nb.cells if c.cell_type == "code" for o in c.outputs if o.output_type == "error"}
+        assert "NotImplementedError" in errors, key
+
+
+def _committed_notebooks() -> list[Path]:
+    """Tracked notebooks of the repository (all notebooks outside hidden folders if it is not a git checkout)."""
+    try:
+        out = subprocess.run(
+            ["git", "ls-files", "-z", "*.ipynb"], cwd=ROOT, capture_output=True, check=True, timeout=60
+        )
+        return [ROOT / p for p in out.stdout.decode().split("\0") if p]
+    except (OSError, subprocess.CalledProcessError):
+        return [p for p in ROOT.rglob("*.ipynb") if not any(part.startswith(".") for part in p.relative_to(ROOT).parts)]
+
+
+def test_no_committed_notebook_holds_solutions() -> None:
+    """Only the instructor versions hold solutions and hidden tests: e.g. no student version with them."""
+    secret = set().union(*(_marked_lines(nb) for nb in INSTRUCTOR_NBS.values()))
+    assert secret
+    instructor = {SOURCE / f"{key}.ipynb" for key in INSTRUCTOR_NBS}
+    others = [p for p in _committed_notebooks() if p not in instructor]
+    assert others, "the seven notebooks of the series are committed"
+    for path in others:
+        text = "\n".join(c.source for c in nbformat.read(path, as_version=4).cells)
+        assert "### BEGIN SOLUTION" not in text and "### BEGIN HIDDEN TESTS" not in text, path
+        leaked = secret & {line.strip() for line in text.splitlines()}
+        assert not leaked, f"{path} holds solution or hidden-test lines: {sorted(leaked)[:3]}"
