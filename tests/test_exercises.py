@@ -125,6 +125,11 @@ def course() -> Iterator[Course]:
 
 def test_exercise_set() -> None:
     assert 5 <= len(INSTRUCTOR_NBS) <= 6 and len(LABS) >= 3
+    # Committed as nbstripout leaves them, like the series (tests/test_repo.py).
+    tool = Path(sys.executable).with_name("nbstripout")
+    paths = [str(SOURCE / f"{key}.ipynb") for key in INSTRUCTOR_NBS]
+    out = subprocess.run([str(tool) if tool.exists() else "nbstripout", "--verify", *paths], capture_output=True)
+    assert out.returncode == 0, out.stdout.decode() + out.stderr.decode()
 
 
 @pytest.mark.parametrize("key", sorted(INSTRUCTOR_NBS))
@@ -134,6 +139,7 @@ def test_instructor_version_format(key: str) -> None:
     assert nb.metadata.kernelspec.name == "python3"
     code = [c for c in nb.cells if c.cell_type == "code"]
     assert all(not c.outputs and c.execution_count is None for c in code), "commit the notebooks without outputs"
+    assert max(len(c.source.splitlines()) for c in code) <= 40, "a cell is at most a screenful"
     tasks = [c for c in nb.cells if _nbgrader(c).get("solution")]
     tests = [c for c in nb.cells if _nbgrader(c).get("grade")]
     assert tasks and tests
