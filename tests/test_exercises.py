@@ -21,7 +21,9 @@ from pathlib import Path
 import nbformat
 import pytest
 
-nbgrader_api = pytest.importorskip("nbgrader.api", reason="nbgrader is in tailkit's test extra")
+if not os.environ.get("CI"):  # CI installs the test extra: there a missing nbgrader fails instead of skipping
+    pytest.importorskip("nbgrader", reason="nbgrader is in tailkit's test extra")
+from nbgrader import api as nbgrader_api  # noqa: E402
 from nbgrader.nbgraderformat import MetadataValidator  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
