@@ -1,0 +1,189 @@
+"""The notebooks as a student uses them: in JupyterLab, in chromium, sliders moved with the keyboard.
+
+nbval runs only the kernel side; these tests check what it cannot: that widgets display, that a slider
+moved in the browser reaches the kernel and redraws the plot, that running cell by cell gives what
+run-all gives, and that the meshcat views draw.
+"""
+
+from __future__ import annotations
+
+import io
+import json
+import time
+
+import numpy as np
+import pytest
+from PIL import Image  # matplotlib's dependency
+
+from tailkit.system import TailSystem
+from tailkit.viz.meshcat_view import Frame, MeshcatView
+from tailkit.world import World
+
+REDRAW_TIMEOUT = 30.0  # s for a slider move to come back as a new plot
+
+
+def _wait_redraw(nb, before: int) -> None:
+    deadline = time.monotonic() + REDRAW_TIMEOUT
+    while nb.redraws() <= before:
+        assert time.monotonic() < deadline, "moving the slider did not redraw the plot"
+        time.sleep(0.1)
+    nb.wait_idle()
+
+
+def _kernel_json(nb, expression: str):
+    out = nb.execute(f"import json as _j; print(_j.dumps({expression}))")
+    assert not out.startswith("ERROR"), out
+    return json.loads(out)
+
+
+def test_notebook_01_cell_by_cell_and_slider(open_notebook):
+    """Run cell by cell, every assert holds (the defaults are on their sliders' grids); a key moves mu_o."""
+    nb = open_notebook("notebooks/01_free_body_pulley.ipynb")
+    nb.run_cell_by_cell()
+    nb.assert_clean()
+    # The widget's values are the paper's, not values the browser snapped to its grid.
+    names = ("M_o", "mu_o", "M_t", "mu_t", "L", "mu_ot")
+    kwargs = _kernel_json(nb, f"{{k: w.kwargs[k] for k in {names}}}")
+    system = _kernel_json(nb, f"{{k: getattr(system, k) for k in {names}}}")
+    assert kwargs.keys() == system.keys() and all(abs(kwargs[k] - system[k]) < 1e-12 for k in names), kwargs
+    before = nb.redraws()
+    handle = nb.slider("mu_o")
+    handle.focus()
+    handle.press("ArrowRight")
+    _wait_redraw(nb, before)
+    moved = _kernel_json(nb, "[w.kwargs['mu_o'], w.result.slip_length, float(pulley.l_min(system))]")
+    assert moved[0] > system["mu_o"]
+    assert moved[1] > moved[2]  # a grippier object needs more tail on the right side
+    nb.assert_clean()
+
+
+def test_notebook_04_cell_by_cell_and_slider(open_notebook):
+    """Notebook 04 cell by cell: the robot heading stays the paper's 0.3 rad until a key moves it."""
+    nb = open_notebook("notebooks/04_dubins_robot_paths.ipynb")
+    nb.run_cell_by_cell()
+    nb.assert_clean()
+    # Float steps from -3.15 give 0.3 up to rounding (3e-16), not a snapped 0.3084.
+    assert abs(_kernel_json(nb, "w.kwargs['robot_heading']") - 0.3) < 1e-12
+    before = nb.redraws()
+    handle = nb.slider("robot theta")
+    handle.focus()
+    handle.press("ArrowLeft")
+    _wait_redraw(nb, before)
+    heading, start = _kernel_json(nb, "[w.kwargs['robot_heading'], w.result.init.start.tolist()]")
+    assert abs(heading - 0.25) < 1e-9 and abs(start[2] - heading) < 1e-12
+    nb.assert_clean()
+
+
+def test_notebook_06_alpha_sliders(open_notebook):
+    """Notebook 06 in the fast mode: alpha1 trades time for accuracy, alpha3 safety for time."""
+    nb = open_notebook("notebooks/06_preferences.ipynb")
+    nb.run_all(timeout=240)
+    nb.assert_clean()
+    start = _kernel_json(nb, "[w.kwargs['alpha1'], w.result.counts, w.result.time]")
+    handle = nb.slider("alpha1")
+    handle.focus()
+    plan = start
+    for _ in range(30):  # key steps of 0.05 decades until the plan changes
+        before = nb.redraws()
+        handle.press("ArrowRight")
+        _wait_redraw(nb, before)
+        plan = _kernel_json(nb, "[w.kwargs['alpha1'], w.result.counts, w.result.time]")
+        if plan[1] != start[1]:
+            break
+    assert plan[0] > start[0] and plan[1] != start[1], (start, plan)
+    assert plan[2] < start[2]  # more weight on time: a faster plan
+    # What the title shows is the plan the kernel searched for the slider's value.
+    same = _kernel_json(nb, "search.plan(w.result.alpha).counts == w.result.counts")
+    assert same
+    # alpha3 searches the obstacle tree: weight moves from accuracy to safety, so the chosen plan's
+    # J3 - J2 cannot grow, and each redraw is the plan searched for the slider's values.
+    state = (
+        "[w12.kwargs['alpha3'], w12.result.costs['J3'] - w12.result.costs['J2'], "
+        "search12.plan(w12.result.alpha).counts == w12.result.counts]"
+    )
+    previous = _kernel_json(nb, state)
+    assert previous[0] == 0.0 and previous[2]
+    handle = nb.slider("alpha3")
+    handle.focus()
+    for _ in range(4):
+        before = nb.redraws()
+        handle.press("ArrowRight")
+        _wait_redraw(nb, before)
+        now = _kernel_json(nb, state)
+        assert now[0] == pytest.approx(previous[0] + 0.05) and now[2], (previous, now)
+        assert now[1] <= previous[1] + 1e-9, (previous, now)
+        previous = now
+    nb.assert_clean()
+
+
+# --------------------------------------------------------------------------------------------------
+# meshcat
+# --------------------------------------------------------------------------------------------------
+
+WEBGL_SETTLE = 3.0  # s for meshcat to load its scene and draw
+
+
+def _colours(png: bytes) -> tuple[int, int]:
+    """Distinct colours in a screenshot, and the width (px) of the robot's blue box in it."""
+    image = np.asarray(Image.open(io.BytesIO(png)).convert("RGB")).astype(float)
+    distinct = len(np.unique(image.reshape(-1, 3), axis=0))
+    r, g, b = image[..., 0], image[..., 1], image[..., 2]
+    # The robot body's hue (0x1F77B4: r/b 0.17, g/b 0.66) at any shade; meshcat's sky has more red or less green.
+    blue = (b > 100) & (r < 0.3 * b) & (g > 0.5 * b) & (g < 0.8 * b)
+    cols = np.flatnonzero(blue.any(axis=0))
+    return distinct, int(cols.max() - cols.min() + 1) if cols.size else 0
+
+
+def _frame_png(nb, index: int) -> bytes:
+    frames = nb.page.locator(".jp-OutputArea-output iframe")
+    frames.nth(index).scroll_into_view_if_needed()
+    time.sleep(WEBGL_SETTLE)
+    return frames.nth(index).screenshot()
+
+
+def test_notebook_07_views_from_another_machine(open_notebook, browser):
+    """Notebook 07 up to its replay, in a browser that reaches nothing but JupyterLab's port: the replay
+    embedded in the notebook draws the run; the live view (kernel's machine only) still draws when the
+    browser is on that machine, after the run."""
+    nb = open_notebook("notebooks/07_live_execution.ipynb", local_only=True)
+    replay_cell = next(i for i, src in enumerate(nb.sources()) if "render_static" in src)
+    nb.run_cells(replay_cell)
+    nb.assert_clean()
+    url = _kernel_json(nb, "view.url")
+    assert any(u.startswith(url.split("/static")[0]) for u in nb.blocked), "the live view was not cut off"
+    distinct, robot_px = _colours(_frame_png(nb, 1))  # 0: the live view, blank here; 1: the replay
+    assert distinct > 200, f"the embedded replay looks blank ({distinct} colours)"
+    assert robot_px >= 30, f"the robot is {robot_px} px wide: the camera does not frame the run"
+    live = browser.new_page()
+    try:
+        live.goto(url)
+        time.sleep(WEBGL_SETTLE)
+        distinct, robot_px = _colours(live.screenshot())
+    finally:
+        live.close()
+    assert distinct > 200 and robot_px >= 30, (distinct, robot_px)
+
+
+def test_exported_replay_draws(browser, scratch):
+    """A replay exported to a file draws the scene when opened on its own."""
+    n = 8
+    frames = []
+    for k, s in enumerate(np.linspace(0.0, 1.0, 10)):
+        robot = np.array([-1.6 + 2.0 * s, 1.0 - 1.5 * s, -0.6])
+        links = robot + np.outer(np.arange(1, n + 1), [-0.09 * np.cos(-0.6), -0.09 * np.sin(-0.6), 0.0])
+        frames.append(Frame(0.5 * k, robot, links, [-1.0 + 1.8 * s, 1.0 - 1.8 * s, 2.0 * s]))
+    with MeshcatView(World.paper(), TailSystem.paper(), n) as view:
+        view.animate(frames, fps=10, play=False)
+        path = view.export_html(scratch / "replay.html")
+    page = browser.new_page()
+    errors = []
+    page.on("pageerror", lambda exc: errors.append(str(exc)))
+    page.on("console", lambda m: errors.append(m.text) if m.type == "error" else None)
+    try:
+        page.goto(path.as_uri())
+        time.sleep(WEBGL_SETTLE)
+        distinct, robot_px = _colours(page.screenshot())
+    finally:
+        page.close()
+    assert not errors, errors
+    assert distinct > 200 and robot_px >= 30, (distinct, robot_px)
