@@ -748,7 +748,7 @@ class MeshcatView:
         times the browser plays it. Returns the number of recorded animation frames.
 
         The scene is left at the last frame, so a view recorded with ``play=False`` shows where the run
-        ended until it is played, and the camera frames every pose of the run (:meth:`look_at`).
+        ended until it is played, and the camera frames the 5-95 % range of the run's poses (:meth:`look_at`).
         """
         self._require_open()
         fps = positive_number(fps, "fps", unit="frames per second")
@@ -777,8 +777,10 @@ class MeshcatView:
                     at[path].set_transform(_pose_matrix(x, y, th))
         self._vis.set_animation(anim, play=play, repetitions=int(repetitions))
         self.show(frame_list[-1])  # a paused animation applies no frame: this pose is what shows
+        # Frame where the run spends its time: the 5-95 % range of every pose, so one long approach leg
+        # does not shrink the robot and the object to a few pixels.
         xy = poses[..., :2].reshape(-1, 2)
-        self.look_at((*xy.min(axis=0), *xy.max(axis=0)))
+        self.look_at((*np.percentile(xy, 5, axis=0), *np.percentile(xy, 95, axis=0)))
         return len(samples)
 
     @staticmethod
