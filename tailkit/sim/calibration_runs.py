@@ -12,9 +12,9 @@ holds an exclusive lock on its folder (`tailkit.storage.FolderLock`): a second o
 folder is refused at once instead of recording duplicate runs.
 
 U0 runs draw the drag distance d uniformly from the planner's range, [`U0_MIN_DISTANCE`, (L - L_min) / 2],
-and record it; U0's model is then fitted as offset + gain * d (`tailkit.calibration.fit_drag_model`): the
-full-circle wrap alone pulls the object about 10 cm back before the drag begins, so the simulated U0 is
-not proportional to d. Units: m, s, rad.
+and record it; U0's model is then fitted as offset + gain * d (`tailkit.calibration.fit_drag_model`),
+since the wrap itself moves the object before the drag begins, so the simulated U0 is not proportional
+to d (the README gives the measured values). Units: m, s, rad.
 """
 
 from __future__ import annotations
