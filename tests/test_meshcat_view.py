@@ -259,12 +259,13 @@ def test_the_camera_frames_the_arena_then_the_run(view: MeshcatView) -> None:
     view.animate(frames, fps=10)
     shift, position, _ = _camera(view.static_html())
     xy = np.vstack([np.vstack([f.robot[:2], f.links[:, :2], f.obj[:2]]) for f in frames])
-    np.testing.assert_allclose(-shift, 0.5 * (xy.min(axis=0) + xy.max(axis=0)), atol=1e-9)
+    lo, hi = np.percentile(xy, 5, axis=0), np.percentile(xy, 95, axis=0)  # where the run spends its time
+    np.testing.assert_allclose(-shift, 0.5 * (lo + hi), atol=1e-9)
     assert math.hypot(position[1], position[2]) < 0.6 * arena_distance  # closer: the run is smaller
     # Every corner of the run's box (and the margin) is inside the field of view of a 2:1 view.
     e, t = mv.CAMERA_ELEVATION, math.tan(0.5 * mv.CAMERA_FOV)
     d = math.hypot(position[1], position[2])
-    hw, hh = 0.5 * np.ptp(xy, axis=0) + mv.CAMERA_MARGIN
+    hw, hh = 0.5 * (hi - lo) + mv.CAMERA_MARGIN
     for y in (-hh, hh):
         depth = d + y * math.cos(e)
         assert abs(y * math.sin(e)) <= t * depth + 1e-9 and hw <= 2.0 * t * depth + 1e-9

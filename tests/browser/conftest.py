@@ -210,7 +210,7 @@ def browser(chromium: str, scratch: Path) -> Iterator[Any]:
     """A headless chromium (persistent profile in the scratch folder) driven by Playwright."""
     from playwright.sync_api import sync_playwright
 
-    before = psutil.Process().children(recursive=True)
+    before = _descendants(os.getpid())
     pw = sync_playwright().start()
     try:
         context = pw.chromium.launch_persistent_context(
@@ -225,7 +225,7 @@ def browser(chromium: str, scratch: Path) -> Iterator[Any]:
         pw.stop()
     # New processes, leaving out those that processes started before the browser (a server) made since.
     theirs = {p.pid for p in before} | {d.pid for p in before for d in _descendants(p.pid)}
-    started = [p for p in psutil.Process().children(recursive=True) if p.pid not in theirs]
+    started = [p for p in _descendants(os.getpid()) if p.pid not in theirs]  # a child may exit meanwhile
     _, alive = psutil.wait_procs(_alive(started), timeout=10)
     leaked = _alive(alive)
     _kill_all(leaked)
