@@ -122,7 +122,7 @@ def grow(world: World, primitives: PrimitiveSet, nodes: int, particles: int, see
     return grow_tree(
         start=START,
         world=world,
-        primitives=primitives,
+        primitive_set=primitives,
         config=config(nodes, particles),
         rng=np.random.default_rng(seed),
         progress=False,
