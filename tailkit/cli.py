@@ -477,7 +477,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     demo.set_defaults(func=_demo)
     cal = sub.add_parser("calibrate", help="calibration runs in the simulation and the fitted models")
-    cal.add_argument("--runs", type=_positive_int, default=20, help="runs a primitive (default 20, at least 10)")
+    cal.add_argument("--runs", type=_positive_int, default=30, help="runs a primitive (default 30, at least 10)")
     cal.add_argument("--seed", type=_seed, default=0, help="seed of the runs (default 0)")
     cal.add_argument(
         "--out",

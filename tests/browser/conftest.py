@@ -186,14 +186,14 @@ def chromium() -> str:
     return _require_browser()
 
 
-@pytest.fixture(scope="session")
+@pytest.fixture(scope="module")  # torn down with the browser tests, before other tests start kernels
 def scratch() -> Iterator[Path]:
     folder = Path(tempfile.mkdtemp(prefix="tailkit-browser-"))
     yield folder
     shutil.rmtree(folder, ignore_errors=True)
 
 
-@pytest.fixture(scope="session")
+@pytest.fixture(scope="module")  # torn down with the browser tests, before other tests start kernels
 def lab(chromium: str, scratch: Path) -> Iterator[JupyterLab]:
     server = JupyterLab(scratch)
     try:
@@ -205,7 +205,7 @@ def lab(chromium: str, scratch: Path) -> Iterator[JupyterLab]:
     assert not left, f"the notebooks left temporary files or folders behind: {left}"
 
 
-@pytest.fixture(scope="session")
+@pytest.fixture(scope="module")  # torn down with the browser tests, before other tests start kernels
 def browser(chromium: str, scratch: Path) -> Iterator[Any]:
     """A headless chromium (persistent profile in the scratch folder) driven by Playwright."""
     from playwright.sync_api import sync_playwright
