@@ -42,7 +42,7 @@ from tailkit.motion_models import (
     scale_problem,
     u0_robot_offset,
 )
-from tailkit.storage import atomic_write
+from tailkit.storage import atomic_write, cut_torn_line
 from tailkit.system import TailSystem
 from tailkit.validation import FloatArray
 
@@ -202,18 +202,12 @@ def _check_scale(runs: RecordedRuns, system: TailSystem, where: str) -> None:
 
 def drop_torn_row(path: str | os.PathLike) -> str | None:
     """Cut a torn final row (no newline, see the module docstring) from a run file; returns it, or None."""
-    path = Path(path)
-    with open(path, "rb+") as fh:
-        data = fh.read()
-        if not data or data.endswith(b"\n"):
-            return None
-        keep = data.rfind(b"\n") + 1
-        fh.truncate(keep)
-        fh.flush()
-        os.fsync(fh.fileno())
-    torn = data[keep:].decode("utf-8", "replace")
-    warnings.warn(f"{path}: dropped a torn final row (a write cut short): {torn!r}", TornRowWarning, stacklevel=2)
-    return torn
+    torn = cut_torn_line(path)
+    if torn is None:
+        return None
+    text = torn.decode("utf-8", "replace")
+    warnings.warn(f"{path}: dropped a torn final row (a write cut short): {text!r}", TornRowWarning, stacklevel=2)
+    return text
 
 
 def write_runs(path: str | os.PathLike, runs: RecordedRuns) -> Path:

@@ -392,6 +392,12 @@ def _plan(args: argparse.Namespace) -> int:
     return 0
 
 
+def _search_options(p: argparse.ArgumentParser, nearest: str = "plain", goal_term: str = "every") -> None:
+    """NEAREST's rule and J2's goal term; the defaults are the paper's (Alg. 2, Eq. 3)."""
+    p.add_argument("--nearest", choices=NEAREST_RULES, default=nearest, help=f"NEAREST rule (default {nearest})")
+    p.add_argument("--goal-term", choices=GOAL_TERMS, default=goal_term, help=f"J2's goal term (default {goal_term})")
+
+
 def _tree_options(p: argparse.ArgumentParser, nodes: int, nearest: str = "plain", goal_term: str = "every") -> None:
     p.add_argument("--scenario", choices=SCENARIOS, default="open", help="world: open arena or Fig. 12 obstacle")
     p.add_argument("--nodes", type=_positive_int, default=nodes, help=f"tree vertices (default {nodes})")
@@ -411,8 +417,7 @@ def _tree_options(p: argparse.ArgumentParser, nodes: int, nearest: str = "plain"
         default=[-1],
         help="rotation directions: -1 clockwise (the paper's), 1 counterclockwise (default -1)",
     )
-    p.add_argument("--nearest", choices=NEAREST_RULES, default=nearest, help=f"NEAREST rule (default {nearest})")
-    p.add_argument("--goal-term", choices=GOAL_TERMS, default=goal_term, help=f"J2's goal term (default {goal_term})")
+    _search_options(p, nearest, goal_term)
     p.add_argument("--seed", type=_seed, default=0, help="seed of the random generator (default 0)")
     p.add_argument(
         "--tree",
@@ -522,8 +527,7 @@ def build_parser() -> argparse.ArgumentParser:
     sw.add_argument("--seed", type=_seed, default=0, help="first seed (default 0)")
     sw.add_argument("--nodes", type=_positive_int, default=250_000, help="vertices a tree (default 250000)")
     sw.add_argument("--particles", type=_positive_int, default=64, help="particles a vertex (default 64)")
-    sw.add_argument("--nearest", choices=NEAREST_RULES, default="plain", help="NEAREST rule (default plain)")
-    sw.add_argument("--goal-term", choices=GOAL_TERMS, default="every", help="J2's goal term (default every)")
+    _search_options(sw)
     sw.add_argument("--scheduler", default=None, metavar="ADDRESS", help="Dask scheduler (default: a LocalCluster)")
     sw.add_argument("--workers", type=_positive_int, default=None, help="LocalCluster workers (default: one a core)")
     sw.add_argument("--out", default="out/sweep.jsonl", help="JSON-lines results, appended and resumed")

@@ -38,7 +38,7 @@ from tailkit.planning.rrt import PlannerConfig, check_pose_free, check_robot_cle
 from tailkit.planning.search import GOAL_REGION, GOAL_TERMS, Plan, Search
 from tailkit.primitives import PrimitiveSet
 from tailkit.robot import TRACKER_ERROR, Observation, Robot
-from tailkit.validation import FloatArray, integer_at_least
+from tailkit.validation import FloatArray, integer_at_least, pose
 from tailkit.world import World
 
 PLANNERS = ("simple", "adjustable", "replanning")
@@ -148,17 +148,7 @@ def _observe(robot: Robot, world: World) -> Observation:
     xmin, ymin, xmax, ymax = world.bounds
     poses = []
     for name in ("object", "robot"):
-        value = getattr(obs, f"{name}_pose", None)
-        try:
-            q = np.asarray(value, dtype=float)
-        except (TypeError, ValueError):
-            q = np.full(0, np.nan)
-        if q.shape != (3,):
-            raise RobotReportError(
-                f"the robot observed a {name} pose of shape {q.shape}: {value!r}; a pose is (x, y, theta)"
-            )
-        if not np.all(np.isfinite(q)):
-            raise RobotReportError(f"the robot observed a {name} pose that is not finite: {q.tolist()}")
+        q = pose(getattr(obs, f"{name}_pose", None), f"the robot's observed {name} pose", error=RobotReportError)
         if not (xmin <= q[0] <= xmax and ymin <= q[1] <= ymax):
             raise RobotReportError(
                 f"the robot observed the {name} at {q[:2].round(3).tolist()} m, outside the arena x in "

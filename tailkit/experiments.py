@@ -288,7 +288,7 @@ def _plans_by_planner(
     adjustable tree (both grown with ``seed``)."""
     searches = {
         mode: make_search(primitive_set, world, replace(config, mode=mode), seed, progress=progress)
-        for mode in {"simple" if p == "simple" else "adjustable" for p in planners}
+        for mode in dict.fromkeys("simple" if p == "simple" else "adjustable" for p in planners)
     }
     return {
         label: {p: (searches["simple" if p == "simple" else "adjustable"].plan(alpha), config) for p in planners}

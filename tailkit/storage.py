@@ -9,6 +9,7 @@
   `FolderInUseError`. The kernel releases the lock when its holder exits, even on a crash, so a stale
   lock file never blocks anyone.
 * `check_writable_folder`: whether a folder can be created and written, asked before long work.
+* `cut_torn_line`: cut the last line of an append-only file that a write cut short (no final newline).
 """
 
 from __future__ import annotations
@@ -66,6 +67,23 @@ def _sync_folder(folder: Path) -> None:
         pass
     finally:
         os.close(fd)
+
+
+def cut_torn_line(path: str | os.PathLike) -> bytes | None:
+    """Cut a last line without its newline (an append cut short) from ``path``, fsynced; returns it, or None
+    when the file is missing, empty or ends with a newline."""
+    path = Path(path)
+    if not path.exists():
+        return None
+    with open(path, "rb+") as fh:
+        data = fh.read()
+        if not data or data.endswith(b"\n"):
+            return None
+        keep = data.rfind(b"\n") + 1
+        fh.truncate(keep)
+        fh.flush()
+        os.fsync(fh.fileno())
+    return data[keep:]
 
 
 def write_json(path: str | os.PathLike, doc: object, indent: int | None = 1) -> Path:

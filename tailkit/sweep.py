@@ -23,10 +23,11 @@ import numpy as np
 from tqdm.auto import tqdm
 
 from tailkit.errors import TailkitError
-from tailkit.paper import FIG8_ALPHA1, FIG12_PREFERENCES, GOAL, ROBOT_START, START
+from tailkit.paper import DIRECTIONS, FIG8_ALPHA1, FIG12_PREFERENCES, GOAL, ROBOT_START, START
 from tailkit.planning.rrt import NEAREST_RULES, PlannerConfig, grow_tree
 from tailkit.planning.search import GOAL_TERMS, Search
 from tailkit.primitives import PrimitiveSet
+from tailkit.storage import cut_torn_line
 from tailkit.validation import integer_at_least
 from tailkit.world import World
 
@@ -90,7 +91,7 @@ def run_task(task: SweepTask) -> dict:
     """Grow the task's tree and search its plans; a JSON-ready record (SI units, J1 in ms)."""
     world = World.paper() if task.figure == "fig8" else World.fig12()
     config = PlannerConfig(
-        n_nodes=task.n_nodes, n_particles=task.n_particles, directions=(-1,), nearest=task.nearest, chunks=2
+        n_nodes=task.n_nodes, n_particles=task.n_particles, directions=DIRECTIONS, nearest=task.nearest, chunks=2
     )
     tree = grow_tree(
         START, world, PrimitiveSet.paper(), config, np.random.default_rng(task.seed), ROBOT_START, progress=False
@@ -144,7 +145,7 @@ def run_sweep(
     """
     out = Path(out)
     out.parent.mkdir(parents=True, exist_ok=True)
-    _drop_torn_tail(out)
+    cut_torn_line(out)  # an interrupted append: new records start on a line of their own
     done = {r["key"]: r for r in read_results(out) if "error" not in r}
     todo = [t for t in tasks if t.key not in done]
     with open(out, "a") as fh:
@@ -162,16 +163,6 @@ def run_sweep(
                 fh.flush()
                 bar.update(1)
     return [done[t.key] for t in tasks if t.key in done]
-
-
-def _drop_torn_tail(path: Path) -> None:
-    """Cut a last line that an interruption left without its newline, so new records start on a line."""
-    if not path.exists():
-        return
-    data = path.read_bytes()
-    if data and not data.endswith(b"\n"):
-        with open(path, "r+b") as fh:
-            fh.truncate(data.rfind(b"\n") + 1)
 
 
 @contextlib.contextmanager

@@ -363,11 +363,10 @@ def _extend(
     prim = rng.choice(np.array([int(p) for p in cfg.allowed], np.int8), size)
     sign = rng.choice(np.array(cfg.directions, float), size)
     phi = rng.uniform(0.0, TWO_PI, size)
-    d = np.where(
-        prim == Primitive.U0, rng.uniform(cfg.u0_min_distance, primitive_set.system.max_drag_distance, size), 0.0
-    )
+    d_max = primitive_set.system.max_drag_distance
+    d = np.where(prim == Primitive.U0, rng.uniform(cfg.u0_min_distance, d_max, size), 0.0)
     # The tree stores d as float32: plan with the value it keeps (never rounded above the largest d).
-    d = np.minimum(d.astype(np.float32).astype(float), primitive_set.system.max_drag_distance)
+    d = np.minimum(d.astype(np.float32).astype(float), d_max)
     local = primitive_set.local_means(prim, d)
     delta = frame_to_world(local, phi, sign)
     query = _embed(target - delta, cfg.theta_weight)

@@ -55,13 +55,12 @@ def robot_primitive_set(robot: str, models_path: str | None = None) -> Primitive
     (``data/sim_models.json``) for the simulated robot; any model file (e.g. fitted to a real car's runs)
     can take their place.
     """
-    if robot == "paper":
-        system = TailSystem.paper()
-        return PrimitiveSet.paper() if models_path is None else PrimitiveSet(system, load_models(models_path, system))
-    if robot == "simulated":
-        models = load_sim_models() if models_path is None else load_models(models_path, simulated_system())
-        return simulated_primitive_set(models)
-    raise TailkitError(f"robot must be 'paper' or 'simulated', got {robot!r}")
+    if robot not in ("paper", "simulated"):
+        raise TailkitError(f"robot must be 'paper' or 'simulated', got {robot!r}")
+    system = simulated_system()  # one robot: the paper's system for both
+    if models_path is not None:
+        return PrimitiveSet(system, load_models(models_path, system))
+    return PrimitiveSet(system, MotionModels.paper(system) if robot == "paper" else load_sim_models())
 
 
 class SimulatedRobot:

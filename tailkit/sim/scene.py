@@ -25,7 +25,7 @@ import numpy as np
 import pymunk
 from numpy.typing import ArrayLike
 
-from tailkit.angles import wrap_to_pi
+from tailkit.angles import rotation_matrices, wrap_to_pi
 from tailkit.errors import GeometryError, TailkitError
 from tailkit.paths import RobotPath
 from tailkit.shapes import OBJECT_SHAPES, object_outline
@@ -85,8 +85,7 @@ def _robot_corners(robot: FloatArray, size: tuple[float, float]) -> FloatArray:
     """Corners (4, 2) of the robot's body at pose ``robot``, counterclockwise."""
     half = 0.5 * np.array(size)
     local = half * np.array([[1, 1], [-1, 1], [-1, -1], [1, -1]])
-    c, s = np.cos(robot[2]), np.sin(robot[2])
-    return robot[:2] + local @ np.array([[c, s], [-s, c]])
+    return robot[:2] + local @ rotation_matrices(robot[2]).T
 
 
 def _check_placement(system: TailSystem, world: World, cfg: SimConfig, obj: FloatArray, robot: FloatArray) -> None:
@@ -98,8 +97,7 @@ def _check_placement(system: TailSystem, world: World, cfg: SimConfig, obj: Floa
         ring = obj[:2] + system.r * np.array([[1, 0], [0, 1], [-1, 0], [0, -1]])
         free = bool(world.discs_free(obj[:2], system.r))
     else:
-        c, s = np.cos(obj[2]), np.sin(obj[2])
-        ring = obj[:2] + outline @ np.array([[c, s], [-s, c]])
+        ring = obj[:2] + outline @ rotation_matrices(obj[2]).T
         free = bool(np.all(world.points_free(ring)) and np.all(world.segments_free(ring, np.roll(ring, -1, axis=0))))
     corners = _robot_corners(robot, cfg.robot_size)
     for name, pts in (("object", ring), ("robot", corners)):
@@ -112,8 +110,7 @@ def _check_placement(system: TailSystem, world: World, cfg: SimConfig, obj: Floa
         raise GeometryError(f"object_pose {obj.round(4).tolist()} puts the object inside or on an obstacle")
     if not np.all(world.segments_free(corners, np.roll(corners, -1, axis=0))) or not world.points_free(robot[:2]):
         raise GeometryError(f"robot_pose {robot.round(4).tolist()} puts the robot's body on an obstacle")
-    c, s = np.cos(robot[2]), np.sin(robot[2])
-    local = np.array([[c, s], [-s, c]]) @ (obj[:2] - robot[:2])
+    local = rotation_matrices(robot[2]).T @ (obj[:2] - robot[:2])  # the object in the robot's frame
     gap = np.hypot(*np.maximum(np.abs(local) - 0.5 * np.array(cfg.robot_size), 0.0))
     if gap < system.r:
         raise GeometryError(
