@@ -24,6 +24,7 @@ from tqdm.auto import tqdm
 
 from tailkit.errors import TailkitError
 from tailkit.paper import DIRECTIONS, FIG8_ALPHA1, FIG12_PREFERENCES, GOAL, ROBOT_START, START
+from tailkit.planning.regimes import best_by_label, regime_map, time_allowance
 from tailkit.planning.rrt import NEAREST_RULES, PlannerConfig, grow_tree
 from tailkit.planning.search import GOAL_TERMS, Search
 from tailkit.primitives import PrimitiveSet
@@ -108,7 +109,12 @@ def run_task(task: SweepTask) -> dict:
             "collision_likelihood": plan.collision_likelihood,
             "costs": plan.costs,
         }
-    return {"key": task.key, "task": asdict(task), "plans": plans}
+    record = {"key": task.key, "task": asdict(task), "plans": plans}
+    if task.figure == "fig8":
+        # Why a regime is missing: where each composition wins, and each composition's best plan.
+        record["regimes"] = [[r.low, r.high, r.label] for r in regime_map(search)]
+        record["best"] = {label: best_by_label(search, alpha) for label, alpha in _preferences("fig8").items()}
+    return record
 
 
 def read_results(path: str | os.PathLike) -> list[dict]:
@@ -228,6 +234,27 @@ def fig12_frequencies(records: Sequence[dict]) -> dict[str, int]:
     return out
 
 
+def fig8_regimes(records: Sequence[dict]) -> dict[str, object]:
+    """Over the Fig. 8 records that hold regime maps: how often each composition wins somewhere, and why U1 fails.
+
+    Returns {"seeds": n, "wins_somewhere": {label: seeds}, "u1_vs_u2": [(allowed_s, actual_s), ...]}: at
+    alpha1 = 1e-4 the time (s) by which the best U1-only plan may be slower than the best U2-only plan and
+    still win (`tailkit.planning.regimes.time_allowance`), against how much slower it is (seeds holding both).
+    """
+    recs = [r for r in records if r["task"]["figure"] == "fig8" and "regimes" in r]
+    wins: dict[str, int] = {}
+    for r in recs:
+        for label in {reg[2] for reg in r["regimes"]}:
+            wins[label] = wins.get(label, 0) + 1
+    gaps = []
+    for r in recs:
+        best = r["best"]["0.0001"]
+        if "U1" in best and "U2" in best:
+            allowed = time_allowance(best, "U1", "U2", 1e-4)
+            gaps.append((allowed, best["U1"]["time_s"] - best["U2"]["time_s"]))
+    return {"seeds": len(recs), "wins_somewhere": dict(sorted(wins.items())), "u1_vs_u2": gaps}
+
+
 def frequency_table(records: Sequence[dict]) -> str:
     """A Markdown table of `fig8_frequencies` and `fig12_frequencies`."""
     n8 = sum(r["task"]["figure"] == "fig8" for r in records)
@@ -244,6 +271,16 @@ def frequency_table(records: Sequence[dict]) -> str:
         ("all", "all three"),
     ):
         lines.append(f"| Fig. 12 | Path-2 | {what} | {f12[name]} / {n12} |")
+    reg = fig8_regimes(records)
+    if reg["seeds"]:
+        for label, k in reg["wins_somewhere"].items():
+            lines.append(f"| Fig. 8 | some alpha1 in [1e-6, 1e-2] | {label} is the optimum | {k} / {reg['seeds']} |")
+        if reg["u1_vs_u2"]:
+            allowed, actual = np.median(np.array(reg["u1_vs_u2"]), axis=0)
+            lines.append(
+                f"| Fig. 8 | alpha1 = 0.0001 | U1 only beats U2 only if <= {allowed:.0f} s slower (median) | "
+                f"it is {actual:.0f} s slower |"
+            )
     return "\n".join(lines)
 
 
@@ -253,6 +290,7 @@ __all__ = [
     "SweepTask",
     "dask_executor",
     "fig8_frequencies",
+    "fig8_regimes",
     "fig12_frequencies",
     "frequency_table",
     "read_results",

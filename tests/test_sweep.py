@@ -11,6 +11,7 @@ from tailkit.sweep import (
     SweepTask,
     dask_executor,
     fig8_frequencies,
+    fig8_regimes,
     fig12_frequencies,
     frequency_table,
     read_results,
@@ -56,6 +57,11 @@ def test_any_executor_and_the_frequency_table(tmp_path):
     assert 0 <= f12["all"] <= min(f12["differs"], f12["safer"], f12["time_between"]) <= 1
     table = frequency_table(records)
     assert "| Fig. 8 | alpha1 = 1e-05 |" in table and "/ 1 |" in table
+    # Fig. 8 records carry the regime map and each composition's best plan, which the table summarizes.
+    f8_record = next(r for r in records if r["task"]["figure"] == "fig8")
+    reg = fig8_regimes(records)
+    assert reg["seeds"] == 1 and set(reg["wins_somewhere"]) == {label for _, _, label in f8_record["regimes"]}
+    assert "is the optimum | 1 / 1 |" in table
 
 
 def test_bad_sweep_input_is_a_clear_error(capsys):

@@ -21,6 +21,7 @@ from matplotlib.patches import Rectangle as RectanglePatch
 from numpy.typing import ArrayLike
 
 from tailkit.motion_models import Primitive
+from tailkit.planning.regimes import ALPHA1_GRID, candidate_labels, regime_map
 from tailkit.planning.search import Plan, Search, non_dominated
 from tailkit.planning.tree import Tree
 from tailkit.primitives import PrimitiveMotions, PrimitiveSet
@@ -311,6 +312,49 @@ def plot_pareto(search: Search, plan: Plan | None = None, ax: Axes | None = None
     ax.set_xlabel("predicted execution time J1 (s)")
     ax.set_ylabel("J2 (accuracy cost)")
     ax.legend(loc="upper right", fontsize=8)
+    return ax
+
+
+def plot_regimes(
+    search: Search,
+    ax: Axes | None = None,
+    alpha1: ArrayLike | None = None,
+    marks: Sequence[float] = (),
+    span: float = 12.0,
+) -> Axes:
+    """How far the cheapest plan of each composition is from the optimum, over alpha1 (alpha3 = 0).
+
+    Every plan's J is a line in alpha1 and the search picks the lowest; each composition's curve is its
+    cheapest plan's J minus the optimum's, so the winner lies on zero. The band on top shows which
+    composition wins where (`regime_map`); ``marks`` (e.g. the paper's alpha1 values) are dashed lines and
+    ``span`` is the height of the axis (units of J).
+    """
+    ax = _axes(ax, (8, 4.5))
+    grid = ALPHA1_GRID if alpha1 is None else np.asarray(alpha1, dtype=float)
+    J = search.objectives()
+    cost = J[:, :2] @ np.vstack([grid, 1 - grid])  # (m, g)
+    excess = cost - cost.min(axis=0)
+    labels = np.array(candidate_labels(search), dtype=object)
+    colours = dict(PRIMITIVE_COLOURS, **{"U1+U2": "tab:cyan"})
+    for i, label in enumerate(dict.fromkeys(sorted(labels.tolist()))):
+        pure = "+" not in label
+        ax.plot(
+            grid,
+            excess[labels == label].min(axis=0),
+            color=colours.get(label, f"C{i}"),
+            lw=2.2 if pure else 1.0,
+            ls="-" if pure else ":",
+            label=label,
+        )
+    for regime in regime_map(search, grid):
+        ax.axvspan(regime.low, regime.high, ymin=0.95, ymax=1.0, color=colours.get(regime.label, "0.85"), lw=0)
+    for a1 in marks:
+        ax.axvline(a1, color="k", ls="--", lw=0.8)
+    ax.set_xscale("log")
+    ax.set_ylim(-0.3, span)
+    ax.set_xlabel("alpha1 (alpha2 = 1 - alpha1)")
+    ax.set_ylabel("J above the optimum's")
+    ax.legend(fontsize=8, ncol=4, loc="upper center", bbox_to_anchor=(0.5, 0.94))
     return ax
 
 

@@ -1,0 +1,127 @@
+"""Preference regimes: which kind of plan the search picks as alpha1 moves (Fig. 8's four regimes).
+
+Every goal plan's cost is linear in the preferences, J = alpha1 J1 + alpha2 J2 + alpha3 J3 (Eq. 2), so as
+alpha1 moves the search's choice walks along the lower envelope of one straight line per plan. A *regime*
+is an interval of alpha1 over which the chosen plan keeps one composition: the set of primitives it uses,
+labelled like "U1" (U1 only) or "U1+U2" (a mix). `regime_map` finds the intervals on a grid of alpha1;
+`best_by_label` gives the cheapest plan of each composition at one alpha, which tells how far a missing
+regime is from winning: a U1-only plan beats a U2-only one at alpha1 only if it is at most
+``(J2_U2 - J2_U1) / alpha1`` milliseconds slower (`time_allowance`).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from tailkit.errors import TailkitError
+from tailkit.motion_models import Primitive
+from tailkit.planning.search import J1_UNIT, Search, check_alpha
+from tailkit.validation import FloatArray
+
+#: The alpha1 grid `regime_map` scans by default: 1e-6 to 1e-2, 40 points a decade.
+ALPHA1_GRID = np.logspace(-6, -2, 161)
+
+
+def composition(kinds: ArrayLike) -> str:
+    """The label of a plan's primitive kinds (indices 0-2 or `Primitive`): "U0", "U1+U2", ...; "" when empty."""
+    used = sorted({int(k) for k in np.asarray(kinds, dtype=int).ravel()})
+    if any(k not in (0, 1, 2) for k in used):
+        raise TailkitError(f"primitive kinds must be 0, 1 or 2 (U0, U1, U2), got {used}")
+    return "+".join(Primitive(k).name for k in used)
+
+
+def candidate_labels(search: Search) -> list[str]:
+    """The composition of the plan to every candidate vertex of ``search`` (its goal plans), in order."""
+    tree = search.tree
+    return [composition(tree.kinds[tree.path_to(int(n))[1:]]) for n in search.candidates]
+
+
+@dataclass(frozen=True)
+class Regime:
+    """An interval of alpha1 over which the chosen plan keeps one composition.
+
+    Attributes:
+        low, high: the interval's ends, as grid values of alpha1 (both chosen with this composition).
+        label: the composition ("U0", "U1+U2", ...).
+        nodes: the goal vertices chosen inside the interval, in order of first choice.
+    """
+
+    low: float
+    high: float
+    label: str
+    nodes: tuple[int, ...]
+
+
+def _alphas(alpha1: FloatArray, alpha3: float) -> FloatArray:
+    a = np.column_stack([alpha1, 1.0 - alpha1 - alpha3, np.full(alpha1.shape, alpha3)])
+    for row in a:
+        check_alpha(row)
+    return a
+
+
+def regime_map(search: Search, alpha1: ArrayLike | None = None, alpha3: float = 0.0) -> list[Regime]:
+    """The regimes of the search's choice over ``alpha1`` (increasing grid; default `ALPHA1_GRID`).
+
+    alpha2 = 1 - alpha1 - alpha3 at every grid point. Raises PlanningError when no plan reaches the goal.
+    """
+    grid = ALPHA1_GRID if alpha1 is None else np.asarray(alpha1, dtype=float).ravel()
+    if grid.size == 0 or np.any(np.diff(grid) <= 0):
+        raise TailkitError("alpha1 must be a non-empty, increasing grid of preferences")
+    search.best_node((grid[0], 1.0 - grid[0] - alpha3, alpha3))  # a clear error when there is no goal plan
+    chosen = np.argmin(search.objectives() @ _alphas(grid, alpha3).T, axis=0)
+    labels = candidate_labels(search)
+    out: list[Regime] = []
+    start = 0
+    for i in range(1, grid.size + 1):
+        if i == grid.size or labels[chosen[i]] != labels[chosen[start]]:
+            nodes = tuple(int(search.candidates[c]) for c in dict.fromkeys(chosen[start:i].tolist()))
+            out.append(Regime(float(grid[start]), float(grid[i - 1]), labels[chosen[start]], nodes))
+            start = i
+    return out
+
+
+def best_by_label(search: Search, alpha: ArrayLike) -> dict[str, dict[str, float]]:
+    """The cheapest goal plan of every composition at preferences ``alpha``.
+
+    Returns {label: {"node", "steps", "time_s", "J1", "J2", "J3", "J"}}, J1 in ms, sorted by J.
+    """
+    a = check_alpha(alpha)
+    J = search.objectives()
+    cost = J @ a
+    labels = np.array(candidate_labels(search), dtype=object)
+    out = {}
+    for label in dict.fromkeys(labels.tolist()):
+        idx = np.flatnonzero(labels == label)
+        b = int(idx[np.argmin(cost[idx])])
+        node = int(search.candidates[b])
+        out[label] = {
+            "node": node,
+            "steps": len(search.tree.path_to(node)) - 1,
+            "time_s": float(J[b, 0] / J1_UNIT),
+            "J1": float(J[b, 0]),
+            "J2": float(J[b, 1]),
+            "J3": float(J[b, 2]),
+            "J": float(cost[b]),
+        }
+    return dict(sorted(out.items(), key=lambda kv: kv[1]["J"]))
+
+
+def time_allowance(best: dict[str, dict[str, float]], label: str, rival: str, alpha1: float) -> float:
+    """How much slower (s) the best ``label`` plan may be than the best ``rival`` plan and still win at alpha1.
+
+    With alpha3 = 0 the ``label`` plan wins when alpha1 dJ1 < (1 - alpha1) (J2_rival - J2_label): the
+    allowance is (1 - alpha1) (J2_rival - J2_label) / alpha1, in seconds (negative: it cannot win at any time).
+    ``best`` is `best_by_label`'s result.
+    """
+    for name in (label, rival):
+        if name not in best:
+            raise TailkitError(f"no goal plan of composition {name!r}; the tree has {sorted(best)}")
+    if not 0 < alpha1 < 1:
+        raise TailkitError(f"alpha1 must lie in (0, 1), got {alpha1}")
+    return (1 - alpha1) * (best[rival]["J2"] - best[label]["J2"]) / alpha1 / J1_UNIT
+
+
+__all__ = ["ALPHA1_GRID", "Regime", "best_by_label", "candidate_labels", "composition", "regime_map", "time_allowance"]
