@@ -24,7 +24,7 @@ from tqdm.auto import tqdm
 
 from tailkit.errors import TailkitError
 from tailkit.paper import DIRECTIONS, FIG8_ALPHA1, FIG12_PREFERENCES, GOAL, ROBOT_START, START
-from tailkit.planning.regimes import best_by_label, regime_map, time_allowance
+from tailkit.planning.regimes import SAFER_BY, SAFETY_FROM, best_by_label, regime_map, safety_trade, time_allowance
 from tailkit.planning.rrt import NEAREST_RULES, PlannerConfig, grow_tree
 from tailkit.planning.search import GOAL_TERMS, Search
 from tailkit.primitives import PrimitiveSet
@@ -33,6 +33,8 @@ from tailkit.validation import integer_at_least
 from tailkit.world import World
 
 FIGURES = ("fig8", "fig12")
+#: The alpha1 values at which a Fig. 12 record measures what raising alpha3 does (`safety_trade`).
+TRADE_ALPHA1 = tuple(float(a) for a in np.logspace(-6, -2.5, 15))
 #: The paper's plan of each Fig. 8 preference: (the primitives it uses, its step count or None, the +- share).
 FIG8_TARGETS = {1e-5: ({"U0"}, 20, 0.3), 1e-4: ({"U1"}, 12, 0.3), 2e-4: ({"U1", "U2"}, None, 0.0), 3e-4: ({"U2"}, 4, 0)}
 
@@ -114,6 +116,10 @@ def run_task(task: SweepTask) -> dict:
         # Why a regime is missing: where each composition wins, and each composition's best plan.
         record["regimes"] = [[r.low, r.high, r.label] for r in regime_map(search)]
         record["best"] = {label: best_by_label(search, alpha) for label, alpha in _preferences("fig8").items()}
+    else:
+        record["safety_trade"] = {
+            take: {f"{a1:.3g}": safety_trade(search, a1, take) for a1 in TRADE_ALPHA1} for take in SAFETY_FROM
+        }
     return record
 
 
@@ -255,6 +261,21 @@ def fig8_regimes(records: Sequence[dict]) -> dict[str, object]:
     return {"seeds": len(recs), "wins_somewhere": dict(sorted(wins.items())), "u1_vs_u2": gaps}
 
 
+def fig12_safety_trades(records: Sequence[dict]) -> dict[str, tuple[int, int, int, int]]:
+    """Over the Fig. 12 records: how often raising alpha3 brings a safer, slower plan (`safety_trade`).
+
+    Returns {take: (pairs trading, (seed, alpha1) pairs, seeds trading at alpha1 = 1e-4, seeds)}.
+    """
+    recs = [r for r in records if r["task"]["figure"] == "fig12" and "safety_trade" in r]
+    out = {}
+    for take in SAFETY_FROM:
+        rows = [r["safety_trade"][take] for r in recs]
+        pairs = sum(t["trades"] for row in rows for t in row.values())
+        at = sum(row["0.0001"]["trades"] for row in rows if "0.0001" in row)
+        out[take] = (pairs, sum(len(row) for row in rows), at, len(rows))
+    return out
+
+
 def frequency_table(records: Sequence[dict]) -> str:
     """A Markdown table of `fig8_frequencies` and `fig12_frequencies`."""
     n8 = sum(r["task"]["figure"] == "fig8" for r in records)
@@ -271,6 +292,12 @@ def frequency_table(records: Sequence[dict]) -> str:
         ("all", "all three"),
     ):
         lines.append(f"| Fig. 12 | Path-2 | {what} | {f12[name]} / {n12} |")
+    for take, (pairs, n_pairs, at, seeds) in fig12_safety_trades(records).items():
+        if n_pairs:
+            lines.append(
+                f"| Fig. 12 | raising alpha3 (weight from {take}) | a safer (-{SAFER_BY:.0%}), slower plan | "
+                f"{pairs} / {n_pairs} (seed, alpha1) pairs; at alpha1 = 1e-4 {at} / {seeds} seeds |"
+            )
     reg = fig8_regimes(records)
     if reg["seeds"]:
         for label, k in reg["wins_somewhere"].items():
@@ -292,6 +319,7 @@ __all__ = [
     "fig8_frequencies",
     "fig8_regimes",
     "fig12_frequencies",
+    "fig12_safety_trades",
     "frequency_table",
     "read_results",
     "run_sweep",

@@ -7,7 +7,15 @@ import pytest
 
 from tailkit import TailkitError, paper
 from tailkit.motion_models import Primitive
-from tailkit.planning.regimes import best_by_label, candidate_labels, composition, regime_map, time_allowance
+from tailkit.planning.regimes import (
+    best_by_label,
+    candidate_labels,
+    composition,
+    preference,
+    regime_map,
+    safety_trade,
+    time_allowance,
+)
 from tailkit.planning.rrt import PlannerConfig, grow_tree
 from tailkit.planning.search import Search
 from tailkit.primitives import PrimitiveSet
@@ -70,3 +78,40 @@ def test_best_by_label_and_the_time_allowance(search):
         time_allowance(best, "U0+U1+U2+U3", names[0], 1e-4)
     with pytest.raises(TailkitError, match="increasing grid"):
         regime_map(search, [1e-4, 1e-5])
+
+
+@pytest.fixture(scope="module")
+def obstacle_search():
+    config = PlannerConfig(n_nodes=4000, n_particles=8, directions=paper.DIRECTIONS, nearest="affinity")
+    tree = grow_tree(paper.START, World.fig12(), PrimitiveSet.paper(), config, np.random.default_rng(1), progress=False)
+    return Search(tree, paper.GOAL, goal_term="final")
+
+
+def test_preference_takes_alpha3_from_accuracy_or_from_both():
+    assert preference(1e-4, 0.4).tolist() == pytest.approx([1e-4, 1 - 1e-4 - 0.4, 0.4])
+    both = preference(1e-4, 0.4, "both")
+    assert both.sum() == pytest.approx(1) and both[2] == 0.4
+    assert both[0] / both[1] == pytest.approx(1e-4 / (1 - 1e-4))  # the time/accuracy balance is kept
+    assert preference(0.3, 0.9).tolist() == pytest.approx([0.25, 0.0, 0.75])  # alpha2 clipped, renormalized
+    with pytest.raises(TailkitError, match="take must be one of"):
+        preference(1e-4, 0.1, "time")
+
+
+def test_raising_alpha3_never_raises_the_collision_cost(obstacle_search):
+    s = obstacle_search
+    for a1 in (1e-5, 1e-4, 3e-4):
+        both = [s.plan(preference(a1, a3, "both")).costs for a3 in np.arange(0, 0.96, 0.05)]
+        paper_ = [s.plan(preference(a1, a3)).costs for a3 in np.arange(0, 0.96, 0.05)]
+        # J = (1 - a3) C + a3 J3 along "both": the optimum's J3 cannot grow with a3; along the paper's
+        # parametrization J = base + a3 (J3 - J2): J3 - J2 cannot grow.
+        assert all(b["J3"] <= a["J3"] + 1e-12 for a, b in itertools.pairwise(both))
+        assert all(b["J3"] - b["J2"] <= a["J3"] - a["J2"] + 1e-12 for a, b in itertools.pairwise(paper_))
+        for take in ("accuracy", "both"):
+            t = safety_trade(s, a1, take)
+            plans = [s.plan(preference(a1, a3, take)) for a3 in np.arange(0, 0.951, 0.05)]
+            assert t["collision"] == plans[0].collision_likelihood
+            assert t["safest_collision"] == min(p.collision_likelihood for p in plans) <= t["collision"]
+            safer_and_slower = [
+                p for p in plans if p.collision_likelihood <= t["collision"] - 0.05 and p.time > t["time_s"]
+            ]
+            assert t["trades"] == bool(safer_and_slower)

@@ -62,6 +62,9 @@ def test_any_executor_and_the_frequency_table(tmp_path):
     reg = fig8_regimes(records)
     assert reg["seeds"] == 1 and set(reg["wins_somewhere"]) == {label for _, _, label in f8_record["regimes"]}
     assert "is the optimum | 1 / 1 |" in table
+    f12_record = next(r for r in records if r["task"]["figure"] == "fig12")
+    assert set(f12_record["safety_trade"]) == {"accuracy", "both"}
+    assert "| Fig. 12 | raising alpha3 (weight from both) |" in table and "(seed, alpha1) pairs" in table
 
 
 def test_bad_sweep_input_is_a_clear_error(capsys):

@@ -7,6 +7,10 @@ labelled like "U1" (U1 only) or "U1+U2" (a mix). `regime_map` finds the interval
 `best_by_label` gives the cheapest plan of each composition at one alpha, which tells how far a missing
 regime is from winning: a U1-only plan beats a U2-only one at alpha1 only if it is at most
 ``(J2_U2 - J2_U1) / alpha1`` milliseconds slower (`time_allowance`).
+
+With obstacles, `safety_trade` tells whether raising alpha3 brings a safer, slower plan. Where alpha3's
+weight comes from matters (`preference`): the paper's alpha2 = 1 - alpha1 - alpha3 takes it from accuracy
+alone, so a higher alpha3 can also hand the choice to a faster, less accurate plan.
 """
 
 from __future__ import annotations
@@ -23,6 +27,11 @@ from tailkit.validation import FloatArray
 
 #: The alpha1 grid `regime_map` scans by default: 1e-6 to 1e-2, 40 points a decade.
 ALPHA1_GRID = np.logspace(-6, -2, 161)
+#: Where alpha3 takes its weight from: "accuracy" (the paper: alpha2 = 1 - alpha1 - alpha3) or "both" (time
+#: and accuracy in proportion, so that alpha1 : alpha2 stays as alpha1 set it).
+SAFETY_FROM = ("accuracy", "both")
+#: `safety_trade` counts a plan as safer when its collision likelihood is lower by at least this much.
+SAFER_BY = 0.05
 
 
 def composition(kinds: ArrayLike) -> str:
@@ -109,6 +118,44 @@ def best_by_label(search: Search, alpha: ArrayLike) -> dict[str, dict[str, float
     return dict(sorted(out.items(), key=lambda kv: kv[1]["J"]))
 
 
+def preference(alpha1: float, alpha3: float, take: str = "accuracy") -> FloatArray:
+    """The preferences (3,) for a time weight alpha1 and a safety weight alpha3, alpha3's weight taken from ``take``.
+
+    "accuracy" gives the paper's (alpha1, 1 - alpha1 - alpha3, alpha3) (alpha2 clipped at 0); "both" gives
+    ((1 - alpha3) alpha1, (1 - alpha3)(1 - alpha1), alpha3), raising safety against time and accuracy alike.
+    """
+    if take not in SAFETY_FROM:
+        raise TailkitError(f"take must be one of {SAFETY_FROM}, got {take!r}")
+    if take == "accuracy":
+        a = np.array([alpha1, max(1.0 - alpha1 - alpha3, 0.0), alpha3])
+        return check_alpha(a / a.sum())
+    return check_alpha([(1 - alpha3) * alpha1, (1 - alpha3) * (1 - alpha1), alpha3])
+
+
+def safety_trade(
+    search: Search, alpha1: float, take: str = "accuracy", alpha3: ArrayLike | None = None
+) -> dict[str, float | bool]:
+    """What raising alpha3 from 0 does to the plan at alpha1: the safest plan it reaches and its time.
+
+    alpha3 runs over ``alpha3`` (default 0, 0.05, ..., 0.95). Returns {"time_s", "collision"} of the plan at
+    alpha3 = 0, {"safest_time_s", "safest_collision", "safest_alpha3"} of the least colliding plan reached,
+    and "trades": whether some alpha3 gives a plan at least `SAFER_BY` less likely to collide and slower.
+    """
+    a3 = np.arange(0.0, 0.951, 0.05) if alpha3 is None else np.asarray(alpha3, dtype=float).ravel()
+    plans = [search.plan(preference(alpha1, float(a), take)) for a in a3]
+    base = plans[0]
+    k = int(np.argmin([p.collision_likelihood for p in plans]))
+    trades = any(p.collision_likelihood <= base.collision_likelihood - SAFER_BY and p.time > base.time for p in plans)
+    return {
+        "time_s": base.time,
+        "collision": base.collision_likelihood,
+        "safest_time_s": plans[k].time,
+        "safest_collision": plans[k].collision_likelihood,
+        "safest_alpha3": float(a3[k]),
+        "trades": bool(trades),
+    }
+
+
 def time_allowance(best: dict[str, dict[str, float]], label: str, rival: str, alpha1: float) -> float:
     """How much slower (s) the best ``label`` plan may be than the best ``rival`` plan and still win at alpha1.
 
@@ -124,4 +171,16 @@ def time_allowance(best: dict[str, dict[str, float]], label: str, rival: str, al
     return (1 - alpha1) * (best[rival]["J2"] - best[label]["J2"]) / alpha1 / J1_UNIT
 
 
-__all__ = ["ALPHA1_GRID", "Regime", "best_by_label", "candidate_labels", "composition", "regime_map", "time_allowance"]
+__all__ = [
+    "ALPHA1_GRID",
+    "SAFER_BY",
+    "SAFETY_FROM",
+    "Regime",
+    "best_by_label",
+    "candidate_labels",
+    "composition",
+    "preference",
+    "regime_map",
+    "safety_trade",
+    "time_allowance",
+]

@@ -95,11 +95,10 @@ def test_notebook_06_alpha_sliders(open_notebook):
     # What the title shows is the plan the kernel searched for the slider's value.
     same = _kernel_json(nb, "search.plan(w.result.alpha).counts == w.result.counts")
     assert same
-    # alpha3 searches the obstacle tree: weight moves from accuracy to safety, so the chosen plan's
-    # J3 - J2 cannot grow, and each redraw is the plan searched for the slider's values.
+    # alpha3 searches the obstacle tree, its weight taken from time and accuracy alike (the default), so
+    # the chosen plan's J3 cannot grow, and each redraw is the plan searched for the slider's values.
     state = (
-        "[w12.kwargs['alpha3'], w12.result.costs['J3'] - w12.result.costs['J2'], "
-        "search12.plan(w12.result.alpha).counts == w12.result.counts]"
+        "[w12.kwargs['alpha3'], w12.result.costs['J3'], search12.plan(w12.result.alpha).counts == w12.result.counts]"
     )
     previous = _kernel_json(nb, state)
     assert previous[0] == 0.0 and previous[2]
