@@ -22,11 +22,15 @@ from tailkit.primitives import PrimitiveSet
 from tailkit.world import World
 
 
+def _search(world: World, n_nodes: int, seed: int) -> Search:
+    config = PlannerConfig(n_nodes=n_nodes, n_particles=8, directions=paper.DIRECTIONS, nearest="affinity")
+    tree = grow_tree(paper.START, world, PrimitiveSet.paper(), config, np.random.default_rng(seed), progress=False)
+    return Search(tree, paper.GOAL, goal_term="final")
+
+
 @pytest.fixture(scope="module")
 def search():
-    config = PlannerConfig(n_nodes=3000, n_particles=8, directions=paper.DIRECTIONS, nearest="affinity")
-    tree = grow_tree(paper.START, World.paper(), PrimitiveSet.paper(), config, np.random.default_rng(3), progress=False)
-    return Search(tree, paper.GOAL, goal_term="final")
+    return _search(World.paper(), 3000, 3)
 
 
 def test_composition_labels():
@@ -82,9 +86,7 @@ def test_best_by_label_and_the_time_allowance(search):
 
 @pytest.fixture(scope="module")
 def obstacle_search():
-    config = PlannerConfig(n_nodes=4000, n_particles=8, directions=paper.DIRECTIONS, nearest="affinity")
-    tree = grow_tree(paper.START, World.fig12(), PrimitiveSet.paper(), config, np.random.default_rng(1), progress=False)
-    return Search(tree, paper.GOAL, goal_term="final")
+    return _search(World.fig12(), 4000, 1)
 
 
 def test_preference_takes_alpha3_from_accuracy_or_from_both():
