@@ -88,6 +88,19 @@ def test_walls_hold_the_object():
     assert WORLD.discs_free(scene.object_pose[:2], SYSTEM.r * 0.9)
 
 
+def test_walls_stop_the_robot():
+    # A path straight into the right-hand wall (x = 2.59 m): the car stops where its body touches it.
+    scene = _scene(robot=(2.0, 1.0, 0.0))
+    assert not scene.bumped
+    scene.drive(RobotPath.straight((2.0, 1.0, 0.0), 1.5), 0.4)
+    x = scene.robot_pose[0]
+    assert scene.bumped and 2.59 - 0.125 - 0.01 < x <= 2.59 - 0.125
+    # Driving away from the wall is free again, and a free path does not set the flag.
+    scene.bumped = False
+    scene.drive(RobotPath.straight((x, 1.0, np.pi), 0.5), 0.4)
+    assert not scene.bumped and scene.robot_pose[0] == pytest.approx(x - 0.5, abs=1e-6)
+
+
 @pytest.mark.parametrize("shape", OBJECT_SHAPES)
 def test_object_shapes_have_the_cylinders_perimeter(shape):
     outline = object_outline(shape, SYSTEM.r)

@@ -158,6 +158,7 @@ class Scene:
         space.iterations = cfg.iterations
         space.collision_slop = 1e-4  # the default 0.1 is 10 cm in metres
         self.space, self.time = space, 0.0
+        self.bumped = False  # whether `drive` stopped the robot at a wall or an obstacle
         self._add_world(world)
 
         length, width = cfg.robot_size
@@ -289,6 +290,10 @@ class Scene:
         The kinematic robot's velocity is set every step to reach the path's next pose, so it tracks the
         path exactly (reverse segments are driven backwards). ``until(scene)``, checked after each step,
         stops the robot early when it returns True. Returns whether it did.
+
+        A kinematic body would pass through walls, a car cannot: where the path's next pose would put the
+        robot's body outside the arena or on an obstacle, the robot stops there, the rest of the path is
+        dropped and ``bumped`` is set (it stays set until the caller clears it).
         """
         if not np.isfinite(speed) or speed <= 0:
             raise TailkitError(f"speed must be > 0 m/s, got {speed!r}")
@@ -297,6 +302,13 @@ class Scene:
         targets = path.pose_at(np.linspace(0.0, path.length, steps + 1)[1:])
         stopped = False
         for target in targets:
+            corners = _robot_corners(target, self.config.robot_size)
+            if not (
+                np.all(self.world.points_free(corners))
+                and np.all(self.world.segments_free(corners, np.roll(corners, -1, axis=0)))
+            ):
+                self.bumped = True
+                break
             here = self.robot_pose
             self.robot.velocity = tuple((target[:2] - here[:2]) / dt)
             self.robot.angular_velocity = float(wrap_to_pi(target[2] - here[2]) / dt)
