@@ -270,8 +270,12 @@ def execute_plan(
             off_plan = (
                 i < len(plan) and np.hypot(*(obs.object_pose[:2] - plan.states[i, :2])) > settings.replan_distance
             )
-            unfinished = i >= len(plan) and not goal_region.contains(obs.object_pose[None], goal)[0]
-            moved = settings.replan_rule == "every_motion" and i > 0  # the robot has finished a motion
+            used_up = i >= len(plan)
+            arrived = used_up and goal_region.contains(obs.object_pose[None], goal)[0]
+            unfinished = used_up and not arrived
+            # The robot has finished a motion; when it was the plan's last and landed in the goal region, a
+            # new tree could only give the empty plan.
+            moved = settings.replan_rule == "every_motion" and i > 0 and not arrived
             if planner == "replanning" and (moved or off_plan or unfinished) and attempts < settings.max_replans:
                 t0 = _time.perf_counter()
                 new = _replan(obs, goal, plan, world, primitive_set, rng, settings, goal_region, replan_config)

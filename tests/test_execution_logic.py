@@ -4,7 +4,9 @@ import numpy as np
 import pytest
 
 import tailkit as tk
+import tailkit.execution as ex
 from tailkit.angles import wrap_to_pi
+from tailkit.planning.search import GOAL_REGION
 from tailkit.testing import ScriptedRobot, fast_mode
 
 PS = tk.PrimitiveSet.paper()
@@ -28,6 +30,22 @@ def test_a_robot_that_moves_by_the_mean_ends_where_the_plan_predicts(plan, plann
     # On the predicted states the adjustable planner's re-aimed phi is the tree's own phi.
     np.testing.assert_allclose(wrap_to_pi([s.command.phi for s in result.steps] - plan.phis), 0.0, atol=1e-9)
     assert result.time == pytest.approx(plan.time, rel=1e-9) and robot.stops == 0
+
+
+def test_every_motion_replanning_grows_no_tree_after_arriving(plan, monkeypatch):
+    grown = []
+
+    def counting(*args, **kw):
+        grown.append(1)
+        return tk.grow_tree(*args, **kw)
+
+    monkeypatch.setattr(ex, "grow_tree", counting)
+    robot = ScriptedRobot(PS, plan.states[0], plan.robots[0])
+    settings = ex.ClosedLoopSettings(replan_nodes=1500, replan_particles=8, goal_term="final")
+    result = tk.execute_plan(robot, plan, PS, "replanning", WORLD, np.random.default_rng(0), settings)
+    assert GOAL_REGION.contains(robot.object_pose[None], plan.states[-1])[0]
+    # One tree after every motion but the last, which landed in the goal region.
+    assert len(grown) == len(result.steps) - 1 and result.replans <= len(grown)
 
 
 def test_the_commands_carry_u0s_distance(plan):
