@@ -37,6 +37,9 @@ from tailkit.sim.scene import Scene
 from tailkit.trajectory import Trajectory
 from tailkit.validation import FloatArray, integer_at_least, positive_number
 
+#: How far (m) the robot tries backing straight up, in turn, when no clear approach leaves from where it is.
+BACK_UP = (0.1, 0.2, 0.3, 0.4)
+
 
 @dataclass(frozen=True)
 class DriveRules:
@@ -80,7 +83,8 @@ class PrimitiveRun:
             headings are total rotations (not wrapped).
         duration: simulated time the primitive took (s).
         travel: distance the robot drove (m).
-        object_hit: whether the object touched a wall or obstacle; robot_hit: whether the robot's disc did.
+        object_hit: whether the object touched a wall or obstacle; robot_hit: whether the robot's disc did, or
+            its body ran into one and stopped the primitive there (`Scene.drive`).
     """
 
     command: Command
@@ -179,18 +183,36 @@ class PrimitiveDriver:
 
     def _clear_dubins(self, start: ArrayLike, goal: ArrayLike, obj: ArrayLike) -> RobotPath:
         """The shortest Dubins path from start to goal (3,) whose robot disc stays off the object at ``obj``
-        and off walls and obstacles; the shortest of all when none does."""
+        and off walls and obstacles. When none does, as from a robot against a wall, the robot first backs
+        straight away (by up to `BACK_UP` m, its body kept free) and takes the first clear path from there;
+        failing that, the shortest path of all."""
         keep = self.primitive_set.system.r + self.config.robot_radius
         xy_obj = np.asarray(obj, dtype=float)[:2]
         rho = self.primitive_set.system.turning_radius
-        words = sorted(dubins.all_paths(start, goal, rho).values(), key=lambda w: w.length)
         world = self.scene.world
-        for word in words:
-            path = RobotPath.from_dubins(word)
-            xy = path.sample(0.01)[:, :2]
-            if np.min(np.hypot(*(xy - xy_obj).T)) >= keep and np.all(world.points_free(xy, self.config.robot_radius)):
-                return path
-        return RobotPath.from_dubins(words[0])
+
+        def clear_word(origin: FloatArray) -> RobotPath | None:
+            for word in sorted(dubins.all_paths(origin, goal, rho).values(), key=lambda w: w.length):
+                path = RobotPath.from_dubins(word)
+                q = path.sample(0.01)
+                off_object = np.min(np.hypot(*(q[:, :2] - xy_obj).T)) >= keep
+                # The planner's disc, and the body, whose corners reach further than the disc.
+                if off_object and np.all(world.points_free(q[:, :2], self.config.robot_radius)):
+                    if np.all(self.scene.bodies_free(q)):
+                        return path
+            return None
+
+        start = np.asarray(start, dtype=float)
+        path = clear_word(start)
+        if path is not None:
+            return path
+        for back in BACK_UP:
+            reverse = RobotPath.straight(start, -back)
+            if np.all(self.scene.bodies_free(reverse.sample(0.01))):
+                path = clear_word(reverse.end)
+                if path is not None:
+                    return reverse.then(path)
+        return RobotPath.from_dubins(min(dubins.all_paths(start, goal, rho).values(), key=lambda w: w.length))
 
     def execute(self, command: Command, believed_object: ArrayLike | None = None) -> PrimitiveRun:
         """Execute one command; ``believed_object`` is the object pose the robot plans its motions from
@@ -204,6 +226,7 @@ class PrimitiveDriver:
         obj0, rob0, t0 = scene.object_pose, scene.robot_pose, scene.time
         believed = obj0 if believed_object is None else np.asarray(believed_object, dtype=float)
         self._hits = [False, False]
+        scene.bumped = False  # a new primitive is planned from where the robot is
         m = self.motions(command, believed)
         speed = m.speed
         travel = self._drive(m.init, speed)
@@ -230,7 +253,7 @@ class PrimitiveDriver:
             scene.time - t0,
             travel,
             self._hits[0],
-            self._hits[1],
+            self._hits[1] or scene.bumped,
         )
 
     def _drag_done(self, obj0: FloatArray) -> Callable[[Scene], bool]:

@@ -23,7 +23,7 @@ from dataclasses import dataclass
 
 import numpy as np
 import pymunk
-from numpy.typing import ArrayLike
+from numpy.typing import ArrayLike, NDArray
 
 from tailkit.angles import rotation_matrices, wrap_to_pi
 from tailkit.errors import GeometryError, TailkitError
@@ -82,10 +82,11 @@ class SimConfig:
 
 
 def _robot_corners(robot: FloatArray, size: tuple[float, float]) -> FloatArray:
-    """Corners (4, 2) of the robot's body at pose ``robot``, counterclockwise."""
+    """Corners (..., 4, 2) of the robot's body at poses ``robot`` (..., 3), counterclockwise."""
     half = 0.5 * np.array(size)
     local = half * np.array([[1, 1], [-1, 1], [-1, -1], [1, -1]])
-    return robot[:2] + local @ rotation_matrices(robot[2]).T
+    rot = rotation_matrices(robot[..., 2])  # (..., 2, 2)
+    return robot[..., None, :2] + np.einsum("kj,...ij->...ki", local, rot)
 
 
 def _check_placement(system: TailSystem, world: World, cfg: SimConfig, obj: FloatArray, robot: FloatArray) -> None:
@@ -293,20 +294,19 @@ class Scene:
 
         A kinematic body would pass through walls, a car cannot: where the path's next pose would put the
         robot's body outside the arena or on an obstacle, the robot stops there, the rest of the path is
-        dropped and ``bumped`` is set (it stays set until the caller clears it).
+        dropped and ``bumped`` is set. A bumped robot is off the paths planned after that one, so it drives
+        none of them (`drive` returns False at once) until the caller clears ``bumped``.
         """
         if not np.isfinite(speed) or speed <= 0:
             raise TailkitError(f"speed must be > 0 m/s, got {speed!r}")
+        if self.bumped:
+            return False
         dt = self.config.dt
         steps = max(int(np.ceil(path.length / (speed * dt))), 1)
         targets = path.pose_at(np.linspace(0.0, path.length, steps + 1)[1:])
         stopped = False
         for target in targets:
-            corners = _robot_corners(target, self.config.robot_size)
-            if not (
-                np.all(self.world.points_free(corners))
-                and np.all(self.world.segments_free(corners, np.roll(corners, -1, axis=0)))
-            ):
+            if not self.bodies_free(target)[0]:
                 self.bumped = True
                 break
             here = self.robot_pose
@@ -317,6 +317,14 @@ class Scene:
                 break
         self.stop_robot()
         return stopped
+
+    def bodies_free(self, robots: ArrayLike) -> NDArray[np.bool_]:
+        """Whether the robot's body at each pose of ``robots`` (n, 3) lies inside the arena and off every
+        obstacle: (n,) bool."""
+        corners = _robot_corners(np.asarray(robots, dtype=float).reshape(-1, 3), self.config.robot_size)
+        a, b = corners.reshape(-1, 2), np.roll(corners, -1, axis=1).reshape(-1, 2)
+        free = self.world.points_free(a) & self.world.segments_free(a, b)
+        return free.reshape(-1, 4).all(axis=1)
 
     def settle(
         self,
