@@ -3,15 +3,17 @@
 Geometry, for an object at X_o, drag direction phi (A = (cos phi, sin phi), N = its left normal), rotation
 direction s (+1 counterclockwise, -1 clockwise) and the robot's turning radius rho:
 
-* U0 and U1 (Fig. 5). u-: a Dubins path to the wrap entry, then ``wrap_turns`` rounds (default one) of
-  the steering-lock circle round a centre 8 cm ahead of the object along phi and 8 cm to its s side
-  (`tailkit.motion_models.U0_WRAP_CENTRE`), turning left for s = +1. The chain dragged behind the turning
-  car cuts inside its path and winds round the object; the robot leaves the circle at its point ahead of
-  the centre, heading phi + s*pi/2 (`tailkit.motion_models.u0_grasp`), where the chain's lead from the
-  object to the robot points along phi. u: the drag, straight on from there.
-  For U0 it is the 2d of Eq. 8 (counted from the grasp: the wrap leaves no slack to take up); u+ then
-  reverses d over the tail on a steering-lock arc that swings the robot away from the object, releasing
-  the tail (`tailkit.motion_models.u0_robot_offset`).
+* U0 and U1 (Fig. 5). u-: a Dubins path to the start of a straight lead-in of ``lead_in`` m (longer than
+  the tail, so the tail lies straight behind the robot whatever it did before: Design Decision 1's
+  normalised tail), along the circle's tangent where the drag will begin (for one round: heading phi, 16 cm
+  to the -s side of the object), then ``wrap_turns`` rounds (default one) of the steering-lock circle round
+  a centre 5 cm ahead of the object along phi and 14 cm to its s side (`tailkit.motion_models.U0_WRAP_CENTRE`),
+  turning left for s = +1. The chain dragged behind the turning car cuts inside its path and winds round
+  the object; the robot leaves the circle heading phi (`tailkit.motion_models.u0_grasp`), where it entered
+  it for one round. u: the drag, straight on along phi.
+  For U0 it is `tailkit.motion_models.U0_TAKE_UP` (the travel before the wound chain is taut) plus the 2d
+  of Eq. 8; u+ then reverses d over the tail on a steering-lock arc that swings the robot away from the
+  object, releasing the tail (`tailkit.motion_models.u0_robot_offset`).
   For U1 the robot drives (a Dubins path) to its stopping pose relative to where the object comes to
   rest (X_L of Eq. 9), and u+ is empty.
 * U2 (Fig. 6). u-: a Dubins path to the strike entry, a point of the steering-lock circle (radius rho,
@@ -39,6 +41,7 @@ from tailkit.dubins import advance
 from tailkit.errors import TailkitError
 from tailkit.motion_models import (
     U0_RELEASE_TURN,
+    U0_TAKE_UP,
     GaussianMotionModel,
     MotionModels,
     Primitive,
@@ -110,6 +113,7 @@ class PrimitiveSet:
         strike_reach: distance (m) from the strike entry to the object's centre, in (0, L].
         strike_bearing: angle (rad) by which the strike is turned about the object, times the direction.
         wrap_turns: rounds of the wrap circle in U0's and U1's u-.
+        lead_in: straight (m) before the wrap circle, longer than the tail, so the tail lies straight.
     """
 
     system: TailSystem
@@ -120,6 +124,7 @@ class PrimitiveSet:
     strike_reach: float = 0.02
     strike_bearing: float = 0.6
     wrap_turns: float = 1.0
+    lead_in: float = 0.8
 
     def __post_init__(self) -> None:
         for name, unit in (
@@ -127,6 +132,7 @@ class PrimitiveSet:
             ("strike_speed", "m/s"),
             ("strike_turns", "rounds"),
             ("wrap_turns", "rounds"),
+            ("lead_in", "m"),
         ):
             object.__setattr__(self, name, positive_number(getattr(self, name), name, unit, TailkitError))
         reach = float(self.strike_reach)
@@ -229,7 +235,7 @@ class PrimitiveSet:
         def fixed(turn: ArrayLike, length: ArrayLike) -> tuple[FloatArray, FloatArray]:
             return np.broadcast_to(turn, (n,))[:, None].astype(float), np.broadcast_to(length, (n,))[:, None]
 
-        radii = np.full((n, 7), rho)
+        radii = np.full((n, 8), rho)
         if p is Primitive.U2:
             # The strike circle turns against the direction (module docstring): its centre is on the -s side.
             psi = ph + sign * self.strike_bearing
@@ -248,15 +254,18 @@ class PrimitiveSet:
             grasp = np.column_stack([obj[:, :2], ph]) + frame_to_world(u0_grasp(self.system), ph, sign)
             wrap = 2 * np.pi * self.wrap_turns * rho
             entry = np.column_stack(advance(grasp[:, 0], grasp[:, 1], grasp[:, 2], sign, -wrap, rho))
-            pieces = [dubins_to(robots, entry), fixed(sign, wrap)]  # the circle that winds the tail on
+            lead = np.column_stack(advance(entry[:, 0], entry[:, 1], entry[:, 2], 0.0, -self.lead_in, rho))
+            # the lead-in that lays the tail straight, then the circle that winds it on
+            pieces = [dubins_to(robots, lead), fixed(0.0, self.lead_in), fixed(sign, wrap)]
             if p is Primitive.U0:
                 dd = np.broadcast_to(self.system.max_drag_distance if d is None else d, (n,))
-                # The robot drags 2d (Eq. 8), then reverses d on an arc away from the object (u0_robot_offset).
-                pieces += [fixed(0.0, 2 * dd), fixed(U0_RELEASE_TURN * sign, -dd)]
-                parts = (slice(0, 4), slice(4, 5), slice(5, 6))
+                # The robot takes up the slack and drags 2d (Eq. 8), then reverses d on an arc away from the
+                # object (u0_robot_offset).
+                pieces += [fixed(0.0, U0_TAKE_UP + 2 * dd), fixed(U0_RELEASE_TURN * sign, -dd)]
+                parts = (slice(0, 5), slice(5, 6), slice(6, 7))
             else:
                 pieces.append(dubins_to(grasp, robot_after))
-                parts = (slice(0, 4), slice(4, 7), None)
+                parts = (slice(0, 5), slice(5, 8), None)
         turns = np.concatenate([t for t, _ in pieces], axis=1)
         lengths = np.concatenate([seg for _, seg in pieces], axis=1)
         return PathBatch(robots, turns, lengths, radii[:, : lengths.shape[1]]), parts

@@ -116,9 +116,9 @@ def test_robot_poses_relative_to_object():
     m = MODELS.u1
     obj = np.array([[1.0, 2.0, 0.3]])
     r = m.robot_poses(obj, np.pi / 2)
-    # Robot mean (0.1 ahead, 0.6 to the left, heading across phi) rotated by 90 degrees.
-    np.testing.assert_allclose(r[0, :2], [1.0 - 0.6, 2.0 + 0.1], atol=1e-12)
-    assert wrap_to_pi(r[0, 2] - np.pi) == pytest.approx(0.0, abs=1e-4)
+    # Robot mean (0.56 ahead, 0.21 to the right, heading phi) rotated by 90 degrees.
+    np.testing.assert_allclose(r[0, :2], [1.0 + 0.21, 2.0 + 0.56], atol=1e-12)
+    assert wrap_to_pi(r[0, 2] - np.pi / 2) == pytest.approx(0.0, abs=1e-12)
     noisy = m.robot_poses(np.repeat(obj, 20_000, 0), 0.0, np.random.default_rng(0))
     assert np.std(noisy[:, 0]) == pytest.approx(np.sqrt(3) * CM, rel=0.05)
     assert np.std(noisy[:, 2]) == pytest.approx(0.0, abs=1e-12)

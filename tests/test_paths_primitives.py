@@ -8,7 +8,7 @@ from hypothesis import strategies as st
 from tailkit import GeometryError, TailkitError, dubins
 from tailkit.angles import wrap_to_pi
 from tailkit.command import Command
-from tailkit.motion_models import U0_WRAP_CENTRE, u0_grasp, u0_robot_offset
+from tailkit.motion_models import U0_TAKE_UP, U0_WRAP_CENTRE, u0_grasp, u0_robot_offset
 from tailkit.paths import RobotPath
 from tailkit.primitives import ROBOT_RADIUS, Primitive, PrimitiveSet
 
@@ -100,29 +100,31 @@ def test_motions_are_continuous_and_consistent(prim, obj, robot, phi, direction)
 def test_u0_pulley_geometry():
     d = 0.2
     m = P.motions(Command("U0", 0.0, 1, d), [0, 0, 0], [-1, 0, 0])
-    # The wrap: one steering-lock circle round U0_WRAP_CENTRE (8 cm ahead, 8 cm left of the object),
-    # left at the circle's point ahead of its centre, heading across phi (u0_grasp).
+    # u-: a straight lead-in longer than the tail (it lays the tail out straight), heading phi, then one
+    # steering-lock circle round U0_WRAP_CENTRE (5 cm ahead, 14 cm left of the object), left where it was
+    # entered: on the object's right, heading phi (u0_grasp).
     cx, cy = U0_WRAP_CENTRE
-    _close_pose(m.move.start, [cx + RHO, cy, np.pi / 2])
+    _close_pose(m.move.start, [cx, cy - RHO, 0.0])
     _close_pose(m.move.start, u0_grasp(P.system))
+    assert m.init.lengths[-2] == pytest.approx(P.lead_in) and m.init.turns[-2] == 0 and P.lead_in > P.system.L
     wrap = m.init.sample(0.01)[-int(2 * np.pi * RHO / 0.01) + 5 :, :2]
     np.testing.assert_allclose(np.hypot(wrap[:, 0] - cx, wrap[:, 1] - cy), RHO, atol=1e-6)
     assert m.init.lengths[-1] == pytest.approx(2 * np.pi * RHO) and m.init.turns[-1] == 1
-    # The car's body (0.15 m wide, side on to the object on the circle) passes 4 cm clear of the object;
-    # the planner's 0.12 m collision disc would graze it by 8 mm (it is a bound for walls and obstacles).
+    # The car's body (0.15 m wide, side on to the object on the circle) passes just clear of the object; the
+    # planner's 0.12 m collision disc overlaps it (it is a bound for walls and obstacles).
     closest = np.hypot(*wrap.T).min()
     assert closest == pytest.approx(RHO - np.hypot(cx, cy), abs=1e-3)
-    assert P.system.r + 0.075 + 0.03 < closest < P.system.r + ROBOT_RADIUS
-    # The robot drags 2d (the object moves d, Eq. 8) and reverses d on an arc away from the object.
-    assert m.move.length == pytest.approx(2 * d)
+    assert P.system.r + 0.075 < closest < P.system.r + ROBOT_RADIUS
+    # The robot takes up the slack and drags 2d along phi (Eq. 8), then reverses d on an arc away.
+    assert m.move.length == pytest.approx(U0_TAKE_UP + 2 * d)
+    _close_pose(m.move.end, [cx + U0_TAKE_UP + 2 * d, cy - RHO, 0.0])
     assert m.term.length == pytest.approx(d)
     assert np.all(m.term.lengths < 0) and np.all(m.term.turns == -1)
     _close_pose(m.robot_end, u0_robot_offset(P.system, d)[0])
-    grasp_distance = np.hypot(cx + RHO, cy)
-    assert np.all(np.hypot(*m.term.sample(0.01)[:, :2].T) >= grasp_distance - 1e-9)  # never nearer the object
+    assert np.all(m.term.sample(0.01)[:, 1] <= cy - RHO + 1e-9)  # the release swings it away from the object
     # Mirror: clockwise wraps the other way.
     mm = P.motions(Command("U0", 0.0, -1, d), [0, 0, 0], [-1, 0, 0])
-    _close_pose(mm.move.start, [cx + RHO, -cy, -np.pi / 2])
+    _close_pose(mm.move.start, [cx, RHO - cy, 0.0])
 
 
 def test_u2_strike_circle_geometry():

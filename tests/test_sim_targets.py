@@ -1,10 +1,9 @@
 """Issue 9, point 3: the committed calibration runs (data/sim_U*.csv, `tailkit calibrate --runs 30 --seed 0`)
-against the targets. Targets the physics reaches are asserted as targets; the ones it does not reach are
-asserted at the measured value documented in the README, with the reason, so that a change of the
-physics that moves them fails here."""
+against the targets. Targets the physics reaches are asserted as targets; the one it does not reach (U0's
+d +- 25 % above d = 0.2 m) is asserted at the measured value documented in the README, with the reason, so
+that a change of the physics that moves it fails here."""
 
 import numpy as np
-import pytest
 
 from tailkit.calibration import read_runs
 from tailkit.datafiles import data_dir
@@ -24,30 +23,26 @@ def test_u2_strike_targets():
     assert rotation > 0  # target: the sign of Appendix A's +4.51 rad (model frame)
 
 
-def test_u0_targets_met_and_missed():
+def test_u0_targets():
     runs = _runs("U0")
-    delta, d = runs.object_delta, runs.d
-    # Met: never backwards on average (nor in any run), lateral drift at most 0.3 d, rotation of Eq. 8's sign.
-    assert delta[:, 0].mean() > 0 and np.all(delta[:, 0] > -0.01)
-    assert np.mean(np.abs(delta[:, 1]) / d) <= 0.3
-    assert delta[:, 2].mean() > 0
-    # Missed (the README): the wound chain slips off during the wrap in a third or more of the runs
-    # (the object moves < 2 cm), and where it holds the object moves 0.15-0.20 m whatever d, so forward/d
-    # lies within +-25 % in only about a third of the runs and the heading sd is about 1.1 rad, not <= 0.5.
-    missed = delta[:, 0] < 0.02
-    assert 0.25 <= missed.mean() <= 0.55
-    held = delta[~missed, 0]
-    assert 0.10 <= np.median(held) <= 0.25
-    within = np.abs(delta[:, 0] / d - 1) <= 0.25
-    assert within.mean() < 0.6
-    assert delta[:, 2].std() == pytest.approx(1.1, abs=0.4)
+    (forward, lateral, rotation), d = runs.object_delta.T, runs.d
+    # Met: never backwards (on average, nor in any run), lateral drift at most 0.3 d, rotation of Eq. 8's
+    # sign (counterclockwise in the model frame), heading sd at most 0.5 rad.
+    assert forward.mean() > 0 and np.all(forward > -0.01)
+    assert np.mean(np.abs(lateral) / d) <= 0.3
+    assert rotation.mean() > 0 and np.mean(rotation > 0) >= 0.9
+    assert rotation.std() <= 0.5
+    # Met up to d = 0.2 m: the object moves d +- 25 % along phi (every run).
+    short = d <= 0.2
+    assert short.sum() >= 15 and np.all(np.abs(forward[short] / d[short] - 1) <= 0.25)
+    # Missed above (the README): the chain has passed wholly round the object after about 0.6 m of drag,
+    # so the object moves at most about 0.16 m, 0.62-0.75 d for d in (0.21, 0.25] m.
+    assert 0.14 <= forward.max() <= 0.18
+    assert np.all(forward[d > 0.21] < 0.18)
 
 
-def test_u1_targets_missed_by_the_same_bimodality():
-    forward = _runs("U1").object_delta[:, 0]
-    # Missed (the README): not one cluster, the same slip-off as U0's wrap: a third to two thirds of
-    # the runs move the object < 2.5 cm, the others 0.1-0.25 m; the mean is below the 0.15 m target.
-    slipped = forward < 0.025
-    assert 0.3 <= slipped.mean() <= 0.7
-    assert 0.1 <= np.median(forward[~slipped]) <= 0.25
-    assert forward.mean() < 0.15
+def test_u1_one_cluster_in_range():
+    forward = np.sort(_runs("U1").object_delta[:, 0])
+    # Met: one cluster (no gap, a few mm of spread) at 0.15-0.40 m; the chain lets go where U0's does.
+    assert forward.std() <= 0.02 and np.diff(forward).max() <= 0.02
+    assert 0.15 <= forward.min() and forward.max() <= 0.40

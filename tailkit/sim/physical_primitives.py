@@ -3,9 +3,9 @@
 The robot drives the same motions <u-, u, u+> that the planner costs (`tailkit.primitives`), computed
 from the object pose the robot *believes* (an observation), with these physical rules:
 
-* U0: u- (Dubins path to the wrap entry and ``wrap_turns`` rounds of the circle round the object that lay
-  the tail round it), the straight drag of 2d, a stop, then u+: reverse d over the tail on an arc away from
-  the object to release it.
+* U0: u- (Dubins path, the straight lead-in that lays the tail out and ``wrap_turns`` rounds of the circle
+  round the object that wind it round it), the straight drag along phi of the take-up plus 2d, a stop,
+  then u+: reverse d over the tail on an arc away from the object to release it.
 * U1: u- as for U0, then the drag continues along phi until the object has come to rest (speed below
   ``DriveRules.rest_speed`` for ``rest_time``); the robot stops there. u+ is empty.
 * U2: u- (Dubins path to the circle at steering lock) and the strike circle at 1.5 m/s; the robot then
@@ -208,7 +208,7 @@ class PrimitiveDriver:
         speed = m.speed
         travel = self._drive(m.init, speed)
         if p is Primitive.U0:
-            travel += self._drive(m.move, speed)  # the drag of 2d (Eq. 8)
+            travel += self._drive(m.move, speed)  # the take-up and the drag of 2d (Eq. 8)
             scene.settle(self.config.max_wait, self._on_step, self._at_rest())
             # u+ from where the robot is (the planned path's own start is the same pose, to rounding).
             travel += self._drive(RobotPath(scene.robot_pose, m.term.turns, m.term.lengths, m.term.radii), speed)
