@@ -45,19 +45,21 @@ of a word and ``D = |v|``:
 * LRL, RLR (needs ``D <= 4``): the middle circle touches both, its centre is at angle ``atan2(v) +- acos(D/4)``
   from the first centre.
 
-The turning angles follow from the headings at the tangent points. One vectorized core (:func:`_solve`)
+The turning angles follow from the headings at the tangent points. One compiled core (:func:`_solve`)
 evaluates all six words for N pose pairs at once; :func:`shortest_path`, :func:`all_paths` and
 :func:`path_lengths` all use it.
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
+import numba
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from tailkit.angles import TWO_PI, mod_2pi, wrap_to_pi
+from tailkit.angles import TWO_PI, wrap_to_pi
 from tailkit.errors import GeometryError
 from tailkit.validation import FloatArray, positive_number
 
@@ -149,36 +151,42 @@ def advance(
 # --------------------------------------------------------------------------------------------------
 
 
-def _arc(angle: NDArray) -> NDArray[np.float64]:
+@numba.njit(cache=True, nogil=True, inline="always")
+def _arc(angle: float) -> float:  # pragma: no cover - compiled
     """Turning angle of an arc (rad): ``mod_2pi(angle)``, with values within _TOL of a full turn set to 0
     (a full turn that is only there through rounding of a tiny negative angle is a spurious loop)."""
-    a = mod_2pi(angle)
+    a = angle - TWO_PI * math.floor(angle / TWO_PI)  # tailkit.angles.mod_2pi
+    if a < 0.0:
+        a += TWO_PI
+    if a >= TWO_PI:
+        a -= TWO_PI
     # (a < 0: mod_2pi returns the smallest negative subnormals unchanged, as x / 2*pi underflows to -0.)
-    return np.where((a > TWO_PI - _TOL) | (a < 0.0), 0.0, a)
+    return 0.0 if a > TWO_PI - _TOL or a < 0.0 else a
 
 
-def _csc(vx, vy, p2, th0, th1, cs0, cs1, turns, first: float, last: float) -> tuple[NDArray, ...]:
+@numba.njit(cache=True, nogil=True, inline="always")
+def _csc(vx, vy, inner, p2, th0, th1, c0, s0, c1, s1, left, right, first, last):  # pragma: no cover - compiled
     """A CSC word in normalized units; ``v`` joins the centres of its first and last circle.
 
-    ``p2`` is ``|v|**2 - 4`` for LSR/RSL (None for LSL/RSR); ``first``/``last`` are the turns (+1 L, -1 R)
-    of the two arcs; ``cs0 = (cos th0, sin th0)``, ``cs1`` likewise; ``turns[+1]`` and ``turns[-1]`` are
-    the left and right turning angles from th0 to th1. Returns (t, p, q, t + p + q), each shaped like
-    ``vx``, with ``inf`` where the word is infeasible.
+    ``p2`` is ``|v|**2 - 4`` for LSR/RSL (``inner``); ``first``/``last`` are the turns (+1 L, -1 R) of the
+    two arcs; ``(c0, s0) = (cos th0, sin th0)``, ``(c1, s1)`` likewise; ``left`` and ``right`` are the left
+    and right turning angles from th0 to th1. Returns (t, p, q, t + p + q), ``inf`` if the word is infeasible.
 
     With ``u`` the direction ``psi`` of the straight and ``n`` its left normal, ``v = p*u + k*n`` where
     ``k = last - first`` (0 for LSL/RSR, -2 for LSR, +2 for RSL).
     """
     k = last - first
-    if p2 is None:
-        p = np.sqrt(vx * vx + vy * vy)
-        psi = np.arctan2(vy, vx)
+    if not inner:
+        p = math.sqrt(vx * vx + vy * vy)
+        psi = math.atan2(vy, vx)
     else:
         # Touching circles: p2 ~ 0 up to rounding, possibly slightly negative. Taking p = 0 there moves the
         # end point by |D - 2| <= _TOL (the length changes by O(p**3)) and keeps sqrt from amplifying
         # rounding errors into the angles.
-        p = np.sqrt(np.where(np.abs(p2) <= 4.0 * _TOL, 0.0, p2))  # NaN where infeasible
+        p2 = 0.0 if abs(p2) <= 4.0 * _TOL else p2
+        p = math.sqrt(p2) if p2 >= 0.0 else math.nan  # NaN where infeasible
         # psi = atan2(v) + first * atan2(2, p), as one atan2 of v rotated by that angle.
-        psi = np.arctan2(vy * p + (2.0 * first) * vx, vx * p - (2.0 * first) * vy)
+        psi = math.atan2(vy * p + (2.0 * first) * vx, vx * p - (2.0 * first) * vy)
     t = _arc(first * (psi - th0))
     q = _arc(last * (th1 - psi))
 
@@ -187,48 +195,42 @@ def _csc(vx, vy, p2, th0, th1, cs0, cs1, turns, first: float, last: float) -> tu
     # t = 0) or ends the path (psi = th1, q = 0), and take it where it still reaches the goal within _TOL
     # (the residual is the offset between the circle it ends on and the true last circle) and saves a loop.
     total = t + p + q
-    for (c, s), at_start in ((cs0, True), (cs1, False)):
+    for at_start in (True, False):
+        c, s = (c0, s0) if at_start else (c1, s1)
         normal = vy * c - vx * s - k
-        hit = np.flatnonzero(np.abs(normal) <= _TOL)  # cheap pre-filter; hits are rare
-        if hit.size == 0:
+        if abs(normal) > _TOL:  # cheap pre-filter; hits are rare
             continue
-        along = vx[hit] * c[hit] + vy[hit] * s[hit]
-        hit_ok = np.abs(normal[hit]) + np.maximum(-along, 0.0) <= _TOL
-        hit, along = hit[hit_ok], along[hit_ok]
-        p_c = np.maximum(along, 0.0)
-        turn = turns[last if at_start else first][hit]
-        keep = ~(turn + p_c >= total[hit] - np.pi)  # saves a loop; a NaN (infeasible) nominal loses too
-        take = hit[keep]
-        p[take] = p_c[keep]
-        t[take], q[take] = (0.0, turn[keep]) if at_start else (turn[keep], 0.0)
-        total[take] = turn[keep] + p_c[keep]
-
-    if p2 is not None:
-        bad = np.isnan(total)
-        t[bad] = p[bad] = q[bad] = total[bad] = np.inf
+        along = vx * c + vy * s
+        if abs(normal) + max(-along, 0.0) > _TOL:
+            continue
+        p_c = max(along, 0.0)
+        turn = (left if last > 0 else right) if at_start else (left if first > 0 else right)
+        if not (turn + p_c >= total - math.pi):  # saves a loop; a NaN (infeasible) nominal loses too
+            p = p_c
+            t, q = (0.0, turn) if at_start else (turn, 0.0)
+            total = turn + p_c
+    if inner and math.isnan(total):
+        return math.inf, math.inf, math.inf, math.inf
     return t, p, q, total
 
 
-def _ccc(vx, vy, th0, th1, cs0, cs1, turn: float) -> tuple[NDArray, ...]:
+@numba.njit(cache=True, nogil=True, inline="always")
+def _ccc(vx, vy, th0, th1, c0, s0, c1, s1, turn):  # pragma: no cover - compiled
     """LRL (turn=+1) or RLR (turn=-1) with the long middle arc; ``v`` joins the outer circles' centres.
 
-    ``cs0 = (cos th0, sin th0)``, ``cs1`` likewise. Returns (t, p, q, t + p + q) in normalized units,
-    ``inf`` where infeasible (circles more than 4 apart).
+    ``(c0, s0) = (cos th0, sin th0)``, ``(c1, s1)`` likewise. Returns (t, p, q, t + p + q) in normalized
+    units, ``inf`` if infeasible (circles more than 4 apart).
     """
-    t, p, q, total = (np.full(np.shape(vx), np.inf) for _ in range(4))
-    d = np.sqrt(vx * vx + vy * vy)
-    ok = np.flatnonzero(d <= 4.0 + _TOL)  # most pairs far apart: work on the feasible ones only
-    if ok.size == 0:
-        return t, p, q, total
-    d, vx, vy, th0, th1 = d[ok], vx[ok], vy[ok], th0[ok], th1[ok]
-    (c0, s0), (c1, s1) = (cs0[0][ok], cs0[1][ok]), (cs1[0][ok], cs1[1][ok])
+    d = math.sqrt(vx * vx + vy * vy)
+    if not d <= 4.0 + _TOL:
+        return math.inf, math.inf, math.inf, math.inf
     # Circles 4 apart (middle arc exactly pi): acos would amplify rounding near 1, and d may exceed 4 by
     # rounding. Taking acos(1) moves the end point by |d - 4| <= _TOL.
-    delta = turn * np.arccos(np.where(d >= 4.0 - _TOL, 1.0, 0.25 * d))
-    gamma = np.arctan2(vy, vx)
-    half_pi = turn * (0.5 * np.pi)
+    delta = turn * math.acos(1.0 if d >= 4.0 - _TOL else 0.25 * d)
+    gamma = math.atan2(vy, vx)
+    half_pi = turn * (0.5 * math.pi)
     head_a = gamma + delta + half_pi  # heading at the first tangent point
-    head_b = gamma + np.pi - delta + half_pi  # heading at the second tangent point
+    head_b = gamma + math.pi - delta + half_pi  # heading at the second tangent point
     tt = _arc(turn * (head_a - th0))
     pp = _arc(turn * (head_a - head_b))
     qq = _arc(turn * (th1 - head_b))
@@ -241,27 +243,21 @@ def _ccc(vx, vy, th0, th1, cs0, cs1, turn: float) -> tuple[NDArray, ...]:
             wx, wy = 2.0 * turn * s0 - vx, -2.0 * turn * c0 - vy
         else:  # w = (middle centre) - (first centre)
             wx, wy = vx + 2.0 * turn * s1, vy - 2.0 * turn * c1
-        hit = np.flatnonzero(np.abs(np.sqrt(wx * wx + wy * wy) - 2.0) <= _TOL)
-        if hit.size == 0:
+        if abs(math.sqrt(wx * wx + wy * wy) - 2.0) > _TOL:
             continue
-        head = np.arctan2(wy[hit], wx[hit]) + half_pi
+        head = math.atan2(wy, wx) + half_pi
         if at_start:
-            t_c, p_c, q_c = 0.0, _arc(turn * (th0[hit] - head)), _arc(turn * (th1[hit] - head))
+            t_c, p_c, q_c = 0.0, _arc(turn * (th0 - head)), _arc(turn * (th1 - head))
         else:
-            t_c, p_c, q_c = _arc(turn * (head - th0[hit])), _arc(turn * (head - th1[hit])), 0.0
-        keep = (t_c + p_c + q_c < tt[hit] + pp[hit] + qq[hit] - np.pi) & ((p_c >= np.pi - 1e-6) | (p_c == 0.0))
-        take = hit[keep]
-        tt[take] = t_c if at_start else t_c[keep]
-        pp[take] = p_c[keep]
-        qq[take] = q_c[keep] if at_start else q_c
-
-    t[ok], p[ok], q[ok] = tt, pp, qq
-    total[ok] = tt + pp + qq
-    return t, p, q, total
+            t_c, p_c, q_c = _arc(turn * (head - th0)), _arc(turn * (head - th1)), 0.0
+        if (t_c + p_c + q_c < tt + pp + qq - math.pi) and (p_c >= math.pi - 1e-6 or p_c == 0.0):
+            tt, pp, qq = t_c, p_c, q_c
+    return tt, pp, qq, tt + pp + qq
 
 
-def _solve(dx: NDArray, dy: NDArray, th0: NDArray, th1: NDArray) -> NDArray[np.float64]:
-    """All six words for n pose pairs in normalized units.
+@numba.njit(cache=True, nogil=True)
+def _solve(dx, dy, th0, th1):  # pragma: no cover - compiled
+    """All six words for n pose pairs in normalized units, compiled (one pair at a time, no temporaries).
 
     Parameters: ``dx, dy`` goal position minus start position divided by the radius, shape (n,);
     ``th0, th1`` start and goal headings in rad, shape (n,).
@@ -270,40 +266,42 @@ def _solve(dx: NDArray, dy: NDArray, th0: NDArray, th1: NDArray) -> NDArray[np.f
     the radius (turning angles in rad for arcs), and ``totals`` (6, n), their sums. Infeasible words hold
     ``inf``.
     """
-    s0, c0 = np.sin(th0), np.cos(th0)
-    s1, c1 = np.sin(th1), np.cos(th1)
-    # Vectors between turning-circle centres (left: (x - sin, y + cos), right: (x + sin, y - cos)), with the
-    # heading terms grouped so that short hops do not lose digits to cancellation.
-    ds, dc, ss, sc = s1 - s0, c1 - c0, s1 + s0, c1 + c0
-    ll = (dx - ds, dy + dc)  # left circle at the start -> left circle at the goal
-    rr = (dx + ds, dy - dc)
-    lr = (dx + ss, dy - sc)
-    rl = (dx - ss, dy + sc)
-    # |v|**2 - 4 for LSR (+) and RSL (-), expanded likewise: d**2 +- 2 (dx ss - dy sc) - (ds**2 + dc**2).
-    base = dx * dx + dy * dy - (ds * ds + dc * dc)
-    cross = 2.0 * (dx * ss - dy * sc)
-    turns = {1.0: _arc(th1 - th0), -1.0: _arc(th0 - th1)}
-    common = (th0, th1, (c0, s0), (c1, s1), turns)
-
-    segs = np.empty((6, 3) + np.shape(dx))
-    totals = np.empty((6,) + np.shape(dx))
-    with np.errstate(invalid="ignore", divide="ignore"):
+    n = dx.shape[0]
+    segs = np.empty((6, 3, n))
+    totals = np.empty((6, n))
+    for i in range(n):
+        x, y, a0, a1 = dx[i], dy[i], th0[i], th1[i]
+        s0, c0 = math.sin(a0), math.cos(a0)
+        s1, c1 = math.sin(a1), math.cos(a1)
+        # Vectors between turning-circle centres (left: (x - sin, y + cos), right: (x + sin, y - cos)), with
+        # the heading terms grouped so that short hops do not lose digits to cancellation.
+        ds, dc, ss, sc = s1 - s0, c1 - c0, s1 + s0, c1 + c0
+        llx, lly = x - ds, y + dc  # left circle at the start -> left circle at the goal
+        rrx, rry = x + ds, y - dc
+        # |v|**2 - 4 for LSR (+) and RSL (-), expanded likewise: d**2 +- 2 (dx ss - dy sc) - (ds**2 + dc**2).
+        base = x * x + y * y - (ds * ds + dc * dc)
+        cross = 2.0 * (x * ss - y * sc)
+        left, right = _arc(a1 - a0), _arc(a0 - a1)
         words = (
-            _csc(*ll, None, *common, 1.0, 1.0),  # LSL
-            _csc(*rr, None, *common, -1.0, -1.0),  # RSR
-            _csc(*lr, base + cross, *common, 1.0, -1.0),  # LSR
-            _csc(*rl, base - cross, *common, -1.0, 1.0),  # RSL
-            _ccc(*rr, th0, th1, (c0, s0), (c1, s1), -1.0),  # RLR
-            _ccc(*ll, th0, th1, (c0, s0), (c1, s1), 1.0),  # LRL
+            _csc(llx, lly, False, 0.0, a0, a1, c0, s0, c1, s1, left, right, 1.0, 1.0),  # LSL
+            _csc(rrx, rry, False, 0.0, a0, a1, c0, s0, c1, s1, left, right, -1.0, -1.0),  # RSR
+            _csc(x + ss, y - sc, True, base + cross, a0, a1, c0, s0, c1, s1, left, right, 1.0, -1.0),  # LSR
+            _csc(x - ss, y + sc, True, base - cross, a0, a1, c0, s0, c1, s1, left, right, -1.0, 1.0),  # RSL
+            _ccc(rrx, rry, a0, a1, c0, s0, c1, s1, -1.0),  # RLR
+            _ccc(llx, lly, a0, a1, c0, s0, c1, s1, 1.0),  # LRL
         )
-    for i, (t, p, q, total) in enumerate(words):
-        segs[i, 0], segs[i, 1], segs[i, 2], totals[i] = t, p, q, total
-
-    # Coincident poses: length 0, word LSL (wins every tie as WORDS[0]).
-    coincident = (np.abs(dx) < _TOL) & (np.abs(dy) < _TOL) & (np.abs(wrap_to_pi(th1 - th0)) < _TOL)
-    if coincident.any():
-        segs[0][:, coincident] = 0.0
-        totals[0][coincident] = 0.0
+        for w in range(6):
+            segs[w, 0, i], segs[w, 1, i], segs[w, 2, i], totals[w, i] = words[w]
+        # Coincident poses: length 0, word LSL (wins every tie as WORDS[0]).
+        b = a1 - a0 + math.pi  # wrap_to_pi(th1 - th0), as in tailkit.angles
+        b -= TWO_PI * math.floor(b / TWO_PI)
+        if b < 0.0:
+            b += TWO_PI
+        if b >= TWO_PI:
+            b -= TWO_PI
+        if abs(x) < _TOL and abs(y) < _TOL and abs(b - math.pi) < _TOL:
+            segs[0, :, i] = 0.0
+            totals[0, i] = 0.0
     return segs, totals
 
 
@@ -322,10 +320,10 @@ def _solve_poses(q0: NDArray, q1: NDArray, radius: float) -> tuple[NDArray[np.fl
     """Validated poses of shape (n, 3) -> normalized segments (6, 3, n) and totals (6, n); see :func:`_solve`."""
     inv_r = 1.0 / radius
     return _solve(
-        (q1[:, 0] - q0[:, 0]) * inv_r,
-        (q1[:, 1] - q0[:, 1]) * inv_r,
-        wrap_to_pi(q0[:, 2]),
-        wrap_to_pi(q1[:, 2]),
+        np.ascontiguousarray((q1[:, 0] - q0[:, 0]) * inv_r),
+        np.ascontiguousarray((q1[:, 1] - q0[:, 1]) * inv_r),
+        np.ascontiguousarray(wrap_to_pi(q0[:, 2])),
+        np.ascontiguousarray(wrap_to_pi(q1[:, 2])),
     )
 
 

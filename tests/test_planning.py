@@ -8,7 +8,7 @@ from scipy.sparse.csgraph import dijkstra
 from tailkit import TailkitError, paper
 from tailkit.errors import PlanningError
 from tailkit.motion_models import Primitive, ToleranceRegion, to_model_frame
-from tailkit.planning.rrt import PlannerConfig, grow_tree
+from tailkit.planning.rrt import PlannerConfig, grow_tree, object_hit_probability
 from tailkit.planning.search import GOAL_REGION, J1_UNIT, TOLERANCE, Search, check_alpha
 from tailkit.planning.tree import Tree, accumulate
 from tailkit.primitives import PrimitiveSet
@@ -128,17 +128,16 @@ def test_no_robot_path_or_object_crosses_the_obstacle(obstacle_tree):
 def test_particles_that_hit_the_obstacle_lose_their_weight():
     world = World.paper().with_obstacles(Rectangle((0.0, 0.0), (0.8, 0.8)))
     t = _grow(3000, world=world, mode="simple")
-    # A particle keeps its parent's weight times 1 - Phi(-c / h) (renormalized): a disc in collision (c < 0)
-    # keeps at most half of what the clearest particle keeps.
+    # A particle keeps its parent's weight times 1 - Phi(-c / h) (renormalized), c its disc's clearance and h
+    # its set's bandwidth: a disc in collision (c < 0) keeps at most half its weight.
     child = np.flatnonzero(t.parents >= 0)
-    ratio = t.weights[child] / np.maximum(t.weights[t.parents[child]], 1e-30)
-    c = world.clearance(t.particles[child, :, :2].reshape(-1, 2).astype(float)).reshape(ratio.shape) - R
-    alive = t.weights[t.parents[child]] > 1e-6
-    hit, clear = (c < 0) & alive, (c > 0.2) & alive
-    rows = np.flatnonzero(hit.any(axis=1) & clear.any(axis=1))
-    assert rows.size > 10
-    for i in rows:
-        assert ratio[i][hit[i]].max() <= 0.5 * ratio[i][clear[i]].max() * (1 + 1e-4)
+    parent = t.weights[t.parents[child]].astype(float)
+    xy = t.particles[child, :, :2].astype(float)
+    keep = 1.0 - object_hit_probability(world, xy, parent, R)
+    expected = parent * keep / (parent * keep).sum(axis=1, keepdims=True)
+    np.testing.assert_allclose(t.weights[child], expected, rtol=1e-5, atol=1e-7)
+    c = world.clearance(xy.reshape(-1, 2)).reshape(keep.shape) - R
+    assert np.count_nonzero((c < 0) & (parent > 1e-6)) > 10 and np.all(keep[c < 0] <= 0.5)
     assert np.all(t.edge_collision[1:] >= 0) and np.all(t.edge_collision <= 1)
 
 
@@ -353,7 +352,6 @@ def test_j2_goal_heading_option():
 
 def test_j3_resolves_likelihoods_below_one_particle():
     """At P = 64 a 0/1 count moves in steps of 1/64; the kernels tell 2 % from 0 % and stay monotone."""
-    from tailkit.planning.rrt import object_hit_probability
 
     world = World.paper().with_obstacles(Rectangle((0.0, 0.0), (0.2, 2.0)))
     rng = np.random.default_rng(3)
@@ -394,7 +392,7 @@ def test_plain_nearest_is_algorithm_2():
     t = _grow(400, seed=5)
     cfg = PlannerConfig(n_nodes=400, n_particles=24, directions=(-1,))
     assert cfg.nearest == "plain"
-    index = {"all": rrt._NearestIndex(len(t))}
+    index = {"all": rrt._NearestIndex(len(t), OPEN.bounds)}
     index["all"].add(np.arange(len(t)), rrt._embed(t.states, cfg.theta_weight))
     b = rrt._extend(t.states, t.robots, index, OPEN, PRIMS, cfg, np.random.default_rng(9), 300)
     delta = b.new - b.parent

@@ -46,13 +46,13 @@ from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
-from scipy.spatial import cKDTree
 from scipy.special import ndtr
 from tqdm.auto import tqdm
 
 from tailkit.angles import TWO_PI, wrap_to_pi
 from tailkit.errors import PlanningError, TailkitError
-from tailkit.motion_models import Primitive, aim, frame_to_world
+from tailkit.motion_models import Primitive, frame_to_world
+from tailkit.planning import kernels
 from tailkit.planning.tree import Tree, check_tree_memory, inputs_digest
 from tailkit.primitives import ROBOT_RADIUS, PrimitiveSet
 from tailkit.pulley import U0_MIN_DISTANCE
@@ -65,6 +65,8 @@ NEAREST_RULES = ("plain", "affinity")
 MIN_BANDWIDTH = 1e-3
 _MIXED = 3
 _MAX_EMPTY_BATCHES = 50
+#: Points a cell of NEAREST's grid holds on average when laid out (measured: see _NearestIndex).
+_PER_CELL = 16.0
 
 
 @dataclass(frozen=True)
@@ -146,42 +148,50 @@ def _embed(states: FloatArray, w: float) -> FloatArray:
 
 
 class _NearestIndex:
-    """Nearest vertex among a growing set: a k-d tree of most points plus a small one of the newest.
+    """Exact nearest vertex among a growing set: a uniform grid of cells over the arena's (x, y).
 
-    Rebuilding one k-d tree of 250,000 points every batch would dominate growth; the large tree is rebuilt
-    only once the new points reach a quarter of it. Ids and points live in arrays of fixed capacity.
+    A query searches rings of cells outward from its own (`kernels.grid_query`). The points are sorted by
+    cell (`kernels.grid_layout`), with cells of about ``_PER_CELL`` points, whenever the set has grown by a
+    quarter; points added in between are linked into per-cell lists. Ids and points live in arrays of fixed
+    capacity.
     """
 
-    def __init__(self, capacity: int) -> None:
+    def __init__(self, capacity: int, bounds: tuple[float, float, float, float]) -> None:
         self.ids = np.zeros(capacity, np.intp)
         self.points = np.zeros((capacity, 4))
-        self.count = self.indexed = 0
-        self.main: cKDTree | None = None
-        self.recent: cKDTree | None = None
+        self.next = np.empty(capacity, np.intp)
+        self.count = self.laid_out = 0
+        self.bounds = bounds
+        self.grid: tuple = ()
 
     def add(self, ids: NDArray[np.intp], points: FloatArray) -> None:
-        k = len(ids)
-        self.ids[self.count : self.count + k] = ids
-        self.points[self.count : self.count + k] = points
+        k, begin = len(ids), self.count
+        self.ids[begin : begin + k] = ids
+        self.points[begin : begin + k] = points
         self.count += k
-        if self.count - self.indexed > 0.25 * max(self.indexed, 64):
-            self.indexed = self.count
-            self.main = cKDTree(self.points[: self.count], balanced_tree=False, compact_nodes=False)
-        fresh = self.points[self.indexed : self.count]
-        self.recent = cKDTree(fresh) if len(fresh) else None
+        if self.count > 1.25 * self.laid_out:
+            xmin, ymin, xmax, ymax = self.bounds
+            h = float(np.sqrt((xmax - xmin) * (ymax - ymin) * _PER_CELL / self.count))
+            nx, ny = int(np.ceil((xmax - xmin) / h)), int(np.ceil((ymax - ymin) / h))
+            geometry = (xmin, ymin, h, nx, ny)
+            head = np.full(nx * ny, -1, np.intp)
+            self.grid = (
+                *kernels.grid_layout(self.points, self.count, *geometry),
+                head,
+                self.next,
+                self.points,
+                *geometry,
+            )
+            self.laid_out = self.count
+        else:
+            kernels.grid_insert(self.grid[3], self.next, self.points, begin, self.count, *self.grid[6:])
 
     def __len__(self) -> int:
         return self.count
 
     def query(self, q: FloatArray) -> NDArray[np.intp]:
         """Vertex ids (m,) nearest to the query points (m, 4)."""
-        best_d, best = np.full(len(q), np.inf), np.zeros(len(q), np.intp)
-        for tree, offset in ((self.main, 0), (self.recent, self.indexed)):
-            if tree is not None:
-                d, i = tree.query(q)
-                better = d < best_d
-                best_d[better], best[better] = d[better], self.ids[offset + i[better]]
-        return best
+        return self.ids[kernels.grid_query(np.ascontiguousarray(q), self.grid)]
 
 
 def check_pose_free(world: World, pose: ArrayLike, radius: float, name: str) -> FloatArray:
@@ -281,7 +291,9 @@ def grow_tree(
     particles[0], weights[0] = q0, 1.0 / P
 
     # NEAREST's indexes: the whole tree, and for each primitive the vertices of pure lineage (and the root).
-    index = {key: _NearestIndex(N) for key in ("all", *(cfg.allowed if cfg.nearest == "affinity" else ()))}
+    index = {
+        key: _NearestIndex(N, world.bounds) for key in ("all", *(cfg.allowed if cfg.nearest == "affinity" else ()))
+    }
     for key in index:
         index[key].add(np.zeros(1, np.intp), _embed(states[:1], cfg.theta_weight))
 
@@ -388,7 +400,7 @@ def _extend(
         if m.size == 0:
             continue
         batch, _ = primitive_set.path_batch(p, states[near[m]], robots[near[m]], phi[m], sign[m], d[m], new[m])
-        xy = batch.sample(cfg.path_samples)[..., :2]
+        xy = kernels.sample_paths(batch._poses, batch._cum, batch.turns, batch.lengths, batch.radii, cfg.path_samples)
         c = world.clearance(xy.reshape(-1, 2)).reshape(len(m), -1)
         # Clearance is 1-Lipschitz along the path: between samples i and i+1, spacing h apart, it is at
         # least (c_i + c_i+1 - h) / 2, so the check holds for the continuous path, not only its samples.
@@ -447,7 +459,12 @@ def _propagate(
     cfg: PlannerConfig,
     rng: np.random.Generator,
 ) -> NDArray[np.bool_]:
-    """PROPAGATE, UPDATE_WEIGHT and UPDATE_COST (Alg. 3) for the valid candidates; returns who survived."""
+    """PROPAGATE, UPDATE_WEIGHT and UPDATE_COST (Alg. 3) for the valid candidates; returns who survived.
+
+    Compiled (`tailkit.planning.kernels`): the formulas of `kernel_bandwidth` and `object_hit_probability`
+    particle by particle. The model noise is drawn as float32 standard normals (m, P, 3), candidate by
+    candidate: twice as fast to draw as float64, and finer than the float32 the particles are kept in.
+    """
     n, P = len(b.near), particles.shape[1]
     b.particles = np.zeros((n, P, 3), np.float32)
     b.weights = np.zeros((n, P), np.float32)
@@ -455,42 +472,33 @@ def _propagate(
     rows = np.flatnonzero(b.ok)
     if rows.size == 0:
         return b.ok
-    old = particles[b.near[rows]].astype(float)  # (m, P, 3)
-    w_old = weights[b.near[rows]].astype(float)
-    if cfg.mode == "simple":
-        phi_p = np.repeat(b.phi[rows, None], P, axis=1)
-    else:
-        # Aim each particle's drag at the predicted state, allowing for the model's lateral drift.
-        phi_p = aim(b.local[rows, None], b.sign[rows, None], old[..., :2], b.new[rows, None, :2])
-    sign_p = np.repeat(b.sign[rows, None], P, axis=1)
-    disp = np.empty_like(old)
-    for p in cfg.allowed:
-        m = b.prim[rows] == p
-        if not m.any():
-            continue
-        model = primitive_set.model(p)
-        # U0's mean depends on each edge's drag distance; U1's and U2's is the model's own.
-        mean = np.repeat(b.local[rows[m]], P, axis=0) if p is Primitive.U0 else None
-        cnt = int(m.sum()) * P
-        disp[m] = model.sample_displacements(phi_p[m].ravel(), cnt, rng, sign_p[m].ravel(), mean=mean).reshape(-1, P, 3)
-    new = old + disp
-    new[..., 2] = wrap_to_pi(new[..., 2])
-    r = primitive_set.system.r
-    # Each particle is a Gaussian kernel of bandwidth h (module docstring): the share of its kernel whose disc
-    # would touch a wall or obstacle is lost, resolving collision likelihoods far below 1/P.
-    hit = object_hit_probability(world, new[..., :2], w_old, r)
-    lost = (w_old * hit).sum(axis=1)
-    w_new = w_old * (1.0 - hit)
-    total = w_new.sum(axis=1)
-    good = total > 1e-9
-    w_new[good] /= total[good, None]
-    # The robot's path was planned for the predicted state and moves with the object: a particle whose
-    # offset from the prediction points towards the obstacle by more than the clearance would hit.
-    offset = old[..., :2] - b.parent[rows, None, :2]
-    towards = -(offset * b.away[rows, None, :]).sum(axis=-1)
-    risk = (w_old * ndtr((towards - b.clear[rows, None]) / kernel_bandwidth(old[..., :2], w_old)[:, None])).sum(axis=1)
-    b.particles[rows], b.weights[rows] = new, w_new
-    b.collision[rows] = np.clip(1.0 - (1.0 - lost) * (1.0 - risk), 0.0, 1.0)  # float32 weights round
+    sqrt = np.stack([primitive_set.model(p)._sqrt for p in Primitive])
+    z = rng.standard_normal((rows.size, P, 3), dtype=np.float32)
+    old, new = kernels.move_particles(
+        particles,
+        b.near[rows],
+        b.local[rows],
+        sqrt,
+        b.prim[rows],
+        b.phi[rows],
+        b.sign[rows],
+        b.new[rows],
+        cfg.mode == "adjustable",
+        z,
+    )
+    clearance = world.clearance(new[..., :2].reshape(-1, 2)).reshape(rows.size, P)
+    w_new, collision, good = kernels.weigh_particles(
+        old,
+        new,
+        weights[b.near[rows]].astype(float),
+        clearance,
+        primitive_set.system.r,
+        b.parent[rows],
+        b.away[rows],
+        b.clear[rows],
+        MIN_BANDWIDTH,
+    )
+    b.particles[rows], b.weights[rows], b.collision[rows] = new, w_new, collision
     out = b.ok.copy()
     out[rows] = good
     return out

@@ -1,0 +1,301 @@
+"""Compiled loops of the particle RRT's growth (`tailkit.planning.rrt`): one pass over a batch, no temporaries.
+
+numpy evaluates the growth's formulas as a chain of whole-array operations, each allocating and reading a
+(batch x P) or (batch x samples) temporary; these loops compute the same formulas element by element. They are
+serial on purpose (numba's parallel layers abort processes forked after them, as the experiments' process
+pools do) and release the GIL, so the growth's worker threads run them side by side. The world's geometry is
+not repeated here: positions go out, `tailkit.world.World.clearance` comes back in.
+
+Shapes: m candidates, P particles, S path segments, k path samples. Angles in rad, lengths in m.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba
+import numpy as np
+
+_SQRT1_2 = math.sqrt(0.5)
+_TWO_PI = 2.0 * math.pi
+
+
+@numba.njit(cache=True, nogil=True, inline="always")
+def _ndtr(x):  # pragma: no cover - compiled
+    """The standard normal CDF, Phi(x) = erfc(-x / sqrt 2) / 2 (as scipy.special.ndtr, to rounding)."""
+    if x < -40.0:  # erfc underflows to 0 from about 26.6: skip the call (most particles are far from walls)
+        return 0.0
+    return 0.5 * math.erfc(-x * _SQRT1_2)
+
+
+@numba.njit(cache=True, nogil=True, inline="always")
+def _wrap(a):  # pragma: no cover - compiled
+    """An angle in [-pi, pi) (as tailkit.angles.wrap_to_pi)."""
+    b = a + math.pi
+    b -= _TWO_PI * math.floor(b / _TWO_PI)
+    if b < 0.0:
+        b += _TWO_PI
+    if b >= _TWO_PI:
+        b -= _TWO_PI
+    return b - math.pi
+
+
+@numba.njit(cache=True, nogil=True)
+def sample_paths(poses, cum, turns, lengths, radii, k):  # pragma: no cover - compiled
+    """Positions (m, k, 2) at k distances evenly spaced from start to end of each path of a `PathBatch`.
+
+    The compiled `tailkit.paths.PathBatch.sample` (positions only): poses (m, S+1, 3) and cum (m, S+1) are the
+    batch's segment start poses and cumulative distances; turns, lengths, radii (m, S) its segments.
+    """
+    m, S = turns.shape
+    out = np.empty((m, k, 2))
+    for i in range(m):
+        total = cum[i, S]
+        seg = 0
+        for j in range(k):
+            s = total if j == k - 1 else total * (j / (k - 1))
+            # The segment holding s: the last whose cumulative start is <= s (zero-length padding skipped).
+            while seg < S - 1 and s >= cum[i, seg + 1]:
+                seg += 1
+            u = (s - cum[i, seg]) * (1.0 if lengths[i, seg] > 0.0 else (-1.0 if lengths[i, seg] < 0.0 else 0.0))
+            x, y, th = poses[i, seg, 0], poses[i, seg, 1], poses[i, seg, 2]
+            t = turns[i, seg]
+            if t != 0.0:
+                rho = radii[i, seg]
+                th1 = th + t * u / rho
+                out[i, j, 0] = x + t * rho * (math.sin(th1) - math.sin(th))
+                out[i, j, 1] = y - t * rho * (math.cos(th1) - math.cos(th))
+            else:
+                out[i, j, 0] = x + u * math.cos(th)
+                out[i, j, 1] = y + u * math.sin(th)
+    return out
+
+
+@numba.njit(cache=True, nogil=True)
+def move_particles(particles, near, local, sqrt, prim, phi, sign, target, adjustable, z):  # pragma: no cover
+    """PROPAGATE (Alg. 3): every particle of each candidate's parent moved by a draw of its primitive's model.
+
+    Args:
+        particles: the tree's particles (n, P, 3) float32; near: (m,) each candidate's parent vertex.
+        local: (m, 3) model-frame mean displacement of each candidate's edge; sqrt: (3, 3, 3) a factor S of
+            each primitive's model covariance (S S^T = cov), indexed by prim (m,).
+        phi, sign: (m,) the edge's drag direction and rotation direction.
+        target: (m, 3) the predicted state; with ``adjustable`` each particle's phi is re-aimed at it
+            (`tailkit.motion_models.aim`), else every particle uses the edge's phi.
+        z: (m, P, 3) standard normal draws.
+    Returns:
+        old (m, P, 3) float64 parent particles and new (m, P, 3) float64 moved ones, heading in [-pi, pi).
+    """
+    m, P = z.shape[0], z.shape[1]
+    old = np.empty((m, P, 3))
+    new = np.empty((m, P, 3))
+    for i in range(m):
+        S = sqrt[prim[i]]
+        s = sign[i]
+        dx0, dy0, dth0 = local[i, 0], local[i, 1], local[i, 2]
+        # aim(): phi = bearing to the target - drift; its cosine and sine by the angle difference identities.
+        drift = math.atan2(s * dy0, dx0)
+        cd, sd = math.cos(drift), math.sin(drift)
+        c, sn = math.cos(phi[i]), math.sin(phi[i])
+        for j in range(P):
+            x = np.float64(particles[near[i], j, 0])
+            y = np.float64(particles[near[i], j, 1])
+            th = np.float64(particles[near[i], j, 2])
+            old[i, j, 0], old[i, j, 1], old[i, j, 2] = x, y, th
+            if adjustable:
+                tx, ty = target[i, 0] - x, target[i, 1] - y
+                r = math.hypot(tx, ty)
+                if r > 0.0:
+                    c, sn = (tx * cd + ty * sd) / r, (ty * cd - tx * sd) / r
+                else:  # atan2(0, 0) = 0
+                    c, sn = cd, -sd
+            z0, z1, z2 = np.float64(z[i, j, 0]), np.float64(z[i, j, 1]), np.float64(z[i, j, 2])
+            dx = dx0 + S[0, 0] * z0 + S[0, 1] * z1 + S[0, 2] * z2
+            dy = s * (dy0 + S[1, 0] * z0 + S[1, 1] * z1 + S[1, 2] * z2)
+            dth = s * (dth0 + S[2, 0] * z0 + S[2, 1] * z1 + S[2, 2] * z2)
+            new[i, j, 0] = x + c * dx - sn * dy
+            new[i, j, 1] = y + sn * dx + c * dy
+            new[i, j, 2] = _wrap(th + dth)
+    return old, new
+
+
+@numba.njit(cache=True, nogil=True, inline="always")
+def _bandwidth(xy, w, min_bandwidth):  # pragma: no cover - compiled
+    """`tailkit.planning.rrt.kernel_bandwidth` of one particle set: xy (P, >= 2), w (P,)."""
+    P = w.shape[0]
+    wsum = mx = my = 0.0
+    for j in range(P):
+        wsum += w[j]
+        mx += w[j] * xy[j, 0]
+        my += w[j] * xy[j, 1]
+    mx /= wsum
+    my /= wsum
+    var = 0.0
+    for j in range(P):
+        ex, ey = xy[j, 0] - mx, xy[j, 1] - my
+        var += w[j] * (ex * ex + ey * ey)
+    return max(math.sqrt(0.5 * var / wsum) * P ** (-1.0 / 6.0), min_bandwidth)
+
+
+@numba.njit(cache=True, nogil=True)
+def weigh_particles(old, new, w_old, clearance, radius, parent, away, clear, min_bandwidth):  # pragma: no cover
+    """UPDATE_WEIGHT and UPDATE_COST's collision likelihood (Alg. 3), as in `tailkit.planning.rrt`.
+
+    Args:
+        old, new: (m, P, 3) parent and moved particles; w_old: (m, P) the parent's weights.
+        clearance: (m, P) `World.clearance` of the moved particles' positions; radius: the object's (m).
+        parent: (m, 3) the parent's predicted state; away: (m, 2) unit direction away from the nearest wall
+            or obstacle at the robot path's tightest point; clear: (m,) the path's clearance there.
+    Returns:
+        new weights (m, P) (normalized where their total is > 1e-9), the collision likelihood (m,) and
+        whether the total was > 1e-9 (m,).
+    """
+    m, P = w_old.shape
+    w_new = np.empty((m, P))
+    collision = np.empty(m)
+    good = np.empty(m, np.bool_)
+    for i in range(m):
+        w = w_old[i]
+        h_new = _bandwidth(new[i], w, min_bandwidth)
+        h_old = _bandwidth(old[i], w, min_bandwidth)
+        lost = total = risk = 0.0
+        for j in range(P):
+            hit = _ndtr(-(clearance[i, j] - radius) / h_new)
+            lost += w[j] * hit
+            w_new[i, j] = w[j] * (1.0 - hit)
+            total += w_new[i, j]
+            # The robot's path moves with the object: an offset towards the obstacle beyond the clearance hits.
+            towards = -((old[i, j, 0] - parent[i, 0]) * away[i, 0] + (old[i, j, 1] - parent[i, 1]) * away[i, 1])
+            risk += w[j] * _ndtr((towards - clear[i]) / h_old)
+        good[i] = total > 1e-9
+        if good[i]:
+            for j in range(P):
+                w_new[i, j] /= total
+        collision[i] = min(max(1.0 - (1.0 - lost) * (1.0 - risk), 0.0), 1.0)  # float32 weights round
+    return w_new, collision, good
+
+
+@numba.njit(cache=True, nogil=True, inline="always")
+def _cell(x, y, x0, y0, h, nx, ny):  # pragma: no cover - compiled
+    """Index of the grid cell holding (x, y); points beyond the grid go to its border cells."""
+    cx = min(max(int(math.floor((x - x0) / h)), 0), nx - 1)
+    cy = min(max(int(math.floor((y - y0) / h)), 0), ny - 1)
+    return cx, cy
+
+
+@numba.njit(cache=True, nogil=True)
+def grid_layout(points, count, x0, y0, h, nx, ny):  # pragma: no cover - compiled
+    """points[:count] (4-D NEAREST embeddings, (x, y) first) sorted by their cell of a uniform (x, y) grid.
+
+    Cells of side h (m) from the corner (x0, y0), nx by ny. Returns the first sorted point of every cell
+    (nx * ny + 1,), the point each sorted row came from (count,) and the sorted points (count, 4): a cell's
+    points lie side by side in memory, which is what makes a query fast (scattered points miss the cache).
+    """
+    cells = np.empty(count, np.intp)
+    start = np.zeros(nx * ny + 1, np.intp)
+    for i in range(count):
+        cx, cy = _cell(points[i, 0], points[i, 1], x0, y0, h, nx, ny)
+        cells[i] = cy * nx + cx
+        start[cells[i] + 1] += 1
+    for c in range(nx * ny):
+        start[c + 1] += start[c]
+    fill = start[:-1].copy()
+    order = np.empty(count, np.intp)
+    sorted_points = np.empty((count, 4))
+    for i in range(count):
+        row = fill[cells[i]]
+        fill[cells[i]] += 1
+        order[row] = i
+        sorted_points[row] = points[i]
+    return start, order, sorted_points
+
+
+@numba.njit(cache=True, nogil=True)
+def grid_insert(head, nxt, points, begin, end, x0, y0, h, nx, ny):  # pragma: no cover - compiled
+    """Link points[begin:end], added since the last `grid_layout`, into per-cell lists.
+
+    head (nx * ny,): the newest such point of each cell (-1: none); nxt: the point linked after each.
+    """
+    for i in range(begin, end):
+        cx, cy = _cell(points[i, 0], points[i, 1], x0, y0, h, nx, ny)
+        nxt[i] = head[cy * nx + cx]
+        head[cy * nx + cx] = i
+
+
+@numba.njit(cache=True, nogil=True, inline="always")
+def _rect_gap2(qx, qy, ax, ay, bx, by):  # pragma: no cover - compiled
+    """Squared distance from (qx, qy) to the rectangle [ax, bx] x [ay, by] (0 inside)."""
+    dx = max(ax - qx, 0.0, qx - bx)
+    dy = max(ay - qy, 0.0, qy - by)
+    return dx * dx + dy * dy
+
+
+@numba.njit(cache=True, nogil=True, inline="always")
+def _dist2(p, q):  # pragma: no cover - compiled
+    d0, d1, d2, d3 = p[0] - q[0], p[1] - q[1], p[2] - q[2], p[3] - q[3]
+    return d0 * d0 + d1 * d1 + d2 * d2 + d3 * d3
+
+
+@numba.njit(cache=True, nogil=True, inline="always")
+def _scan_cell(ix, iy, grid, q, best, arg):  # pragma: no cover - compiled
+    """The nearest of (best, arg) and the points of cell (ix, iy), unless the whole cell is farther."""
+    start, order, sorted_points, head, nxt, points, x0, y0, h, nx, ny = grid
+    if _rect_gap2(q[0], q[1], x0 + ix * h, y0 + iy * h, x0 + (ix + 1) * h, y0 + (iy + 1) * h) >= best:
+        return best, arg
+    c = iy * nx + ix
+    for row in range(start[c], start[c + 1]):
+        d = _dist2(sorted_points[row], q)
+        if d < best:
+            best, arg = d, order[row]
+    i = head[c]
+    while i >= 0:
+        d = _dist2(points[i], q)
+        if d < best:
+            best, arg = d, i
+        i = nxt[i]
+    return best, arg
+
+
+@numba.njit(cache=True, nogil=True)
+def grid_query(queries, grid):  # pragma: no cover - compiled
+    """Index of the point nearest (Euclidean, 4-D) to each query (m, 4) in a grid (`grid_layout`, `grid_insert`).
+
+    grid: (start, order, sorted_points, head, nxt, points, x0, y0, h, nx, ny). Rings of cells round the
+    query's cell are searched outward until the cells not yet searched are farther in (x, y) alone than the
+    best point found, so the answer is exact. -1 when the grid is empty.
+    """
+    x0, y0, h, nx, ny = grid[6], grid[7], grid[8], grid[9], grid[10]
+    m = queries.shape[0]
+    out = np.full(m, -1, np.intp)
+    x1, y1 = x0 + nx * h, y0 + ny * h
+    for k in range(m):
+        q = queries[k]
+        cx, cy = _cell(q[0], q[1], x0, y0, h, nx, ny)
+        best, arg = np.inf, -1
+        r = 0
+        while True:
+            # Ring r: the cells at Chebyshev distance r from (cx, cy), within the grid.
+            for iy in range(max(cy - r, 0), min(cy + r, ny - 1) + 1):
+                if iy == cy - r or iy == cy + r:
+                    for ix in range(max(cx - r, 0), min(cx + r, nx - 1) + 1):
+                        best, arg = _scan_cell(ix, iy, grid, q, best, arg)
+                else:
+                    if cx - r >= 0:
+                        best, arg = _scan_cell(cx - r, iy, grid, q, best, arg)
+                    if r > 0 and cx + r <= nx - 1:
+                        best, arg = _scan_cell(cx + r, iy, grid, q, best, arg)
+            # Squared (x, y) distance from the query to the cells not searched yet: the grid beyond each side.
+            gap = np.inf
+            if cx - r > 0:
+                gap = min(gap, _rect_gap2(q[0], q[1], x0, y0, x0 + (cx - r) * h, y1))
+            if cx + r < nx - 1:
+                gap = min(gap, _rect_gap2(q[0], q[1], x0 + (cx + r + 1) * h, y0, x1, y1))
+            if cy - r > 0:
+                gap = min(gap, _rect_gap2(q[0], q[1], x0, y0, x1, y0 + (cy - r) * h))
+            if cy + r < ny - 1:
+                gap = min(gap, _rect_gap2(q[0], q[1], x0, y0 + (cy + r + 1) * h, x1, y1))
+            if gap >= best:  # also when every cell has been searched (gap = inf)
+                break
+            r += 1
+        out[k] = arg
+    return out
