@@ -27,9 +27,11 @@ which case it returns a numpy scalar. Wrong shapes, NaN/inf and bad parameters r
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field, replace
 from typing import Any
 
+import numba
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
@@ -197,6 +199,23 @@ def _segment_segment_distance(
     o4 = fx * (py1 - ay) - fy * (px1 - ax)
     proper = (o1 * o2 < 0.0) & (o3 * o4 < 0.0)  # touching cases already give a zero endpoint distance
     return np.where(proper, 0.0, dist)
+
+
+@numba.njit(cache=True, nogil=True, inline="always")
+def wall_clearance(x: float, y: float, half_width: float, half_height: float) -> float:  # pragma: no cover
+    """Signed distance (m) from (x, y) to the walls of an arena centred on the origin: positive inside,
+    exact Euclidean outside. Compiled, so compiled loops (`tailkit.planning.kernels`) call it too."""
+    qx, qy = abs(x) - half_width, abs(y) - half_height
+    ox, oy = max(qx, 0.0), max(qy, 0.0)
+    return -(math.sqrt(ox * ox + oy * oy) + min(max(qx, qy), 0.0))
+
+
+@numba.njit(cache=True, nogil=True)
+def _wall_clearances(pts, half_width, half_height):  # pragma: no cover - compiled
+    out = np.empty(pts.shape[0])
+    for i in range(pts.shape[0]):
+        out[i] = wall_clearance(pts[i, 0], pts[i, 1], half_width, half_height)
+    return out
 
 
 # --------------------------------------------------------------------------------------------------
@@ -551,10 +570,7 @@ class World:
 
     def _wall_clearance(self, pts: NDArray[np.float64]) -> NDArray[np.float64]:
         """Signed distance (m) to the walls, positive inside the arena (exact Euclidean outside)."""
-        qx = np.abs(pts[:, 0]) - 0.5 * self.width
-        qy = np.abs(pts[:, 1]) - 0.5 * self.height
-        outside = np.hypot(np.maximum(qx, 0.0), np.maximum(qy, 0.0))
-        return -(outside + np.minimum(np.maximum(qx, qy), 0.0))
+        return _wall_clearances(np.ascontiguousarray(pts), 0.5 * self.width, 0.5 * self.height)
 
     def _clearance(self, pts: NDArray[np.float64]) -> NDArray[np.float64]:
         out = self._wall_clearance(pts)

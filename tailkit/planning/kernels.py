@@ -16,39 +16,37 @@ import math
 import numba
 import numpy as np
 
+from tailkit.world import wall_clearance
+
 _SQRT1_2 = math.sqrt(0.5)
 _TWO_PI = 2.0 * math.pi
 
 
 @numba.njit(cache=True, nogil=True, inline="always")
 def _ndtr(x):  # pragma: no cover - compiled
-    """The standard normal CDF, Phi(x) = erfc(-x / sqrt 2) / 2 (as scipy.special.ndtr, to rounding)."""
-    if x < -40.0:  # erfc underflows to 0 from about 26.6: skip the call (most particles are far from walls)
+    """The standard normal CDF, Phi(x) = erfc(-x / sqrt 2) / 2 (as scipy.special.ndtr, to rounding).
+
+    0 below -9, where Phi < 1.2e-19: 1 - Phi rounds to 1 there, and a sum of such terms weighted by
+    particle weights stays far below the resolution of the likelihoods it enters (most particles lie there,
+    many bandwidths from any wall, and skipping erfc halves the cost of weighing them).
+    """
+    if x < -9.0:
         return 0.0
     return 0.5 * math.erfc(-x * _SQRT1_2)
 
 
-@numba.njit(cache=True, nogil=True, inline="always")
-def _wrap(a):  # pragma: no cover - compiled
-    """An angle in [-pi, pi) (as tailkit.angles.wrap_to_pi)."""
-    b = a + math.pi
-    b -= _TWO_PI * math.floor(b / _TWO_PI)
-    if b < 0.0:
-        b += _TWO_PI
-    if b >= _TWO_PI:
-        b -= _TWO_PI
-    return b - math.pi
-
-
 @numba.njit(cache=True, nogil=True)
-def sample_paths(poses, cum, turns, lengths, radii, k):  # pragma: no cover - compiled
-    """Positions (m, k, 2) at k distances evenly spaced from start to end of each path of a `PathBatch`.
+def path_clearances(poses, cum, turns, lengths, radii, half_width, half_height, xy, c):  # pragma: no cover
+    """Positions at k distances evenly spaced from start to end of each path of a `PathBatch`, and their clearance
+    from the walls.
 
     The compiled `tailkit.paths.PathBatch.sample` (positions only): poses (m, S+1, 3) and cum (m, S+1) are the
-    batch's segment start poses and cumulative distances; turns, lengths, radii (m, S) its segments.
+    batch's segment start poses and cumulative distances; turns, lengths, radii (m, S) its segments. Writes
+    the positions to xy (>= m, k, 2) and `tailkit.world.wall_clearance` of the arena (half extents in m) to
+    c (>= m, k).
     """
     m, S = turns.shape
-    out = np.empty((m, k, 2))
+    k = xy.shape[1]
     for i in range(m):
         total = cum[i, S]
         seg = 0
@@ -63,33 +61,50 @@ def sample_paths(poses, cum, turns, lengths, radii, k):  # pragma: no cover - co
             if t != 0.0:
                 rho = radii[i, seg]
                 th1 = th + t * u / rho
-                out[i, j, 0] = x + t * rho * (math.sin(th1) - math.sin(th))
-                out[i, j, 1] = y - t * rho * (math.cos(th1) - math.cos(th))
+                x, y = x + t * rho * (math.sin(th1) - math.sin(th)), y - t * rho * (math.cos(th1) - math.cos(th))
             else:
-                out[i, j, 0] = x + u * math.cos(th)
-                out[i, j, 1] = y + u * math.sin(th)
-    return out
+                x, y = x + u * math.cos(th), y + u * math.sin(th)
+            xy[i, j, 0], xy[i, j, 1] = x, y
+            c[i, j] = wall_clearance(x, y, half_width, half_height)
 
 
 @numba.njit(cache=True, nogil=True)
-def move_particles(particles, near, local, sqrt, prim, phi, sign, target, adjustable, z):  # pragma: no cover
-    """PROPAGATE (Alg. 3): every particle of each candidate's parent moved by a draw of its primitive's model.
+def tightest(c, spacing):  # pragma: no cover - compiled
+    """The path's lower bound on clearance between samples and where it is smallest, (m,) and (m,).
+
+    Clearance is 1-Lipschitz along a path: between samples j and j+1, spacing[i] apart, it is at least
+    (c_j + c_j+1 - spacing) / 2. c (>= m, k) holds the samples' clearances; m = len(spacing).
+    """
+    m, k = spacing.shape[0], c.shape[1]
+    low = np.empty(m)
+    at = np.empty(m, np.intp)
+    for i in range(m):
+        low[i], at[i] = np.inf, 0
+        for j in range(k - 1):
+            b = 0.5 * (c[i, j] + c[i, j + 1] - spacing[i])
+            if b < low[i]:
+                low[i], at[i] = b, j
+    return low, at
+
+
+@numba.njit(cache=True, nogil=True)
+def move_particles(particles, near, rows, local, sqrt, prim, phi, sign, target, adjustable, z, out):  # pragma: no cover
+    """PROPAGATE (Alg. 3): every particle of a candidate's parent moved by a draw of its primitive's model.
 
     Args:
         particles: the tree's particles (n, P, 3) float32; near: (m,) each candidate's parent vertex.
+        rows: the candidates to move, (r,).
         local: (m, 3) model-frame mean displacement of each candidate's edge; sqrt: (3, 3, 3) a factor S of
             each primitive's model covariance (S S^T = cov), indexed by prim (m,).
         phi, sign: (m,) the edge's drag direction and rotation direction.
         target: (m, 3) the predicted state; with ``adjustable`` each particle's phi is re-aimed at it
             (`tailkit.motion_models.aim`), else every particle uses the edge's phi.
-        z: (m, P, 3) standard normal draws.
-    Returns:
-        old (m, P, 3) float64 parent particles and new (m, P, 3) float64 moved ones, heading in [-pi, pi).
+        z: (r, P, 3) standard normal draws, one row a moved candidate.
+        out: (>= m, P, 3) float32: row rows[k] receives candidate rows[k]'s particles, heading in [-pi, pi).
     """
-    m, P = z.shape[0], z.shape[1]
-    old = np.empty((m, P, 3))
-    new = np.empty((m, P, 3))
-    for i in range(m):
+    P = z.shape[1]
+    for k in range(rows.shape[0]):
+        i = rows[k]
         S = sqrt[prim[i]]
         s = sign[i]
         dx0, dy0, dth0 = local[i, 0], local[i, 1], local[i, 2]
@@ -101,22 +116,26 @@ def move_particles(particles, near, local, sqrt, prim, phi, sign, target, adjust
             x = np.float64(particles[near[i], j, 0])
             y = np.float64(particles[near[i], j, 1])
             th = np.float64(particles[near[i], j, 2])
-            old[i, j, 0], old[i, j, 1], old[i, j, 2] = x, y, th
             if adjustable:
                 tx, ty = target[i, 0] - x, target[i, 1] - y
-                r = math.hypot(tx, ty)
+                r = math.sqrt(tx * tx + ty * ty)
                 if r > 0.0:
                     c, sn = (tx * cd + ty * sd) / r, (ty * cd - tx * sd) / r
                 else:  # atan2(0, 0) = 0
                     c, sn = cd, -sd
-            z0, z1, z2 = np.float64(z[i, j, 0]), np.float64(z[i, j, 1]), np.float64(z[i, j, 2])
+            z0, z1, z2 = np.float64(z[k, j, 0]), np.float64(z[k, j, 1]), np.float64(z[k, j, 2])
             dx = dx0 + S[0, 0] * z0 + S[0, 1] * z1 + S[0, 2] * z2
             dy = s * (dy0 + S[1, 0] * z0 + S[1, 1] * z1 + S[1, 2] * z2)
             dth = s * (dth0 + S[2, 0] * z0 + S[2, 1] * z1 + S[2, 2] * z2)
-            new[i, j, 0] = x + c * dx - sn * dy
-            new[i, j, 1] = y + sn * dx + c * dy
-            new[i, j, 2] = _wrap(th + dth)
-    return old, new
+            # th in [-pi, pi) and |dth| a few rad: shifts by 2 pi wrap it (as tailkit.angles.wrap_to_pi).
+            a = th + dth
+            while a >= math.pi:
+                a -= _TWO_PI
+            while a < -math.pi:
+                a += _TWO_PI
+            out[i, j, 0] = x + c * dx - sn * dy
+            out[i, j, 1] = y + sn * dx + c * dy
+            out[i, j, 2] = a
 
 
 @numba.njit(cache=True, nogil=True, inline="always")
@@ -125,54 +144,78 @@ def _bandwidth(xy, w, min_bandwidth):  # pragma: no cover - compiled
     P = w.shape[0]
     wsum = mx = my = 0.0
     for j in range(P):
-        wsum += w[j]
-        mx += w[j] * xy[j, 0]
-        my += w[j] * xy[j, 1]
+        wj = np.float64(w[j])
+        wsum += wj
+        mx += wj * xy[j, 0]
+        my += wj * xy[j, 1]
     mx /= wsum
     my /= wsum
     var = 0.0
     for j in range(P):
         ex, ey = xy[j, 0] - mx, xy[j, 1] - my
-        var += w[j] * (ex * ex + ey * ey)
+        var += np.float64(w[j]) * (ex * ex + ey * ey)
     return max(math.sqrt(0.5 * var / wsum) * P ** (-1.0 / 6.0), min_bandwidth)
 
 
 @numba.njit(cache=True, nogil=True)
-def weigh_particles(old, new, w_old, clearance, radius, parent, away, clear, min_bandwidth):  # pragma: no cover
-    """UPDATE_WEIGHT and UPDATE_COST's collision likelihood (Alg. 3), as in `tailkit.planning.rrt`.
+def weigh_particles(
+    particles,
+    weights,
+    near,
+    rows,
+    moved,
+    radius,
+    half_width,
+    half_height,
+    clearance,
+    parent,
+    away,
+    clear,
+    min_bandwidth,
+    out_weights,
+    out_collision,
+    out_good,
+):  # pragma: no cover - compiled
+    """UPDATE_WEIGHT and UPDATE_COST's collision likelihood (Alg. 3) of the moved candidates, as in
+    `tailkit.planning.rrt` (`kernel_bandwidth`, `object_hit_probability`).
 
     Args:
-        old, new: (m, P, 3) parent and moved particles; w_old: (m, P) the parent's weights.
-        clearance: (m, P) `World.clearance` of the moved particles' positions; radius: the object's (m).
-        parent: (m, 3) the parent's predicted state; away: (m, 2) unit direction away from the nearest wall
+        particles, weights: the tree's (n, P, 3) and (n, P) float32; near: (m,) each candidate's parent.
+        rows: the moved candidates (r,); moved: (>= m, P, 3) float32 their particles (`move_particles`).
+        radius: the object's (m); half_width, half_height: the arena's half extents (m): the walls'
+            clearance is computed here (`tailkit.world.wall_clearance`).
+        clearance: (r, P) the moved particles' `World.clearance` when the world has obstacles, else (0, 0).
+        parent: (m, 3) each parent's predicted state; away: (m, 2) unit direction away from the nearest wall
             or obstacle at the robot path's tightest point; clear: (m,) the path's clearance there.
-    Returns:
-        new weights (m, P) (normalized where their total is > 1e-9), the collision likelihood (m,) and
-        whether the total was > 1e-9 (m,).
+    Writes, at row rows[k]: the new weights to out_weights (>= m, P) (normalized where their total is > 1e-9),
+    the collision likelihood to out_collision (>= m,), whether the total was > 1e-9 to out_good (>= m,).
     """
-    m, P = w_old.shape
-    w_new = np.empty((m, P))
-    collision = np.empty(m)
-    good = np.empty(m, np.bool_)
-    for i in range(m):
-        w = w_old[i]
-        h_new = _bandwidth(new[i], w, min_bandwidth)
-        h_old = _bandwidth(old[i], w, min_bandwidth)
+    P = weights.shape[1]
+    obstacles = clearance.shape[0] > 0
+    for k in range(rows.shape[0]):
+        i = rows[k]
+        old, w, new = particles[near[i]], weights[near[i]], moved[i]
+        h_new = _bandwidth(new, w, min_bandwidth)
+        h_old = _bandwidth(old, w, min_bandwidth)
         lost = total = risk = 0.0
         for j in range(P):
-            hit = _ndtr(-(clearance[i, j] - radius) / h_new)
-            lost += w[j] * hit
-            w_new[i, j] = w[j] * (1.0 - hit)
-            total += w_new[i, j]
+            x, y = np.float64(new[j, 0]), np.float64(new[j, 1])
+            c = wall_clearance(x, y, half_width, half_height)
+            if obstacles:
+                c = min(c, clearance[k, j])
+            hit = _ndtr(-(c - radius) / h_new)
+            wj = np.float64(w[j])
+            lost += wj * hit
+            out_weights[i, j] = wj * (1.0 - hit)
+            total += wj * (1.0 - hit)
             # The robot's path moves with the object: an offset towards the obstacle beyond the clearance hits.
-            towards = -((old[i, j, 0] - parent[i, 0]) * away[i, 0] + (old[i, j, 1] - parent[i, 1]) * away[i, 1])
-            risk += w[j] * _ndtr((towards - clear[i]) / h_old)
-        good[i] = total > 1e-9
-        if good[i]:
+            ox, oy = np.float64(old[j, 0]) - parent[i, 0], np.float64(old[j, 1]) - parent[i, 1]
+            risk += wj * _ndtr((-(ox * away[i, 0] + oy * away[i, 1]) - clear[i]) / h_old)
+        out_good[i] = total > 1e-9
+        if out_good[i]:
             for j in range(P):
-                w_new[i, j] /= total
-        collision[i] = min(max(1.0 - (1.0 - lost) * (1.0 - risk), 0.0), 1.0)  # float32 weights round
-    return w_new, collision, good
+                out_weights[i, j] = np.float64(out_weights[i, j]) / total
+        out_collision[i] = min(max(1.0 - (1.0 - lost) * (1.0 - risk), 0.0), 1.0)  # float32 weights round
 
 
 @numba.njit(cache=True, nogil=True, inline="always")

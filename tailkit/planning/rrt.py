@@ -218,6 +218,22 @@ def check_robot_clear(obj: FloatArray, robot: FloatArray, robot_radius: float) -
         )
 
 
+class _Workspace:
+    """Buffers one part of a batch reuses from batch to batch, up to ``size`` candidates.
+
+    Fresh memory is expensive: every first touch of a 4 kB page faults (measured on the 2-core VM: writing a
+    fresh 12.6 MB array took 17 ns a particle, rewriting it 2 ns), so the per-batch arrays are kept.
+    """
+
+    def __init__(self, size: int, n_particles: int, path_samples: int) -> None:
+        self.particles = np.empty((size, n_particles, 3), np.float32)
+        self.weights = np.empty((size, n_particles), np.float32)
+        self.collision = np.empty(size)
+        self.good = np.empty(size, np.bool_)
+        self.path_xy = np.empty((size, path_samples, 2))
+        self.path_clearance = np.empty((size, path_samples))
+
+
 @dataclass
 class _Batch:
     """Candidate edges of one batch (arrays over the candidates)."""
@@ -236,7 +252,7 @@ class _Batch:
     robot: FloatArray
     clear: FloatArray  # the robot path's clearance beyond robot_radius (m)
     away: FloatArray  # (n, 2) unit direction away from the nearest wall or obstacle at the tightest point
-    # Filled by _propagate:
+    # Filled by _propagate (views of its workspace; rows of valid candidates only):
     particles: NDArray[np.float32] | None = None
     weights: NDArray[np.float32] | None = None
     collision: FloatArray | None = None
@@ -297,9 +313,11 @@ def grow_tree(
     for key in index:
         index[key].add(np.zeros(1, np.intp), _embed(states[:1], cfg.theta_weight))
 
-    def candidates(size: int, chunk_rng: np.random.Generator, n: int) -> _Batch:
-        b = _extend(states[:n], robots[:n], index, world, primitive_set, cfg, chunk_rng, size)
-        b.ok &= _propagate(b, particles, weights, world, primitive_set, cfg, chunk_rng)
+    workspaces = [_Workspace(cfg.max_batch, P, cfg.path_samples) for _ in range(cfg.chunks)]
+
+    def candidates(size: int, chunk_rng: np.random.Generator, n: int, ws: _Workspace) -> _Batch:
+        b = _extend(states[:n], robots[:n], index, world, primitive_set, cfg, chunk_rng, size, ws)
+        b.ok &= _propagate(b, particles, weights, world, primitive_set, cfg, chunk_rng, ws)
         return b
 
     n = 1
@@ -320,13 +338,14 @@ def grow_tree(
             size = int(min(cfg.max_batch, max(16, np.ceil(cfg.batch_fraction * n))))
             parts = max(1, min(cfg.chunks, size // 512))
             sizes = [size // parts + (i < size % parts) for i in range(parts)]
-            for b in list(pool.map(candidates, sizes, rng.spawn(parts), [n] * parts)):
+            for b in list(pool.map(candidates, sizes, rng.spawn(parts), [n] * parts, workspaces)):
                 idx = np.flatnonzero(b.ok)[: N - n]
                 k = len(idx)
                 sl = slice(n, n + k)
                 states[sl], robots[sl], parents[sl] = b.new[idx], b.robot[idx], b.near[idx]
                 prims[sl], phis[sl], dirs[sl], dists[sl] = b.prim[idx], b.phi[idx], b.sign[idx], b.d[idx]
-                particles[sl], weights[sl] = b.particles[idx], b.weights[idx]
+                np.take(b.particles, idx, axis=0, out=particles[sl])  # no (k, P, 3) temporary
+                np.take(b.weights, idx, axis=0, out=weights[sl])
                 e_time[sl], e_coll[sl] = b.time[idx], b.collision[idx]
                 up = lineage[b.near[idx]]
                 lineage[sl] = np.where((up < 0) | (up == b.prim[idx]), b.prim[idx], _MIXED)
@@ -368,9 +387,12 @@ def _extend(
     cfg: PlannerConfig,
     rng: np.random.Generator,
     size: int,
+    ws: _Workspace | None = None,
 ) -> _Batch:
-    """SAMPLE, NEAREST and NEW_STATE for a batch of ``size`` candidates."""
+    """SAMPLE, NEAREST and NEW_STATE for a batch of ``size`` candidates (``ws``: buffers to reuse)."""
+    ws = ws or _Workspace(size, 1, cfg.path_samples)
     r = primitive_set.system.r
+    hw, hh = 0.5 * world.width, 0.5 * world.height
     target = np.column_stack([world.sample_free(size, rng, clearance=r), rng.uniform(-np.pi, np.pi, size)])
     prim = rng.choice(np.array([int(p) for p in cfg.allowed], np.int8), size)
     sign = rng.choice(np.array(cfg.directions, float), size)
@@ -400,14 +422,13 @@ def _extend(
         if m.size == 0:
             continue
         batch, _ = primitive_set.path_batch(p, states[near[m]], robots[near[m]], phi[m], sign[m], d[m], new[m])
-        xy = kernels.sample_paths(batch._poses, batch._cum, batch.turns, batch.lengths, batch.radii, cfg.path_samples)
-        c = world.clearance(xy.reshape(-1, 2)).reshape(len(m), -1)
-        # Clearance is 1-Lipschitz along the path: between samples i and i+1, spacing h apart, it is at
-        # least (c_i + c_i+1 - h) / 2, so the check holds for the continuous path, not only its samples.
-        spacing = batch.total_lengths / (cfg.path_samples - 1)
-        between = 0.5 * (c[:, :-1] + c[:, 1:] - spacing[:, None])
-        k = np.argmin(between, axis=1)
-        clear[m] = between[np.arange(len(m)), k] - cfg.robot_radius
+        xy, c = ws.path_xy[: len(m)], ws.path_clearance[: len(m)]
+        kernels.path_clearances(batch._poses, batch._cum, batch.turns, batch.lengths, batch.radii, hw, hh, xy, c)
+        if world.obstacles:
+            np.minimum(c, world.clearance(xy.reshape(-1, 2)).reshape(c.shape), out=c)
+        # Clearance is 1-Lipschitz along the path, so the bound between samples holds for the continuous path.
+        low, k = kernels.tightest(c, batch.total_lengths / (cfg.path_samples - 1))
+        clear[m] = low - cfg.robot_radius
         # Which way is free at the tightest point: the clearance gradient, by finite differences.
         tight = xy[np.arange(len(m)), k]
         h = 1e-4
@@ -458,47 +479,49 @@ def _propagate(
     primitive_set: PrimitiveSet,
     cfg: PlannerConfig,
     rng: np.random.Generator,
+    ws: _Workspace,
 ) -> NDArray[np.bool_]:
     """PROPAGATE, UPDATE_WEIGHT and UPDATE_COST (Alg. 3) for the valid candidates; returns who survived.
 
     Compiled (`tailkit.planning.kernels`): the formulas of `kernel_bandwidth` and `object_hit_probability`
-    particle by particle. The model noise is drawn as float32 standard normals (m, P, 3), candidate by
-    candidate: twice as fast to draw as float64, and finer than the float32 the particles are kept in.
+    particle by particle, on the particles as the tree stores them (float32). The model noise is drawn as
+    float32 standard normals (m, P, 3), candidate by candidate: faster to draw than float64, and finer than
+    the float32 the particles are kept in.
     """
     n, P = len(b.near), particles.shape[1]
-    b.particles = np.zeros((n, P, 3), np.float32)
-    b.weights = np.zeros((n, P), np.float32)
-    b.collision = np.ones(n)
+    b.particles, b.weights, b.collision = ws.particles[:n], ws.weights[:n], ws.collision[:n]
     rows = np.flatnonzero(b.ok)
     if rows.size == 0:
         return b.ok
     sqrt = np.stack([primitive_set.model(p)._sqrt for p in Primitive])
     z = rng.standard_normal((rows.size, P, 3), dtype=np.float32)
-    old, new = kernels.move_particles(
+    adjustable = cfg.mode == "adjustable"
+    kernels.move_particles(
+        particles, b.near, rows, b.local, sqrt, b.prim, b.phi, b.sign, b.new, adjustable, z, ws.particles
+    )
+    # The walls' clearance is computed in the kernel; obstacles' through the world.
+    extra = np.zeros((0, 0))
+    if world.obstacles:
+        extra = world.clearance(ws.particles[rows, :, :2].reshape(-1, 2).astype(float)).reshape(rows.size, P)
+    hw, hh = 0.5 * world.width, 0.5 * world.height
+    kernels.weigh_particles(
         particles,
-        b.near[rows],
-        b.local[rows],
-        sqrt,
-        b.prim[rows],
-        b.phi[rows],
-        b.sign[rows],
-        b.new[rows],
-        cfg.mode == "adjustable",
-        z,
-    )
-    clearance = world.clearance(new[..., :2].reshape(-1, 2)).reshape(rows.size, P)
-    w_new, collision, good = kernels.weigh_particles(
-        old,
-        new,
-        weights[b.near[rows]].astype(float),
-        clearance,
+        weights,
+        b.near,
+        rows,
+        ws.particles,
         primitive_set.system.r,
-        b.parent[rows],
-        b.away[rows],
-        b.clear[rows],
+        hw,
+        hh,
+        extra,
+        b.parent,
+        b.away,
+        b.clear,
         MIN_BANDWIDTH,
+        ws.weights,
+        ws.collision,
+        ws.good,
     )
-    b.particles[rows], b.weights[rows], b.collision[rows] = new, w_new, collision
     out = b.ok.copy()
-    out[rows] = good
+    out[rows] = ws.good[rows]
     return out

@@ -21,6 +21,7 @@ from contextlib import contextmanager
 from dataclasses import dataclass, field, fields, is_dataclass
 from pathlib import Path
 
+import numba
 import numpy as np
 from numpy.typing import NDArray
 
@@ -32,22 +33,29 @@ from tailkit.storage import atomic_write
 TREE_FORMAT = "tailkit.tree/2"
 
 
+@numba.njit(cache=True, nogil=True)
+def _accumulate(parents, values, acc):  # pragma: no cover - compiled
+    """acc[i] = values[i] + acc[parents[i]] in index order; False if some parent does not precede its child."""
+    for i in range(parents.shape[0]):
+        p = parents[i]
+        if p >= i:
+            return False
+        acc[i] = values[i] + (acc[p] if p >= 0 else 0)
+    return True
+
+
 def accumulate(parents: NDArray[np.integer], values: NDArray) -> NDArray:
     """Sum of ``values`` over every vertex's path from the root, the root's own value included.
 
-    Pointer doubling: after pass k every vertex holds the sum over its 2**k nearest ancestors, so a tree of
-    depth D takes log2(D) vectorized passes. This is what Dijkstra's algorithm computes on a tree, where
-    each vertex has exactly one incoming edge.
+    Parents precede their children (every tree's insertion order), so one pass in index order adds each
+    vertex's value to its parent's finished sum: what Dijkstra's algorithm computes on a tree, where each
+    vertex has exactly one incoming edge.
     """
-    acc = np.array(values, copy=True)
-    anc = np.array(parents, dtype=np.int64, copy=True)
-    while True:
-        up = anc >= 0
-        if not up.any():
-            return acc
-        a = np.where(up, anc, 0)
-        acc = np.where(up, acc + acc[a], acc)
-        anc = np.where(up, anc[a], -1)
+    v = np.asarray(values)
+    acc = np.empty_like(v)
+    if not _accumulate(np.asarray(parents), v, acc):
+        raise TailkitError("accumulate needs every parent index below its child's (or -1 for a root)")
+    return acc
 
 
 @dataclass(eq=False)
