@@ -1,17 +1,21 @@
 """Benchmark: tailkit's particle RRT (growth and search) against OMPL's C++ geometric RRT, in one run.
 
-What is measured (wall times with ``time.perf_counter``; one thread each, the machine may be shared):
+What is measured (wall times with ``time.perf_counter``; the machine may be shared):
 
-1. tailkit growth: ``grow_tree`` from (-1, 1, 0) in ``World.paper()`` with ``PrimitiveSet.paper()``, clockwise
-   rotations only, ``--nodes`` vertices of ``--particles`` particles each. Reported: wall time, vertices/s,
-   the tree's arrays (``Tree.nbytes()``) and the process's peak RSS (``ru_maxrss``) right after growth,
-   next to the RSS before it (imports, world and primitives).
+0. Warm-up, untimed in the comparison: a ``--warmup-nodes`` growth and its `Search`, so that numba has
+   compiled (or loaded from its cache) every kernel of growth and search before anything is timed. Its wall
+   time is printed as the first-call time: compile time with an empty numba cache, cache loading otherwise.
+1. tailkit growth (``PlannerConfig.chunks`` = 2 worker threads; OMPL's RRT is single-threaded): ``grow_tree``
+   from (-1, 1, 0) in ``World.paper()`` with ``PrimitiveSet.paper()``, clockwise rotations only, ``--nodes``
+   vertices of ``--particles`` particles each. Reported: wall time, vertices/s, the tree's arrays
+   (``Tree.nbytes()``) and the process's peak RSS (``ru_maxrss``) right after growth, next to the RSS before
+   it (imports, world, primitives and the warm-up).
    Peak Python/numpy allocations (``tracemalloc``) are taken in a separate, untimed second pass of
    ``--trace-nodes`` vertices (tracing slows growth by roughly 70%, so it never touches the timed pass).
    Its default, 70,000, is past the 65,536 vertices from which batches have their largest size
    (``max_batch`` / ``batch_fraction``), so the batch temporaries reach their full size; beyond the tree's
-   arrays they stay about the same for larger trees. tracemalloc sees numpy arrays and Python objects, not
-   the C++ heap of scipy's k-d trees.
+   arrays they stay about the same for larger trees. tracemalloc sees numpy arrays and Python objects (numba
+   kernels allocate their outputs as numpy arrays).
 2. Search: construction of ``Search(tree, goal=(1, -1, pi))`` (the alpha-independent sums, once), then
    ``plan([a1, 1 - a1, 0])`` for the paper's a1 values, ``--repeat`` times each; the median and best
    milliseconds per re-search, and each plan's primitive counts and predicted execution time.
@@ -33,7 +37,7 @@ clearance from the walls (and obstacles, if any); OMPL carries one SE2 state and
 compares very different work per vertex.
 
     python benchmarks/bench_planner.py [--nodes 250000] [--particles 64] [--seed 0] [--repeat 20]
-                                       [--trace-nodes 70000] [--ompl-nodes 250000]
+                                       [--trace-nodes 70000] [--ompl-nodes 250000] [--warmup-nodes 2000]
 """
 
 from __future__ import annotations
@@ -144,6 +148,13 @@ def bench_growth(world: World, primitives: PrimitiveSet, nodes: int, particles: 
         "rss_before_mb": rss_before,
         "peak_rss_mb": peak_rss_mb(),
     }
+
+
+def bench_warmup(world: World, primitives: PrimitiveSet, nodes: int, particles: int, seed: int) -> float:
+    """Wall time (s) of a first small growth and search: numba compiles (or loads) its kernels here."""
+    t0 = time.perf_counter()
+    Search(grow(world, primitives, nodes, particles, seed), goal=GOAL)
+    return time.perf_counter() - t0
 
 
 def bench_trace(world: World, primitives: PrimitiveSet, nodes: int, particles: int, seed: int) -> dict:
@@ -296,13 +307,16 @@ def main(argv: list[str] | None = None) -> int:
         "--trace-nodes", type=int, default=70_000, help="vertices of the untimed tracemalloc pass (0: skip)"
     )
     parser.add_argument("--ompl-nodes", type=int, default=250_000, help="OMPL RRT vertices (0: skip OMPL)")
+    parser.add_argument(
+        "--warmup-nodes", type=int, default=2000, help="vertices of the untimed first growth (JIT warm-up)"
+    )
     parser.add_argument("--ompl-range", type=float, default=0.0, help="OMPL RRT range (0: OMPL's default)")
     parser.add_argument(
         "--no-ompl-check", action="store_true", help="skip OMPL's C++-only timed reference run (callback cost)"
     )
     args = parser.parse_args(argv)
-    if args.nodes < 2 or args.particles < 1 or args.repeat < 1:
-        parser.error("--nodes must be >= 2, --particles and --repeat >= 1")
+    if args.nodes < 2 or args.particles < 1 or args.repeat < 1 or args.warmup_nodes < 2:
+        parser.error("--nodes and --warmup-nodes must be >= 2, --particles and --repeat >= 1")
     if args.trace_nodes < 0 or args.ompl_nodes < 0 or args.ompl_range < 0:
         parser.error("--trace-nodes, --ompl-nodes and --ompl-range must be >= 0")
     if 0 < args.trace_nodes < 2 or 0 < args.ompl_nodes < 2:
@@ -314,6 +328,10 @@ def main(argv: list[str] | None = None) -> int:
         f"Particle RRT benchmark: start {START}, clockwise only, P = {P}, seed {args.seed}, "
         f"arena {world.bounds} m, {len(world.obstacles)} obstacles"
     )
+
+    # 0. Warm-up: numba compiles or loads every kernel.
+    jit = bench_warmup(world, primitives, args.warmup_nodes, P, args.seed)
+    print(f"\n[warm-up] {args.warmup_nodes:,}-vertex growth and its Search, first calls: {jit:.2f} s")
 
     # 1. Timed growth.
     tree, g = bench_growth(world, primitives, args.nodes, P, args.seed)
@@ -388,6 +406,7 @@ def main(argv: list[str] | None = None) -> int:
 
     # Summary.
     rows = [
+        ("first calls (JIT or cache load)", f"{jit:.2f} s", f"{args.warmup_nodes:,}-vertex growth + Search, untimed"),
         ("tailkit growth wall time", f"{g['secs']:.2f} s", f"{g['vertices']:,} vertices, P = {P}"),
         ("tailkit growth rate", f"{g['rate']:,.0f} vertices/s", f"{g['rate'] * P:,.0f} particles/s"),
         ("tailkit tree arrays", f"{g['tree_mb']:.1f} MB", "Tree.nbytes()"),

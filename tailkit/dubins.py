@@ -146,12 +146,25 @@ def advance(
     return x_end, y_end, th_end
 
 
+@numba.njit(cache=True, nogil=True)
+def advance_pose(x: float, y: float, theta: float, turn: float, u: float, radius: float) -> tuple[float, float, float]:
+    """`advance` for one pose, compiled (compiled loops call it: `tailkit.paths`, `tailkit.planning.kernels`)."""
+    th_end = theta + turn * u / radius
+    if turn != 0.0:
+        return (
+            x + turn * radius * (math.sin(th_end) - math.sin(theta)),
+            y - turn * radius * (math.cos(th_end) - math.cos(theta)),
+            th_end,
+        )
+    return x + u * math.cos(theta), y + u * math.sin(theta), th_end
+
+
 # --------------------------------------------------------------------------------------------------
 # Vectorized core
 # --------------------------------------------------------------------------------------------------
 
 
-@numba.njit(cache=True, nogil=True, inline="always")
+@numba.njit(cache=True, nogil=True)
 def _arc(angle: float) -> float:  # pragma: no cover - compiled
     """Turning angle of an arc (rad): ``mod_2pi(angle)``, with values within _TOL of a full turn set to 0
     (a full turn that is only there through rounding of a tiny negative angle is a spurious loop)."""
@@ -164,7 +177,7 @@ def _arc(angle: float) -> float:  # pragma: no cover - compiled
     return 0.0 if a > TWO_PI - _TOL or a < 0.0 else a
 
 
-@numba.njit(cache=True, nogil=True, inline="always")
+@numba.njit(cache=True, nogil=True)
 def _csc(vx, vy, inner, p2, th0, th1, c0, s0, c1, s1, left, right, first, last):  # pragma: no cover - compiled
     """A CSC word in normalized units; ``v`` joins the centres of its first and last circle.
 
@@ -214,7 +227,7 @@ def _csc(vx, vy, inner, p2, th0, th1, c0, s0, c1, s1, left, right, first, last):
     return t, p, q, total
 
 
-@numba.njit(cache=True, nogil=True, inline="always")
+@numba.njit(cache=True, nogil=True)
 def _ccc(vx, vy, th0, th1, c0, s0, c1, s1, turn):  # pragma: no cover - compiled
     """LRL (turn=+1) or RLR (turn=-1) with the long middle arc; ``v`` joins the outer circles' centres.
 

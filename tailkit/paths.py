@@ -12,11 +12,12 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import numba
 import numpy as np
 from numpy.typing import ArrayLike
 
 from tailkit.angles import wrap_to_pi
-from tailkit.dubins import DubinsPath, advance
+from tailkit.dubins import DubinsPath, advance, advance_pose
 from tailkit.errors import GeometryError
 from tailkit.validation import FloatArray, pose, positive_number
 
@@ -26,17 +27,20 @@ def check_step(step: float) -> float:
     return positive_number(step, "step")
 
 
-def _segment_table(
-    starts: FloatArray, turns: FloatArray, lengths: FloatArray, radii: FloatArray
-) -> tuple[FloatArray, FloatArray]:
+@numba.njit(cache=True, nogil=True)
+def _segment_table(starts, turns, lengths, radii):  # pragma: no cover - compiled
     """Start pose of every segment and its cumulative distance: shapes (N, S+1, 3) and (N, S+1)."""
     n, k = turns.shape
     poses = np.empty((n, k + 1, 3))
-    poses[:, 0] = starts
-    for i in range(k):  # S segments (a handful), each vectorized over the N paths
-        p = poses[:, i]
-        poses[:, i + 1] = np.stack(advance(p[:, 0], p[:, 1], p[:, 2], turns[:, i], lengths[:, i], radii[:, i]), -1)
-    cum = np.concatenate([np.zeros((n, 1)), np.cumsum(np.abs(lengths), axis=1)], axis=1)
+    cum = np.empty((n, k + 1))
+    for j in range(n):
+        x, y, th = starts[j, 0], starts[j, 1], starts[j, 2]
+        poses[j, 0, 0], poses[j, 0, 1], poses[j, 0, 2] = x, y, th
+        cum[j, 0] = 0.0
+        for i in range(k):
+            x, y, th = advance_pose(x, y, th, turns[j, i], lengths[j, i], radii[j, i])
+            poses[j, i + 1, 0], poses[j, i + 1, 1], poses[j, i + 1, 2] = x, y, th
+            cum[j, i + 1] = cum[j, i] + abs(lengths[j, i])
     return poses, cum
 
 

@@ -201,7 +201,7 @@ def _segment_segment_distance(
     return np.where(proper, 0.0, dist)
 
 
-@numba.njit(cache=True, nogil=True, inline="always")
+@numba.njit(cache=True, nogil=True)
 def wall_clearance(x: float, y: float, half_width: float, half_height: float) -> float:  # pragma: no cover
     """Signed distance (m) from (x, y) to the walls of an arena centred on the origin: positive inside,
     exact Euclidean outside. Compiled, so compiled loops (`tailkit.planning.kernels`) call it too."""

@@ -3,6 +3,7 @@
 import numpy as np
 import pytest
 from scipy.sparse import csr_matrix
+from scipy.spatial import cKDTree
 from scipy.sparse.csgraph import dijkstra
 
 from tailkit import TailkitError, paper
@@ -434,3 +435,43 @@ def test_non_dominated_front():
     assert non_dominated(pts).tolist() == [True, True, False, True, True, False]
     with pytest.raises(TailkitError, match="points"):
         non_dominated([1.0, 2.0])
+
+
+def test_compiled_path_samples_match_path_batch():
+    """The growth's compiled path sampling gives PathBatch.sample's positions and World.clearance's values."""
+    from tailkit.planning import kernels
+
+    rng = np.random.default_rng(2)
+    n = 200
+    obj = np.column_stack([rng.uniform(-1.5, 1.5, (n, 2)), rng.uniform(-np.pi, np.pi, n)])
+    for p in Primitive:
+        d = np.full(n, 0.1) if p is Primitive.U0 else None
+        batch, _ = PRIMS.path_batch(p, obj, obj - [0.5, 0.0, 0.0], rng.uniform(0, 2 * np.pi, n), -1.0, d)
+        xy, c = np.empty((n, 40, 2)), np.empty((n, 40))
+        hw, hh = 0.5 * OPEN.width, 0.5 * OPEN.height
+        kernels.path_clearances(batch._poses, batch._cum, batch.turns, batch.lengths, batch.radii, hw, hh, xy, c)
+        ref = batch.sample(40)[..., :2]
+        np.testing.assert_allclose(xy, ref, atol=1e-12)
+        np.testing.assert_allclose(c, OPEN.clearance(ref.reshape(-1, 2)).reshape(n, 40), atol=1e-12)
+
+
+def test_grid_nearest_is_exact_inside_and_outside_the_arena():
+    from tailkit.planning import rrt
+
+    rng = np.random.default_rng(8)
+    states = np.column_stack([OPEN.sample_free(5000, rng, R), rng.uniform(-np.pi, np.pi, 5000)])
+    points = rrt._embed(states, 0.1)
+    index = rrt._NearestIndex(len(points), OPEN.bounds)
+    for lo, hi in ((0, 1), (1, 40), (40, 3000), (3000, 5000)):  # laid out anew and linked in between
+        index.add(np.arange(lo, hi) + 7, points[lo:hi])
+    # Queries over twice the arena: NEAREST queries X_rand - mean, which can lie beyond the walls.
+    q = rrt._embed(
+        np.column_stack([rng.uniform(-5, 5, (3000, 1)), rng.uniform(-4, 4, (3000, 1)), rng.uniform(-4, 4, 3000)]), 0.1
+    )
+    np.testing.assert_array_equal(index.query(q), cKDTree(points).query(q)[1] + 7)
+
+
+def test_accumulate_needs_parents_before_children():
+    np.testing.assert_array_equal(accumulate(np.array([-1, 0, 1, 0]), np.array([1.0, 2.0, 3.0, 4.0])), [1, 3, 6, 5])
+    with pytest.raises(TailkitError, match="parent index below"):
+        accumulate(np.array([-1, 2, 0]), np.ones(3))

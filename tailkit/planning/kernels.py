@@ -22,7 +22,7 @@ _SQRT1_2 = math.sqrt(0.5)
 _TWO_PI = 2.0 * math.pi
 
 
-@numba.njit(cache=True, nogil=True, inline="always")
+@numba.njit(cache=True, nogil=True)
 def _ndtr(x):  # pragma: no cover - compiled
     """The standard normal CDF, Phi(x) = erfc(-x / sqrt 2) / 2 (as scipy.special.ndtr, to rounding).
 
@@ -43,27 +43,32 @@ def path_clearances(poses, cum, turns, lengths, radii, half_width, half_height, 
     The compiled `tailkit.paths.PathBatch.sample` (positions only): poses (m, S+1, 3) and cum (m, S+1) are the
     batch's segment start poses and cumulative distances; turns, lengths, radii (m, S) its segments. Writes
     the positions to xy (>= m, k, 2) and `tailkit.world.wall_clearance` of the arena (half extents in m) to
-    c (>= m, k).
+    c (>= m, k). The closed form of `tailkit.dubins.advance`, with each segment's start heading's sine and
+    cosine computed once rather than at every sample.
     """
     m, S = turns.shape
     k = xy.shape[1]
     for i in range(m):
         total = cum[i, S]
-        seg = 0
+        seg = -1
         for j in range(k):
             s = total if j == k - 1 else total * (j / (k - 1))
             # The segment holding s: the last whose cumulative start is <= s (zero-length padding skipped).
-            while seg < S - 1 and s >= cum[i, seg + 1]:
-                seg += 1
-            u = (s - cum[i, seg]) * (1.0 if lengths[i, seg] > 0.0 else (-1.0 if lengths[i, seg] < 0.0 else 0.0))
-            x, y, th = poses[i, seg, 0], poses[i, seg, 1], poses[i, seg, 2]
-            t = turns[i, seg]
+            nxt = max(seg, 0)
+            while nxt < S - 1 and s >= cum[i, nxt + 1]:
+                nxt += 1
+            if nxt != seg:
+                seg = nxt
+                x0, y0, th0 = poses[i, seg, 0], poses[i, seg, 1], poses[i, seg, 2]
+                s0, c0 = math.sin(th0), math.cos(th0)
+                t, rho, back = turns[i, seg], radii[i, seg], lengths[i, seg] < 0.0
+            u = s - cum[i, seg]
+            u = -u if back else u
             if t != 0.0:
-                rho = radii[i, seg]
-                th1 = th + t * u / rho
-                x, y = x + t * rho * (math.sin(th1) - math.sin(th)), y - t * rho * (math.cos(th1) - math.cos(th))
+                th1 = th0 + t * u / rho
+                x, y = x0 + t * rho * (math.sin(th1) - s0), y0 - t * rho * (math.cos(th1) - c0)
             else:
-                x, y = x + u * math.cos(th), y + u * math.sin(th)
+                x, y = x0 + u * c0, y0 + u * s0
             xy[i, j, 0], xy[i, j, 1] = x, y
             c[i, j] = wall_clearance(x, y, half_width, half_height)
 
@@ -138,7 +143,7 @@ def move_particles(particles, near, rows, local, sqrt, prim, phi, sign, target, 
             out[i, j, 2] = a
 
 
-@numba.njit(cache=True, nogil=True, inline="always")
+@numba.njit(cache=True, nogil=True)
 def _bandwidth(xy, w, min_bandwidth):  # pragma: no cover - compiled
     """`tailkit.planning.rrt.kernel_bandwidth` of one particle set: xy (P, >= 2), w (P,)."""
     P = w.shape[0]
@@ -218,7 +223,7 @@ def weigh_particles(
         out_collision[i] = min(max(1.0 - (1.0 - lost) * (1.0 - risk), 0.0), 1.0)  # float32 weights round
 
 
-@numba.njit(cache=True, nogil=True, inline="always")
+@numba.njit(cache=True, nogil=True)
 def _cell(x, y, x0, y0, h, nx, ny):  # pragma: no cover - compiled
     """Index of the grid cell holding (x, y); points beyond the grid go to its border cells."""
     cx = min(max(int(math.floor((x - x0) / h)), 0), nx - 1)
@@ -265,7 +270,7 @@ def grid_insert(head, nxt, points, begin, end, x0, y0, h, nx, ny):  # pragma: no
         head[cy * nx + cx] = i
 
 
-@numba.njit(cache=True, nogil=True, inline="always")
+@numba.njit(cache=True, nogil=True)
 def _rect_gap2(qx, qy, ax, ay, bx, by):  # pragma: no cover - compiled
     """Squared distance from (qx, qy) to the rectangle [ax, bx] x [ay, by] (0 inside)."""
     dx = max(ax - qx, 0.0, qx - bx)
@@ -273,7 +278,7 @@ def _rect_gap2(qx, qy, ax, ay, bx, by):  # pragma: no cover - compiled
     return dx * dx + dy * dy
 
 
-@numba.njit(cache=True, nogil=True, inline="always")
+@numba.njit(cache=True, nogil=True)
 def _dist2(p, q):  # pragma: no cover - compiled
     d0, d1, d2, d3 = p[0] - q[0], p[1] - q[1], p[2] - q[2], p[3] - q[3]
     return d0 * d0 + d1 * d1 + d2 * d2 + d3 * d3

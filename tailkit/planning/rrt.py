@@ -314,10 +314,11 @@ def grow_tree(
         index[key].add(np.zeros(1, np.intp), _embed(states[:1], cfg.theta_weight))
 
     workspaces = [_Workspace(cfg.max_batch, P, cfg.path_samples) for _ in range(cfg.chunks)]
+    sqrt = np.stack([primitive_set.model(p)._sqrt for p in Primitive])  # once: U0's model is built per call
 
     def candidates(size: int, chunk_rng: np.random.Generator, n: int, ws: _Workspace) -> _Batch:
         b = _extend(states[:n], robots[:n], index, world, primitive_set, cfg, chunk_rng, size, ws)
-        b.ok &= _propagate(b, particles, weights, world, primitive_set, cfg, chunk_rng, ws)
+        b.ok &= _propagate(b, particles, weights, world, primitive_set, cfg, chunk_rng, ws, sqrt)
         return b
 
     n = 1
@@ -480,8 +481,11 @@ def _propagate(
     cfg: PlannerConfig,
     rng: np.random.Generator,
     ws: _Workspace,
+    sqrt: FloatArray,
 ) -> NDArray[np.bool_]:
     """PROPAGATE, UPDATE_WEIGHT and UPDATE_COST (Alg. 3) for the valid candidates; returns who survived.
+
+    ``sqrt`` (3, 3, 3): a factor S (S S^T = cov) of each primitive's model covariance, by primitive index.
 
     Compiled (`tailkit.planning.kernels`): the formulas of `kernel_bandwidth` and `object_hit_probability`
     particle by particle, on the particles as the tree stores them (float32). The model noise is drawn as
@@ -493,7 +497,6 @@ def _propagate(
     rows = np.flatnonzero(b.ok)
     if rows.size == 0:
         return b.ok
-    sqrt = np.stack([primitive_set.model(p)._sqrt for p in Primitive])
     z = rng.standard_normal((rows.size, P, 3), dtype=np.float32)
     adjustable = cfg.mode == "adjustable"
     kernels.move_particles(
