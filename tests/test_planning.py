@@ -3,8 +3,8 @@
 import numpy as np
 import pytest
 from scipy.sparse import csr_matrix
-from scipy.spatial import cKDTree
 from scipy.sparse.csgraph import dijkstra
+from scipy.spatial import cKDTree
 
 from tailkit import TailkitError, paper
 from tailkit.errors import PlanningError
