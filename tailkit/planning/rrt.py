@@ -5,8 +5,9 @@ One pass of the loop below is Alg. 2's lines 4-9 for a batch of samples at once:
 * SAMPLE: an object state uniform in the free space, phi uniform in [0, 2*pi), a primitive and a
   rotation direction uniform over the allowed ones (and, for U0, a drag distance d).
 * NEAREST(X_rand, U(phi)): the vertex whose predicted successor under U(phi) lies nearest X_rand. The
-  models translate the object by the same mean for any start, so this is a k-d-tree query at
-  X_rand - mean; poses are embedded as (x, y, w cos theta, w sin theta) with w = ``theta_weight`` m/rad.
+  models translate the object by the same mean for any start, so this is an exact nearest-neighbour query
+  at X_rand - mean (a grid of cells, `_NearestIndex`); poses are embedded as (x, y, w cos theta,
+  w sin theta) with w = ``theta_weight`` m/rad.
   This is Alg. 2's rule and the default (``nearest="plain"``). ``nearest="affinity"`` is an option that is
   not in the paper: with probability 1 - ``switch_probability`` NEAREST only considers the vertices whose
   whole path from the root used the sampled primitive (and the root). Measured reason it exists: a plain
@@ -34,8 +35,13 @@ One pass of the loop below is Alg. 2's lines 4-9 for a batch of samples at once:
   particles, so the search computes it for the tolerance it is given.
 
 Batches: NEAREST sees the tree as it stood at the start of its batch, and a batch adds at most
-``batch_fraction`` of the tree, so the Voronoi bias of RRT is kept while numpy works on thousands of
-vertices at a time.
+``batch_fraction`` of the tree, so the Voronoi bias of RRT is kept while numpy and the compiled loops of
+`tailkit.planning.kernels` work on thousands of vertices at a time.
+
+Random stream: SAMPLE's draws come first in each batch part's generator, PROPAGATE's model noise after, so
+the tree's states, parents and edges do not depend on how the noise is drawn; the noise is float32 normals
+(m, P, 3) since the compiled PROPAGATE (trees grown before it drew float64 normals by primitive, so their
+particles and weights differ for the same seed; states, parents, edges and their times are the same).
 """
 
 from __future__ import annotations
