@@ -4,11 +4,12 @@ import numpy as np
 import pytest
 from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import dijkstra
+from scipy.spatial import cKDTree
 
 from tailkit import TailkitError, paper
 from tailkit.errors import PlanningError
 from tailkit.motion_models import Primitive, ToleranceRegion, to_model_frame
-from tailkit.planning.rrt import PlannerConfig, grow_tree
+from tailkit.planning.rrt import PlannerConfig, grow_tree, object_hit_probability
 from tailkit.planning.search import GOAL_REGION, J1_UNIT, TOLERANCE, Search, check_alpha
 from tailkit.planning.tree import Tree, accumulate
 from tailkit.primitives import PrimitiveSet
@@ -128,17 +129,16 @@ def test_no_robot_path_or_object_crosses_the_obstacle(obstacle_tree):
 def test_particles_that_hit_the_obstacle_lose_their_weight():
     world = World.paper().with_obstacles(Rectangle((0.0, 0.0), (0.8, 0.8)))
     t = _grow(3000, world=world, mode="simple")
-    # A particle keeps its parent's weight times 1 - Phi(-c / h) (renormalized): a disc in collision (c < 0)
-    # keeps at most half of what the clearest particle keeps.
+    # A particle keeps its parent's weight times 1 - Phi(-c / h) (renormalized), c its disc's clearance and h
+    # its set's bandwidth: a disc in collision (c < 0) keeps at most half its weight.
     child = np.flatnonzero(t.parents >= 0)
-    ratio = t.weights[child] / np.maximum(t.weights[t.parents[child]], 1e-30)
-    c = world.clearance(t.particles[child, :, :2].reshape(-1, 2).astype(float)).reshape(ratio.shape) - R
-    alive = t.weights[t.parents[child]] > 1e-6
-    hit, clear = (c < 0) & alive, (c > 0.2) & alive
-    rows = np.flatnonzero(hit.any(axis=1) & clear.any(axis=1))
-    assert rows.size > 10
-    for i in rows:
-        assert ratio[i][hit[i]].max() <= 0.5 * ratio[i][clear[i]].max() * (1 + 1e-4)
+    parent = t.weights[t.parents[child]].astype(float)
+    xy = t.particles[child, :, :2].astype(float)
+    keep = 1.0 - object_hit_probability(world, xy, parent, R)
+    expected = parent * keep / (parent * keep).sum(axis=1, keepdims=True)
+    np.testing.assert_allclose(t.weights[child], expected, rtol=1e-5, atol=1e-7)
+    c = world.clearance(xy.reshape(-1, 2)).reshape(keep.shape) - R
+    assert np.count_nonzero((c < 0) & (parent > 1e-6)) > 10 and np.all(keep[c < 0] <= 0.5)
     assert np.all(t.edge_collision[1:] >= 0) and np.all(t.edge_collision <= 1)
 
 
@@ -353,7 +353,6 @@ def test_j2_goal_heading_option():
 
 def test_j3_resolves_likelihoods_below_one_particle():
     """At P = 64 a 0/1 count moves in steps of 1/64; the kernels tell 2 % from 0 % and stay monotone."""
-    from tailkit.planning.rrt import object_hit_probability
 
     world = World.paper().with_obstacles(Rectangle((0.0, 0.0), (0.2, 2.0)))
     rng = np.random.default_rng(3)
@@ -394,7 +393,7 @@ def test_plain_nearest_is_algorithm_2():
     t = _grow(400, seed=5)
     cfg = PlannerConfig(n_nodes=400, n_particles=24, directions=(-1,))
     assert cfg.nearest == "plain"
-    index = {"all": rrt._NearestIndex(len(t))}
+    index = {"all": rrt._NearestIndex(len(t), OPEN.bounds)}
     index["all"].add(np.arange(len(t)), rrt._embed(t.states, cfg.theta_weight))
     b = rrt._extend(t.states, t.robots, index, OPEN, PRIMS, cfg, np.random.default_rng(9), 300)
     delta = b.new - b.parent
@@ -436,3 +435,43 @@ def test_non_dominated_front():
     assert non_dominated(pts).tolist() == [True, True, False, True, True, False]
     with pytest.raises(TailkitError, match="points"):
         non_dominated([1.0, 2.0])
+
+
+def test_compiled_path_samples_match_path_batch():
+    """The growth's compiled path sampling gives PathBatch.sample's positions and World.clearance's values."""
+    from tailkit.planning import kernels
+
+    rng = np.random.default_rng(2)
+    n = 200
+    obj = np.column_stack([rng.uniform(-1.5, 1.5, (n, 2)), rng.uniform(-np.pi, np.pi, n)])
+    for p in Primitive:
+        d = np.full(n, 0.1) if p is Primitive.U0 else None
+        batch, _ = PRIMS.path_batch(p, obj, obj - [0.5, 0.0, 0.0], rng.uniform(0, 2 * np.pi, n), -1.0, d)
+        xy, c = np.empty((n, 40, 2)), np.empty((n, 40))
+        hw, hh = 0.5 * OPEN.width, 0.5 * OPEN.height
+        kernels.path_clearances(batch._poses, batch._cum, batch.turns, batch.lengths, batch.radii, hw, hh, xy, c)
+        ref = batch.sample(40)[..., :2]
+        np.testing.assert_allclose(xy, ref, atol=1e-12)
+        np.testing.assert_allclose(c, OPEN.clearance(ref.reshape(-1, 2)).reshape(n, 40), atol=1e-12)
+
+
+def test_grid_nearest_is_exact_inside_and_outside_the_arena():
+    from tailkit.planning import rrt
+
+    rng = np.random.default_rng(8)
+    states = np.column_stack([OPEN.sample_free(5000, rng, R), rng.uniform(-np.pi, np.pi, 5000)])
+    points = rrt._embed(states, 0.1)
+    index = rrt._NearestIndex(len(points), OPEN.bounds)
+    for lo, hi in ((0, 1), (1, 40), (40, 3000), (3000, 5000)):  # laid out anew and linked in between
+        index.add(np.arange(lo, hi) + 7, points[lo:hi])
+    # Queries over twice the arena: NEAREST queries X_rand - mean, which can lie beyond the walls.
+    q = rrt._embed(
+        np.column_stack([rng.uniform(-5, 5, (3000, 1)), rng.uniform(-4, 4, (3000, 1)), rng.uniform(-4, 4, 3000)]), 0.1
+    )
+    np.testing.assert_array_equal(index.query(q), cKDTree(points).query(q)[1] + 7)
+
+
+def test_accumulate_needs_parents_before_children():
+    np.testing.assert_array_equal(accumulate(np.array([-1, 0, 1, 0]), np.array([1.0, 2.0, 3.0, 4.0])), [1, 3, 6, 5])
+    with pytest.raises(TailkitError, match="parent index below"):
+        accumulate(np.array([-1, 2, 0]), np.ones(3))

@@ -5,8 +5,9 @@ One pass of the loop below is Alg. 2's lines 4-9 for a batch of samples at once:
 * SAMPLE: an object state uniform in the free space, phi uniform in [0, 2*pi), a primitive and a
   rotation direction uniform over the allowed ones (and, for U0, a drag distance d).
 * NEAREST(X_rand, U(phi)): the vertex whose predicted successor under U(phi) lies nearest X_rand. The
-  models translate the object by the same mean for any start, so this is a k-d-tree query at
-  X_rand - mean; poses are embedded as (x, y, w cos theta, w sin theta) with w = ``theta_weight`` m/rad.
+  models translate the object by the same mean for any start, so this is an exact nearest-neighbour query
+  at X_rand - mean (a grid of cells, `_NearestIndex`); poses are embedded as (x, y, w cos theta,
+  w sin theta) with w = ``theta_weight`` m/rad.
   This is Alg. 2's rule and the default (``nearest="plain"``). ``nearest="affinity"`` is an option that is
   not in the paper: with probability 1 - ``switch_probability`` NEAREST only considers the vertices whose
   whole path from the root used the sampled primitive (and the root). Measured reason it exists: a plain
@@ -34,8 +35,13 @@ One pass of the loop below is Alg. 2's lines 4-9 for a batch of samples at once:
   particles, so the search computes it for the tolerance it is given.
 
 Batches: NEAREST sees the tree as it stood at the start of its batch, and a batch adds at most
-``batch_fraction`` of the tree, so the Voronoi bias of RRT is kept while numpy works on thousands of
-vertices at a time.
+``batch_fraction`` of the tree, so the Voronoi bias of RRT is kept while numpy and the compiled loops of
+`tailkit.planning.kernels` work on thousands of vertices at a time.
+
+Random stream: SAMPLE's draws come first in each batch part's generator, PROPAGATE's model noise after, so
+the tree's states, parents and edges do not depend on how the noise is drawn; the noise is float32 normals
+(m, P, 3) since the compiled PROPAGATE (trees grown before it drew float64 normals by primitive, so their
+particles and weights differ for the same seed; states, parents, edges and their times are the same).
 """
 
 from __future__ import annotations
@@ -46,13 +52,13 @@ from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
-from scipy.spatial import cKDTree
 from scipy.special import ndtr
 from tqdm.auto import tqdm
 
 from tailkit.angles import TWO_PI, wrap_to_pi
 from tailkit.errors import PlanningError, TailkitError
-from tailkit.motion_models import Primitive, aim, frame_to_world
+from tailkit.motion_models import Primitive, frame_to_world
+from tailkit.planning import kernels
 from tailkit.planning.tree import Tree, check_tree_memory, inputs_digest
 from tailkit.primitives import ROBOT_RADIUS, PrimitiveSet
 from tailkit.pulley import U0_MIN_DISTANCE
@@ -65,6 +71,8 @@ NEAREST_RULES = ("plain", "affinity")
 MIN_BANDWIDTH = 1e-3
 _MIXED = 3
 _MAX_EMPTY_BATCHES = 50
+#: Points a cell of NEAREST's grid holds on average when laid out (measured: see _NearestIndex).
+_PER_CELL = 16.0
 
 
 @dataclass(frozen=True)
@@ -146,42 +154,50 @@ def _embed(states: FloatArray, w: float) -> FloatArray:
 
 
 class _NearestIndex:
-    """Nearest vertex among a growing set: a k-d tree of most points plus a small one of the newest.
+    """Exact nearest vertex among a growing set: a uniform grid of cells over the arena's (x, y).
 
-    Rebuilding one k-d tree of 250,000 points every batch would dominate growth; the large tree is rebuilt
-    only once the new points reach a quarter of it. Ids and points live in arrays of fixed capacity.
+    A query searches rings of cells outward from its own (`kernels.grid_query`). The points are sorted by
+    cell (`kernels.grid_layout`), with cells of about ``_PER_CELL`` points, whenever the set has grown by a
+    quarter; points added in between are linked into per-cell lists. Ids and points live in arrays of fixed
+    capacity.
     """
 
-    def __init__(self, capacity: int) -> None:
+    def __init__(self, capacity: int, bounds: tuple[float, float, float, float]) -> None:
         self.ids = np.zeros(capacity, np.intp)
         self.points = np.zeros((capacity, 4))
-        self.count = self.indexed = 0
-        self.main: cKDTree | None = None
-        self.recent: cKDTree | None = None
+        self.next = np.empty(capacity, np.intp)
+        self.count = self.laid_out = 0
+        self.bounds = bounds
+        self.grid: tuple = ()
 
     def add(self, ids: NDArray[np.intp], points: FloatArray) -> None:
-        k = len(ids)
-        self.ids[self.count : self.count + k] = ids
-        self.points[self.count : self.count + k] = points
+        k, begin = len(ids), self.count
+        self.ids[begin : begin + k] = ids
+        self.points[begin : begin + k] = points
         self.count += k
-        if self.count - self.indexed > 0.25 * max(self.indexed, 64):
-            self.indexed = self.count
-            self.main = cKDTree(self.points[: self.count], balanced_tree=False, compact_nodes=False)
-        fresh = self.points[self.indexed : self.count]
-        self.recent = cKDTree(fresh) if len(fresh) else None
+        if self.count > 1.25 * self.laid_out:
+            xmin, ymin, xmax, ymax = self.bounds
+            h = float(np.sqrt((xmax - xmin) * (ymax - ymin) * _PER_CELL / self.count))
+            nx, ny = int(np.ceil((xmax - xmin) / h)), int(np.ceil((ymax - ymin) / h))
+            geometry = (xmin, ymin, h, nx, ny)
+            head = np.full(nx * ny, -1, np.intp)
+            self.grid = (
+                *kernels.grid_layout(self.points, self.count, *geometry),
+                head,
+                self.next,
+                self.points,
+                *geometry,
+            )
+            self.laid_out = self.count
+        else:
+            kernels.grid_insert(self.grid[3], self.next, self.points, begin, self.count, *self.grid[6:])
 
     def __len__(self) -> int:
         return self.count
 
     def query(self, q: FloatArray) -> NDArray[np.intp]:
         """Vertex ids (m,) nearest to the query points (m, 4)."""
-        best_d, best = np.full(len(q), np.inf), np.zeros(len(q), np.intp)
-        for tree, offset in ((self.main, 0), (self.recent, self.indexed)):
-            if tree is not None:
-                d, i = tree.query(q)
-                better = d < best_d
-                best_d[better], best[better] = d[better], self.ids[offset + i[better]]
-        return best
+        return self.ids[kernels.grid_query(np.ascontiguousarray(q), self.grid)]
 
 
 def check_pose_free(world: World, pose: ArrayLike, radius: float, name: str) -> FloatArray:
@@ -208,6 +224,22 @@ def check_robot_clear(obj: FloatArray, robot: FloatArray, robot_radius: float) -
         )
 
 
+class _Workspace:
+    """Buffers one part of a batch reuses from batch to batch, up to ``size`` candidates.
+
+    Fresh memory is expensive: every first touch of a 4 kB page faults (measured on the 2-core VM: writing a
+    fresh 12.6 MB array took 17 ns a particle, rewriting it 2 ns), so the per-batch arrays are kept.
+    """
+
+    def __init__(self, size: int, n_particles: int, path_samples: int) -> None:
+        self.particles = np.empty((size, n_particles, 3), np.float32)
+        self.weights = np.empty((size, n_particles), np.float32)
+        self.collision = np.empty(size)
+        self.good = np.empty(size, np.bool_)
+        self.path_xy = np.empty((size, path_samples, 2))
+        self.path_clearance = np.empty((size, path_samples))
+
+
 @dataclass
 class _Batch:
     """Candidate edges of one batch (arrays over the candidates)."""
@@ -226,7 +258,7 @@ class _Batch:
     robot: FloatArray
     clear: FloatArray  # the robot path's clearance beyond robot_radius (m)
     away: FloatArray  # (n, 2) unit direction away from the nearest wall or obstacle at the tightest point
-    # Filled by _propagate:
+    # Filled by _propagate (views of its workspace; rows of valid candidates only):
     particles: NDArray[np.float32] | None = None
     weights: NDArray[np.float32] | None = None
     collision: FloatArray | None = None
@@ -281,13 +313,18 @@ def grow_tree(
     particles[0], weights[0] = q0, 1.0 / P
 
     # NEAREST's indexes: the whole tree, and for each primitive the vertices of pure lineage (and the root).
-    index = {key: _NearestIndex(N) for key in ("all", *(cfg.allowed if cfg.nearest == "affinity" else ()))}
+    index = {
+        key: _NearestIndex(N, world.bounds) for key in ("all", *(cfg.allowed if cfg.nearest == "affinity" else ()))
+    }
     for key in index:
         index[key].add(np.zeros(1, np.intp), _embed(states[:1], cfg.theta_weight))
 
-    def candidates(size: int, chunk_rng: np.random.Generator, n: int) -> _Batch:
-        b = _extend(states[:n], robots[:n], index, world, primitive_set, cfg, chunk_rng, size)
-        b.ok &= _propagate(b, particles, weights, world, primitive_set, cfg, chunk_rng)
+    workspaces = [_Workspace(cfg.max_batch, P, cfg.path_samples) for _ in range(cfg.chunks)]
+    sqrt = np.stack([primitive_set.model(p)._sqrt for p in Primitive])  # once: U0's model is built per call
+
+    def candidates(size: int, chunk_rng: np.random.Generator, n: int, ws: _Workspace) -> _Batch:
+        b = _extend(states[:n], robots[:n], index, world, primitive_set, cfg, chunk_rng, size, ws)
+        b.ok &= _propagate(b, particles, weights, world, primitive_set, cfg, chunk_rng, ws, sqrt)
         return b
 
     n = 1
@@ -308,13 +345,14 @@ def grow_tree(
             size = int(min(cfg.max_batch, max(16, np.ceil(cfg.batch_fraction * n))))
             parts = max(1, min(cfg.chunks, size // 512))
             sizes = [size // parts + (i < size % parts) for i in range(parts)]
-            for b in list(pool.map(candidates, sizes, rng.spawn(parts), [n] * parts)):
+            for b in list(pool.map(candidates, sizes, rng.spawn(parts), [n] * parts, workspaces)):
                 idx = np.flatnonzero(b.ok)[: N - n]
                 k = len(idx)
                 sl = slice(n, n + k)
                 states[sl], robots[sl], parents[sl] = b.new[idx], b.robot[idx], b.near[idx]
                 prims[sl], phis[sl], dirs[sl], dists[sl] = b.prim[idx], b.phi[idx], b.sign[idx], b.d[idx]
-                particles[sl], weights[sl] = b.particles[idx], b.weights[idx]
+                np.take(b.particles, idx, axis=0, out=particles[sl])  # no (k, P, 3) temporary
+                np.take(b.weights, idx, axis=0, out=weights[sl])
                 e_time[sl], e_coll[sl] = b.time[idx], b.collision[idx]
                 up = lineage[b.near[idx]]
                 lineage[sl] = np.where((up < 0) | (up == b.prim[idx]), b.prim[idx], _MIXED)
@@ -356,9 +394,12 @@ def _extend(
     cfg: PlannerConfig,
     rng: np.random.Generator,
     size: int,
+    ws: _Workspace | None = None,
 ) -> _Batch:
-    """SAMPLE, NEAREST and NEW_STATE for a batch of ``size`` candidates."""
+    """SAMPLE, NEAREST and NEW_STATE for a batch of ``size`` candidates (``ws``: buffers to reuse)."""
+    ws = ws or _Workspace(size, 1, cfg.path_samples)
     r = primitive_set.system.r
+    hw, hh = 0.5 * world.width, 0.5 * world.height
     target = np.column_stack([world.sample_free(size, rng, clearance=r), rng.uniform(-np.pi, np.pi, size)])
     prim = rng.choice(np.array([int(p) for p in cfg.allowed], np.int8), size)
     sign = rng.choice(np.array(cfg.directions, float), size)
@@ -388,14 +429,13 @@ def _extend(
         if m.size == 0:
             continue
         batch, _ = primitive_set.path_batch(p, states[near[m]], robots[near[m]], phi[m], sign[m], d[m], new[m])
-        xy = batch.sample(cfg.path_samples)[..., :2]
-        c = world.clearance(xy.reshape(-1, 2)).reshape(len(m), -1)
-        # Clearance is 1-Lipschitz along the path: between samples i and i+1, spacing h apart, it is at
-        # least (c_i + c_i+1 - h) / 2, so the check holds for the continuous path, not only its samples.
-        spacing = batch.total_lengths / (cfg.path_samples - 1)
-        between = 0.5 * (c[:, :-1] + c[:, 1:] - spacing[:, None])
-        k = np.argmin(between, axis=1)
-        clear[m] = between[np.arange(len(m)), k] - cfg.robot_radius
+        xy, c = ws.path_xy[: len(m)], ws.path_clearance[: len(m)]
+        kernels.path_clearances(batch._poses, batch._cum, batch.turns, batch.lengths, batch.radii, hw, hh, xy, c)
+        if world.obstacles:
+            np.minimum(c, world.clearance(xy.reshape(-1, 2)).reshape(c.shape), out=c)
+        # Clearance is 1-Lipschitz along the path, so the bound between samples holds for the continuous path.
+        low, k = kernels.tightest(c, batch.total_lengths / (cfg.path_samples - 1))
+        clear[m] = low - cfg.robot_radius
         # Which way is free at the tightest point: the clearance gradient, by finite differences.
         tight = xy[np.arange(len(m)), k]
         h = 1e-4
@@ -446,51 +486,51 @@ def _propagate(
     primitive_set: PrimitiveSet,
     cfg: PlannerConfig,
     rng: np.random.Generator,
+    ws: _Workspace,
+    sqrt: FloatArray,
 ) -> NDArray[np.bool_]:
-    """PROPAGATE, UPDATE_WEIGHT and UPDATE_COST (Alg. 3) for the valid candidates; returns who survived."""
+    """PROPAGATE, UPDATE_WEIGHT and UPDATE_COST (Alg. 3) for the valid candidates; returns who survived.
+
+    ``sqrt`` (3, 3, 3): a factor S (S S^T = cov) of each primitive's model covariance, by primitive index.
+
+    Compiled (`tailkit.planning.kernels`): the formulas of `kernel_bandwidth` and `object_hit_probability`
+    particle by particle, on the particles as the tree stores them (float32). The model noise is drawn as
+    float32 standard normals (m, P, 3), candidate by candidate: faster to draw than float64, and finer than
+    the float32 the particles are kept in.
+    """
     n, P = len(b.near), particles.shape[1]
-    b.particles = np.zeros((n, P, 3), np.float32)
-    b.weights = np.zeros((n, P), np.float32)
-    b.collision = np.ones(n)
+    b.particles, b.weights, b.collision = ws.particles[:n], ws.weights[:n], ws.collision[:n]
     rows = np.flatnonzero(b.ok)
     if rows.size == 0:
         return b.ok
-    old = particles[b.near[rows]].astype(float)  # (m, P, 3)
-    w_old = weights[b.near[rows]].astype(float)
-    if cfg.mode == "simple":
-        phi_p = np.repeat(b.phi[rows, None], P, axis=1)
-    else:
-        # Aim each particle's drag at the predicted state, allowing for the model's lateral drift.
-        phi_p = aim(b.local[rows, None], b.sign[rows, None], old[..., :2], b.new[rows, None, :2])
-    sign_p = np.repeat(b.sign[rows, None], P, axis=1)
-    disp = np.empty_like(old)
-    for p in cfg.allowed:
-        m = b.prim[rows] == p
-        if not m.any():
-            continue
-        model = primitive_set.model(p)
-        # U0's mean depends on each edge's drag distance; U1's and U2's is the model's own.
-        mean = np.repeat(b.local[rows[m]], P, axis=0) if p is Primitive.U0 else None
-        cnt = int(m.sum()) * P
-        disp[m] = model.sample_displacements(phi_p[m].ravel(), cnt, rng, sign_p[m].ravel(), mean=mean).reshape(-1, P, 3)
-    new = old + disp
-    new[..., 2] = wrap_to_pi(new[..., 2])
-    r = primitive_set.system.r
-    # Each particle is a Gaussian kernel of bandwidth h (module docstring): the share of its kernel whose disc
-    # would touch a wall or obstacle is lost, resolving collision likelihoods far below 1/P.
-    hit = object_hit_probability(world, new[..., :2], w_old, r)
-    lost = (w_old * hit).sum(axis=1)
-    w_new = w_old * (1.0 - hit)
-    total = w_new.sum(axis=1)
-    good = total > 1e-9
-    w_new[good] /= total[good, None]
-    # The robot's path was planned for the predicted state and moves with the object: a particle whose
-    # offset from the prediction points towards the obstacle by more than the clearance would hit.
-    offset = old[..., :2] - b.parent[rows, None, :2]
-    towards = -(offset * b.away[rows, None, :]).sum(axis=-1)
-    risk = (w_old * ndtr((towards - b.clear[rows, None]) / kernel_bandwidth(old[..., :2], w_old)[:, None])).sum(axis=1)
-    b.particles[rows], b.weights[rows] = new, w_new
-    b.collision[rows] = np.clip(1.0 - (1.0 - lost) * (1.0 - risk), 0.0, 1.0)  # float32 weights round
+    z = rng.standard_normal((rows.size, P, 3), dtype=np.float32)
+    adjustable = cfg.mode == "adjustable"
+    kernels.move_particles(
+        particles, b.near, rows, b.local, sqrt, b.prim, b.phi, b.sign, b.new, adjustable, z, ws.particles
+    )
+    # The walls' clearance is computed in the kernel; obstacles' through the world.
+    extra = np.zeros((0, 0))
+    if world.obstacles:
+        extra = world.clearance(ws.particles[rows, :, :2].reshape(-1, 2).astype(float)).reshape(rows.size, P)
+    hw, hh = 0.5 * world.width, 0.5 * world.height
+    kernels.weigh_particles(
+        particles,
+        weights,
+        b.near,
+        rows,
+        ws.particles,
+        primitive_set.system.r,
+        hw,
+        hh,
+        extra,
+        b.parent,
+        b.away,
+        b.clear,
+        MIN_BANDWIDTH,
+        ws.weights,
+        ws.collision,
+        ws.good,
+    )
     out = b.ok.copy()
-    out[rows] = good
+    out[rows] = ws.good[rows]
     return out
