@@ -244,9 +244,10 @@ def test_unknown_planner_names_the_allowed_ones(plan):
 
 
 def test_a_plan_through_an_obstacle_does_not_fit_the_world(plan):
-    world = World.fig12()
+    # An obstacle on the plan's second predicted state (the first the object is moved to).
+    world = WORLD.with_obstacles(Circle(tuple(plan.states[1, :2]), 0.1))
     inside = np.flatnonzero(~world.discs_free(plan.states[:, :2], PRIMS.system.r))
-    assert inside.size, "precondition: the open-arena plan puts a state in Fig. 12's box"
+    assert inside.size and inside[0] >= 1
     robot = SimulatedRobot(world, START, ROBOT_START, np.random.default_rng(0), PRIMS)
     with pytest.raises(PlanningError, match=rf"does not fit this world: its state {inside[0]} at"):
         execute_plan(robot, plan, PRIMS, "adjustable", world)
