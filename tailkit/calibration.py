@@ -5,8 +5,9 @@ pose change (dx, dy, dtheta) and the robot's final pose relative to the object's
 the model frame of `tailkit.motion_models`. Runs recorded at another phi or direction are mapped into that
 frame with `to_model_frame` first.
 
-Files are plain CSV with a commented header (units, primitive, source). `append_run` writes one run in
-one write call, flushed and fsynced, so a calibration that crashes or is interrupted keeps every run
+Files are plain CSV with a commented header (units, primitive, object shape, source); a file without a
+``# shape:`` line (written before other shapes were calibrated) holds runs of the cylinder. `append_run`
+writes one run in one write call, flushed and fsynced, so a calibration that crashes or is interrupted keeps every run
 recorded before. A write cut short (a full disk, a crash mid-write) leaves at most a torn final row, a
 last line without its newline: `read_runs` reports it (`TornRowWarning`) and leaves it out, and the next
 `append_run` drops it from the file before appending, so resuming loses nothing else. A run that is not
@@ -32,7 +33,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from tailkit.angles import TWO_PI, wrap_to_pi
-from tailkit.errors import ModelDataError
+from tailkit.errors import ModelDataError, TailkitError
 from tailkit.motion_models import (
     SCALE_HINT,
     GaussianMotionModel,
@@ -42,6 +43,7 @@ from tailkit.motion_models import (
     scale_problem,
     u0_robot_offset,
 )
+from tailkit.shapes import check_shape
 from tailkit.storage import atomic_write, cut_torn_line
 from tailkit.system import TailSystem
 from tailkit.validation import FloatArray
@@ -113,6 +115,7 @@ class RecordedRuns:
         robot_relative: (n, 3) robot pose relative to the object's new position (m, m, rad).
         source: free text (who, where, simulated or real).
         d: (n,) commanded drag distances of U0 runs (m), or None.
+        shape: the object that was moved (`tailkit.shapes.OBJECT_SHAPES`).
     """
 
     primitive: Primitive
@@ -120,9 +123,11 @@ class RecordedRuns:
     robot_relative: FloatArray
     source: str = ""
     d: FloatArray | None = None
+    shape: str = "cylinder"
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "primitive", Primitive.parse(self.primitive))
+        check_shape(self.shape)
         obj = np.asarray(self.object_delta, dtype=float)
         rob = np.asarray(self.robot_relative, dtype=float)
         obj, rob = (a.reshape(1, 3) if a.shape == (3,) else a.reshape(0, 3) if a.size == 0 else a for a in (obj, rob))
@@ -156,11 +161,12 @@ class RecordedRuns:
         )
 
 
-def _header(primitive: Primitive, source: str, with_d: bool) -> str:
+def _header(primitive: Primitive, source: str, with_d: bool, shape: str) -> str:
     columns = RUN_COLUMNS + ((DRAG_COLUMN,) if with_d else ())
     return (
         "# tailkit recorded runs, format tailkit.runs/1\n"
         f"# primitive: {primitive.name}\n"
+        f"# shape: {shape}\n"
         f"# source: {source.replace(chr(10), ' ')}\n"
         "# frame: model frame (phi = 0, direction +1); robot pose relative to the object's new position\n"
         "# units: m, m, rad\n" + ",".join(columns) + "\n"
@@ -214,7 +220,7 @@ def write_runs(path: str | os.PathLike, runs: RecordedRuns) -> Path:
     """Write all runs to a CSV file, replacing it atomically (`tailkit.storage.atomic_write`)."""
     ds = [None] * len(runs) if runs.d is None else runs.d
     body = "".join(_row(o, r, d) for o, r, d in zip(runs.object_delta, runs.robot_relative, ds, strict=True))
-    return atomic_write(path, _header(runs.primitive, runs.source, runs.d is not None) + body)
+    return atomic_write(path, _header(runs.primitive, runs.source, runs.d is not None, runs.shape) + body)
 
 
 def append_run(
@@ -225,16 +231,18 @@ def append_run(
     source: str = "",
     d: float | None = None,
     system: TailSystem | None = None,
+    shape: str = "cylinder",
 ) -> Path:
     """Append one run to a CSV file, writing the header if the file is new, in one write call, fsynced.
 
-    ``d`` is a U0 run's commanded drag distance (m); a file records it for all its runs or for none. A
-    torn final row already in the file is dropped first (`drop_torn_row`). The run must be finite and,
-    with ``system``, of plausible size for it (see the module docstring); else ModelDataError and the
-    file is left as it was.
+    ``d`` is a U0 run's commanded drag distance (m); a file records it for all its runs or for none.
+    ``shape`` is the object moved; a file holds runs of one shape. A torn final row already in the file
+    is dropped first (`drop_torn_row`). The run must be finite and, with ``system``, of plausible size
+    for it (see the module docstring); else ModelDataError and the file is left as it was.
     """
     path = Path(path)
     p = Primitive.parse(primitive)
+    check_shape(shape)
     if d is not None and p is not Primitive.U0:
         raise ModelDataError(f"only U0 runs have a drag distance d; got d={d!r} for a {p.name} run")
     row = _row(object_delta, robot_relative, d)
@@ -245,12 +253,14 @@ def append_run(
         existing = read_runs(path, system)
         if existing.primitive is not p:
             raise ModelDataError(f"{path} records {existing.primitive.name} runs; cannot append a {p.name} run")
+        if existing.shape != shape:
+            raise ModelDataError(f"{path} records runs of the {existing.shape}; cannot append a run of the {shape}")
         if (existing.d is not None) != (d is not None):
             raise ModelDataError(f"{path}: its runs {'have' if existing.d is not None else 'lack'} a d_m column")
         text = row
     else:
         path.parent.mkdir(parents=True, exist_ok=True)
-        text = _header(p, source, d is not None) + row
+        text = _header(p, source, d is not None, shape) + row
     data = text.encode("utf-8")
     fd = os.open(path, os.O_WRONLY | os.O_APPEND | os.O_CREAT, 0o644)
     try:
@@ -311,7 +321,14 @@ def read_runs(path: str | os.PathLike, system: TailSystem | None = None) -> Reco
     except ValueError as exc:
         raise ModelDataError(f"{path}: a row is not {k} numbers ({exc})") from exc
     d = values[:, 6] if k == 7 else None
-    runs = RecordedRuns(Primitive.parse(meta["primitive"]), values[:, :3], values[:, 3:6], meta.get("source", ""), d)
+    shape = meta.get("shape", "cylinder")
+    try:
+        check_shape(shape)
+    except TailkitError as exc:
+        raise ModelDataError(f"{path}: {exc}") from None
+    runs = RecordedRuns(
+        Primitive.parse(meta["primitive"]), values[:, :3], values[:, 3:6], meta.get("source", ""), d, shape
+    )
     if system is not None:
         _check_scale(runs, system, str(path))
     return runs
@@ -344,24 +361,39 @@ def fit_drag_model(runs: RecordedRuns, system: TailSystem, min_runs: int = MIN_R
     return PulleyDragModel(system, noise, robot_cov, source=note, gain=gain, offset=offset)
 
 
+def model_summary(models: MotionModels, d: float | None = None) -> dict[str, dict[str, list[float]]]:
+    """JSON-ready means of a model set, by primitive: ``mean`` object pose change (dx, dy m, dtheta rad) in
+    the model frame, its standard deviations ``sd``, and the robot's ``robot_mean`` relative to the object.
+    U0 is taken at drag distance d (m; default (L - L_min) / 2)."""
+    out = {}
+    for p in Primitive:
+        g = models.model(p, d)
+        out[p.name] = {
+            "mean": g.mean.tolist(),
+            "sd": np.sqrt(np.diag(g.cov)).tolist(),
+            "robot_mean": g.robot_mean.tolist(),
+        }
+    return out
+
+
 def model_table(models: Mapping[str, MotionModels], d: float | None = None) -> str:
     """Side-by-side text table of model sets (e.g. fitted beside the paper's Appendix A).
 
-    One row per primitive and model set: the mean object pose change (dx, dy in m, dtheta in rad) in the
-    model frame, its standard deviations, and the robot's mean pose relative to the object. U0 is shown at
-    drag distance d (m; default (L - L_min) / 2).
+    One row per primitive and model set: `model_summary`'s numbers (the mean object pose change, dx, dy in
+    m, dtheta in rad, in the model frame, its standard deviations, and the robot's mean pose relative to
+    the object). U0 is shown at drag distance d (m; default (L - L_min) / 2).
     """
     head = (
         f"{'':4s}{'models':>12s} {'dx':>7s} {'dy':>7s} {'dth':>7s}   {'sd dx':>6s} {'sd dy':>6s} {'sd dth':>6s}"
         f"   {'robot x':>7s} {'robot y':>7s}"
     )
     rows = [head]
+    summaries = {name: model_summary(m, d) for name, m in models.items()}
     for p in Primitive:
-        for name, m in models.items():
-            g = m.model(p, d)
-            sd = np.sqrt(np.diag(g.cov))
+        for name, s in summaries.items():
+            (mx, my, mt), (sx, sy, st), (rx, ry, _) = s[p.name]["mean"], s[p.name]["sd"], s[p.name]["robot_mean"]
             rows.append(
-                f"{p.name:4s}{name:>12s} {g.mean[0]:7.3f} {g.mean[1]:7.3f} {g.mean[2]:7.2f}   "
-                f"{sd[0]:6.3f} {sd[1]:6.3f} {sd[2]:6.2f}   {g.robot_mean[0]:7.3f} {g.robot_mean[1]:7.3f}"
+                f"{p.name:4s}{name:>12s} {mx:7.3f} {my:7.3f} {mt:7.2f}   {sx:6.3f} {sy:6.3f} {st:6.2f}   "
+                f"{rx:7.3f} {ry:7.3f}"
             )
     return "\n".join(rows)

@@ -40,6 +40,7 @@ from tailkit.planning.rrt import MODES, NEAREST_RULES, PlannerConfig, check_pose
 from tailkit.planning.search import GOAL_TERMS, Plan, Search, check_alpha
 from tailkit.planning.tree import Tree, check_tree_memory, inputs_digest
 from tailkit.primitives import PrimitiveSet
+from tailkit.shapes import OBJECT_SHAPES
 from tailkit.storage import check_writable_folder, write_json
 from tailkit.world import SCENARIOS, World, scenario
 
@@ -234,6 +235,9 @@ def _demo(args: argparse.Namespace) -> int:
 
     out = _check_tree_args(args)
     check_alpha(args.execute_alpha)
+    from tailkit.sim.robot import robot_primitive_set
+
+    executed = robot_primitive_set("simulated", shape=args.shape)  # the shape's models, before any long work
     primitive_set = PrimitiveSet.paper()
     world = scenario(args.scenario)
     start, goal = np.asarray(paper.START), np.asarray(paper.GOAL)
@@ -264,27 +268,30 @@ def _demo(args: argparse.Namespace) -> int:
     titles = [f"alpha1 = {a}: {p.counts} in {p.time:.0f} s" for a, p in zip(paper.FIG8_ALPHA1, plans, strict=True)]
     _figure_plans(plans, titles, primitive_set, world, goal, out / "fig8_plans.png")
     write_json(out / "fig8_plans.json", [p.to_dict() for p in plans])
-    _execute(args, out)
+    _execute(args, out, executed)
     return 0
 
 
-def _execute(args: argparse.Namespace, out: Path) -> None:
-    """Plan for the simulated robot with its fitted models and execute the plan in the simulation."""
+def _execute(args: argparse.Namespace, out: Path, primitive_set: PrimitiveSet) -> None:
+    """Plan for the simulated robot with its fitted models (of ``--shape``'s object) and execute the plan in
+    the simulation with that object."""
     import matplotlib.pyplot as plt
 
     from tailkit.execution import ClosedLoopSettings, ExecutionInterrupted, final_error
     from tailkit.experiments import Trial, execute_trial, make_plan, trial_robot
-    from tailkit.sim.robot import robot_primitive_set
+    from tailkit.sim.robot import models_file
     from tailkit.viz import plots
     from tailkit.viz.meshcat_view import MeshcatView, trajectory_frames
 
-    primitive_set = robot_primitive_set("simulated")
     world = scenario(args.scenario)
     alpha = check_alpha(args.execute_alpha)
     config = PlannerConfig(
         n_nodes=args.nodes, n_particles=args.particles, directions=tuple(args.directions), nearest=args.nearest
     )
-    print(f"\nSimulated robot: a tree of {args.nodes} vertices with its fitted models (data/sim_models.json)")
+    print(
+        f"\nSimulated robot with the {args.shape}: a tree of {args.nodes} vertices with its fitted models "
+        f"(data/{models_file('.', args.shape).name})"
+    )
     plan = make_plan(primitive_set, alpha, world, config, args.seed)
     _print_plans([plan])
     trial = Trial(
@@ -306,7 +313,8 @@ def _execute(args: argparse.Namespace, out: Path) -> None:
     fig.savefig(out / "execution.png", dpi=100, bbox_inches="tight")
     plt.close(fig)
     cfg = robot.scene.config
-    with MeshcatView(world, primitive_set.system, cfg.n_links, robot_size=(*cfg.robot_size, 0.08)) as view:
+    size = (*cfg.robot_size, 0.08)
+    with MeshcatView(world, primitive_set.system, cfg.n_links, robot_size=size, object_shape=cfg.object_shape) as view:
         view.animate(trajectory_frames(robot.trajectory), fps=20, play=False)
         view.export_html(out / "replay.html")
     print(f"figure written to {out / 'execution.png'}, 3-D replay to {out / 'replay.html'}")
@@ -320,8 +328,8 @@ def _calibrate(args: argparse.Namespace) -> int:
     from tailkit.sim.robot import simulated_system
 
     out = check_writable_folder(data_dir() if args.out is None else args.out, "--out")
-    models, path = calibrate_and_fit(out, args.runs, args.seed)
-    print(f"fitted models written to {path}\n")
+    models, path = calibrate_and_fit(out, args.runs, args.seed, shape=args.shape)
+    print(f"fitted models of the {args.shape} written to {path}\n")
     print(model_table({"paper": MotionModels.paper(simulated_system()), "simulated": models}))
     return 0
 
@@ -340,18 +348,24 @@ def _experiments(args: argparse.Namespace) -> int:
     out = check_writable_folder(args.out, "--out")
     if args.record:
         check_writable_folder(Path(args.record).parent, "--record's folder")
-    primitive_set = robot_primitive_set("simulated")
-    parts = {
-        "fig9": ex.fig9_trials(primitive_set, args.nodes, args.trials, args.seed),
-        "fig12": ex.fig12_trials(primitive_set, args.nodes, args.trials, args.seed),
+    # Every shape's models are loaded first, so a missing or mismatched file stops the command at once.
+    primitive_set = robot_primitive_set("simulated", shape=args.shape)
+    shape_sets = [robot_primitive_set("simulated", shape=s) for s in OBJECT_SHAPES] if "shapes" in args.figures else []
+    make = {
+        "fig9": lambda: ex.fig9_trials(primitive_set, args.nodes, args.trials, args.seed),
+        "fig12": lambda: ex.fig12_trials(primitive_set, args.nodes, args.trials, args.seed),
+        "shapes": lambda: ex.shape_trials(shape_sets, args.nodes, args.trials, args.seed),
     }
     record = {}
     records = [out / "experiments.json"] + ([Path(args.record)] if args.record else [])
-    for name, trials in parts.items():
+    for name in dict.fromkeys(args.figures):
+        trials = make[name]()
         results = ex.run_trials(trials, max_workers=args.workers)
         summaries = ex.summarize(trials, results)
         print(f"\n{name}:\n{ex.summary_table(summaries)}")
-        record[name] = ex.results_to_dict(summaries, results)
+        record[name] = ex.shape_record(trials, results) if name == "shapes" else ex.results_to_dict(summaries, results)
+        if name == "shapes":
+            print(f"\n{ex.shape_table(record[name])}")
         for path in records:  # after each part, so a later failure keeps the finished one
             write_json(path, record)
         fig = plots.plot_trials(trials, results, primitive_set, paper.GOAL)
@@ -368,7 +382,7 @@ def _plan(args: argparse.Namespace) -> int:
     from tailkit.sim.robot import robot_primitive_set
 
     out = _check_tree_args(args)
-    primitive_set = robot_primitive_set(args.robot, args.models)
+    primitive_set = robot_primitive_set(args.robot, args.models, args.shape)
     world = scenario(args.scenario)
     alpha = check_alpha(args.alpha)
     start = check_pose_free(world, args.start, primitive_set.system.r, "start")
@@ -434,6 +448,10 @@ def _tree_options(p: argparse.ArgumentParser, nodes: int, nearest: str = "plain"
     p.add_argument("--out", default="out", help="folder for figures and JSON (default ./out)")
 
 
+def _shape_option(p: argparse.ArgumentParser, what: str) -> None:
+    p.add_argument("--shape", choices=OBJECT_SHAPES, default="cylinder", help=f"{what} (default cylinder)")
+
+
 def _alpha_option(p: argparse.ArgumentParser, flag: str, default: list[float], what: str) -> None:
     p.add_argument(
         flag,
@@ -480,10 +498,12 @@ def build_parser() -> argparse.ArgumentParser:
     demo.add_argument(
         "--planner", choices=PLANNERS, default="replanning", help="closed-loop planner (default replanning)"
     )
+    _shape_option(demo, "the object the simulated robot plans for (with its fitted models) and moves")
     demo.set_defaults(func=_demo)
     cal = sub.add_parser("calibrate", help="calibration runs in the simulation and the fitted models")
     cal.add_argument("--runs", type=_positive_int, default=30, help="runs a primitive (default 30, at least 10)")
     cal.add_argument("--seed", type=_seed, default=0, help="seed of the runs (default 0)")
+    _shape_option(cal, "the object calibrated (its own run and models files)")
     cal.add_argument(
         "--out",
         default=None,
@@ -492,6 +512,15 @@ def build_parser() -> argparse.ArgumentParser:
     )
     cal.set_defaults(func=_calibrate)
     exp = sub.add_parser("experiments", help="the experiments of Sec. VI-C (Figs. 9-12) in the simulation")
+    exp.add_argument(
+        "--figures",
+        nargs="+",
+        choices=("fig9", "fig12", "shapes"),
+        default=["fig9", "fig12"],
+        help="which experiments: Figs. 9-11, Fig. 12, and/or 'shapes' (Sec. VI-D: Fig. 9's U1 + U2 column with the "
+        "adjustable planner for every object shape, each with its own fitted models) (default fig9 fig12)",
+    )
+    _shape_option(exp, "the object of fig9 and fig12 (with its fitted models)")
     exp.add_argument("--trials", type=_positive_int, default=10, help="trials a preference and planner (default 10)")
     exp.add_argument("--nodes", type=_positive_int, default=250_000, help="vertices of each tree (default 250000)")
     exp.add_argument("--workers", type=_positive_int, default=None, help="processes (default: one a core)")
@@ -518,6 +547,13 @@ def build_parser() -> argparse.ArgumentParser:
     )
     plan.add_argument(
         "--models", default=None, help="motion-model file to plan with (e.g. fitted ones); default the robot's own"
+    )
+    plan.add_argument(
+        "--shape",
+        choices=OBJECT_SHAPES,
+        default=None,
+        help="object shape: the simulated robot plans with that shape's fitted models (data/sim_<shape>_models.json); "
+        "a --models file must hold that shape's (default: the cylinder, or whatever --models holds)",
     )
     _tree_options(plan, 50_000)
     plan.set_defaults(func=_plan)

@@ -10,6 +10,9 @@
 * Fig. 12: the obstacle scenario (`tailkit.world.World.fig12`), the paper's three preferences Path-1..3 on
   one tree of all three primitives (a simple-mode tree for the simple planner), each planner x 10 trials;
   collisions and arrivals (within 0.30 m) counted.
+* Other shapes (Sec. VI-D, `shape_trials`): Fig. 9's U1 + U2 column with the adjustable planner for each
+  object shape, planned with that shape's fitted models and executed with that object. A trial's shape is
+  its models' (``Trial.shape``); results and summaries carry it.
 
 The trees use the NEAREST and J2 options that reproduce Fig. 8's plan kinds (`NEAREST`, `GOAL_TERM`: the
 measured reasons are in `tailkit.planning.rrt` and the README). Trials run in parallel processes through
@@ -79,6 +82,11 @@ class Trial:
     robot_start: tuple[float, float, float] = paper.ROBOT_START
     goal: tuple[float, float, float] = paper.GOAL
 
+    @property
+    def shape(self) -> str:
+        """The object moved: the one the plan's models were calibrated with."""
+        return self.primitive_set.models.shape
+
 
 @dataclass(frozen=True)
 class TrialResult:
@@ -91,6 +99,7 @@ class TrialResult:
         collided: whether the object or robot hit a wall or obstacle; wall_time: the trial's own seconds.
         failure: None, or why the trial stopped part-way (its numbers are then those of the partial run)
             or could not run (its numbers are NaN).
+        shape: the object moved (records written before shapes were calibrated are the cylinder's).
     """
 
     scenario: str
@@ -107,11 +116,13 @@ class TrialResult:
     collided: bool
     wall_time: float
     failure: str | None = None
+    shape: str = "cylinder"
 
     @classmethod
     def of(cls, trial: Trial, **numbers: object) -> TrialResult:
         """The result of ``trial``: its labels, with the measured ``numbers`` by field name."""
-        return cls(trial.scenario, trial.preference, trial.planner, trial.seed, **numbers)  # type: ignore[arg-type]
+        labels = (trial.scenario, trial.preference, trial.planner, trial.seed)
+        return cls(*labels, **numbers, shape=trial.shape)  # type: ignore[arg-type]
 
 
 def _rng(trial: Trial, stream: int) -> np.random.Generator:
@@ -304,14 +315,24 @@ def fig9_trials(
     planners: Iterable[str] = PLANNERS,
     settings: ClosedLoopSettings | None = None,
     progress: bool = True,
+    columns: Iterable[str] = tuple(paper.FIG9_PREFERENCES),
 ) -> list[Trial]:
     """The trials of Figs. 9-11: the Fig. 8 preferences in one tree of all three primitives x planners x
-    ``trials``; a column whose kind of plan that tree cannot give is planned in a tree of its primitives."""
+    ``trials``; a column whose kind of plan that tree cannot give is planned in a tree of its primitives.
+    ``columns`` selects Fig. 9's columns (labels of `tailkit.paper.FIG9_PREFERENCES`); a column's trees have
+    the same seeds whichever others are selected."""
     planners = _check_planners(planners)
+    chosen = list(columns)
+    bad = [c for c in chosen if c not in paper.FIG9_PREFERENCES]
+    if bad or not chosen:
+        raise TailkitError(f"columns must be a non-empty selection of {tuple(paper.FIG9_PREFERENCES)}, got {chosen!r}")
+    preferences = {label: a for label, a in paper.FIG9_PREFERENCES.items() if label in chosen}
     world = World.paper()
     config = PlannerConfig(n_nodes=n_nodes, directions=paper.DIRECTIONS, nearest=NEAREST)
-    plans = _plans_by_planner(primitive_set, world, config, seed, paper.FIG9_PREFERENCES, planners, progress)
+    plans = _plans_by_planner(primitive_set, world, config, seed, preferences, planners, progress)
     for k, (label, alpha) in enumerate(paper.FIG9_PREFERENCES.items()):
+        if label not in preferences:
+            continue
         allowed = COLUMN_PRIMITIVES[label]
         if all(_is_kind(plan, allowed) for plan, _ in plans[label].values()):
             continue
@@ -341,6 +362,31 @@ def fig12_trials(
     return _expand("obstacle", plans, primitive_set, world, trials, seed, settings)
 
 
+#: The shape experiment's case (Sec. VI-D beside Fig. 9): its Fig. 9 column and planner.
+SHAPE_COLUMN, SHAPE_PLANNER = "U1+U2", "adjustable"
+
+
+def shape_trials(
+    primitive_sets: Sequence[PrimitiveSet],
+    n_nodes: int = 250_000,
+    trials: int = paper.TRIALS,
+    seed: int = 0,
+    settings: ClosedLoopSettings | None = None,
+    progress: bool = True,
+) -> list[Trial]:
+    """Fig. 9's U1 + U2 column with the adjustable planner (`fig9_trials`) for each primitive set, i.e. each
+    object shape with its own fitted models (``primitive_set.models.shape``), from the paper's start to its
+    goal; the same seeds for every shape."""
+    shapes = [ps.models.shape for ps in primitive_sets]
+    if not shapes or len(set(shapes)) != len(shapes):
+        raise TailkitError(f"shape_trials needs primitive sets of distinct shapes, got {shapes}")
+    return [
+        t
+        for ps in primitive_sets
+        for t in fig9_trials(ps, n_nodes, trials, seed, (SHAPE_PLANNER,), settings, progress, (SHAPE_COLUMN,))
+    ]
+
+
 def _check_planners(planners: Iterable[str]) -> list[str]:
     out = list(planners)
     bad = [p for p in out if p not in PLANNERS]
@@ -364,6 +410,7 @@ class Summary:
         arrivals: trials ending within `tailkit.paper.ARRIVAL_RADIUS` of the goal.
         replans: mean number of new plans a trial.
         failures: trials that failed (see `TrialResult.failure`).
+        shape: the object moved.
     """
 
     scenario: str
@@ -383,21 +430,22 @@ class Summary:
     replans: float
     predicted_collision: float = float("nan")
     failures: int = 0
+    shape: str = "cylinder"
 
 
 def summarize(trials: Sequence[Trial], results: Sequence[TrialResult]) -> list[Summary]:
-    """One `Summary` per (scenario, preference, planner), in the order they first appear.
+    """One `Summary` per (scenario, shape, preference, planner), in the order they first appear.
 
     Distances are from each trial's goal. Trials that could not run at all (NaN results) are left out of
     the numbers and counted in ``failures``, as are trials that stopped part-way (those keep their numbers).
     """
     if len(trials) != len(results):
         raise TailkitError(f"{len(trials)} trials but {len(results)} results")
-    groups: dict[tuple[str, str, str], list[int]] = {}
+    groups: dict[tuple[str, str, str, str], list[int]] = {}
     for i, r in enumerate(results):
-        groups.setdefault((r.scenario, r.preference, r.planner), []).append(i)
+        groups.setdefault((r.scenario, r.shape, r.preference, r.planner), []).append(i)
     out = []
-    for (scenario, pref, planner), every in groups.items():
+    for (scenario, shape, pref, planner), every in groups.items():
         failures = sum(results[i].failure is not None for i in every)
         idx = [i for i in every if np.all(np.isfinite(results[i].final))] or every
         g = np.asarray(trials[idx[0]].goal, dtype=float)
@@ -424,6 +472,7 @@ def summarize(trials: Sequence[Trial], results: Sequence[TrialResult]) -> list[S
                 float(np.mean([results[i].replans for i in idx])),
                 float(trials[idx[0]].plan.collision_likelihood),
                 failures,
+                shape,
             )
         )
     return out
@@ -432,14 +481,15 @@ def summarize(trials: Sequence[Trial], results: Sequence[TrialResult]) -> list[S
 def summary_table(summaries: Sequence[Summary]) -> str:
     """A plain-text table of summaries (m and s)."""
     head = (
-        f"{'scenario':9s} {'preference':10s} {'planner':10s} {'n':>3s} {'precision':>9s} {'accuracy':>8s} "
+        f"{'scenario':9s} {'shape':8s} {'preference':10s} {'planner':10s} {'n':>3s} {'precision':>9s} {'accuracy':>8s} "
         f"{'err mean':>8s} {'min':>6s} {'max':>6s} {'time':>7s} {'+-':>5s} {'plan t':>6s} {'coll':>4s} "
         f"{'arr':>3s} {'replans':>7s} {'p(coll)':>7s}"
     )
     rows = [
-        f"{s.scenario:9s} {s.preference:10s} {s.planner:10s} {s.n:3d} {s.precision:9.3f} {s.accuracy:8.3f} "
-        f"{s.mean_error:8.3f} {s.min_error:6.3f} {s.max_error:6.3f} {s.time_mean:7.1f} {s.time_std:5.1f} "
-        f"{s.predicted_time:6.1f} {s.collisions:4d} {s.arrivals:3d} {s.replans:7.1f} {s.predicted_collision:7.2f}"
+        f"{s.scenario:9s} {s.shape:8s} {s.preference:10s} {s.planner:10s} {s.n:3d} {s.precision:9.3f} "
+        f"{s.accuracy:8.3f} {s.mean_error:8.3f} {s.min_error:6.3f} {s.max_error:6.3f} {s.time_mean:7.1f} "
+        f"{s.time_std:5.1f} {s.predicted_time:6.1f} {s.collisions:4d} {s.arrivals:3d} {s.replans:7.1f} "
+        f"{s.predicted_collision:7.2f}"
         for s in summaries
     ]
     return "\n".join([head, *rows])
@@ -448,3 +498,89 @@ def summary_table(summaries: Sequence[Summary]) -> str:
 def results_to_dict(summaries: Sequence[Summary], results: Sequence[TrialResult]) -> dict:
     """JSON-ready record of an experiment."""
     return {"units": "m, s, rad", "summaries": [asdict(s) for s in summaries], "trials": [asdict(r) for r in results]}
+
+
+#: A U0 run "stalls" when the object moves less than this (m): the wound chain slipped off it.
+STALL_DISTANCE = 0.02
+
+
+def shape_record(trials: Sequence[Trial], results: Sequence[TrialResult], directory: str | None = None) -> dict:
+    """JSON-ready record of `shape_trials` with what explains it, shape by shape (Sec. VI-D):
+
+    * ``summaries``, ``trials`` (`results_to_dict`) and ``plans``: each shape's plan (counts, predicted s);
+    * ``models``: each shape's fitted models (`tailkit.calibration.model_summary`, U0 at the largest d);
+    * ``u0``: each shape's U0 fit (offset + gain d) beside Eq. 8's gain (1, 0, 2/r), the share of its U0
+      runs that stalled (`STALL_DISTANCE`) and their number;
+    * ``free_body``: the laid-tail drag of Fig. 3 round each shape (`tailkit.sim.free_body`): the phase-1
+      travel ratio (0.5), the slip onset against the capstan L_min, the turn rate against Eq. 8's 2/r;
+    * ``slip_sweep``: the cylinder's and the square's slip onsets over `tailkit.sim.free_body.SWEEP`.
+
+    Models and U0 runs are read from ``directory`` (default the data folder).
+    """
+    from tailkit.calibration import model_summary, read_runs
+    from tailkit.datafiles import data_dir
+    from tailkit.sim.calibration_runs import runs_file
+    from tailkit.sim.free_body import pulley_experiment, slip_sweep
+    from tailkit.sim.robot import load_sim_models, models_file
+    from tailkit.sim.scene import SimConfig
+
+    folder = data_dir() if directory is None else directory
+    shapes = list(dict.fromkeys(t.shape for t in trials))
+    record = results_to_dict(summarize(trials, results), results)
+    first = {s: next(t for t in trials if t.shape == s) for s in shapes}
+    record["plans"] = {s: {"counts": t.plan.counts, "predicted_time": t.plan.time} for s, t in first.items()}
+    record.update(models={}, u0={}, free_body={}, slip_sweep={})
+    for s in shapes:
+        models = load_sim_models(models_file(folder, s), s)
+        system = models.u0.system
+        runs = read_runs(runs_file(folder, "U0", s), system)
+        record["models"][s] = model_summary(models)
+        record["u0"][s] = {
+            "gain": models.u0.gain.tolist(),
+            "offset": models.u0.offset.tolist(),
+            "eq8_gain": [1.0, 0.0, 2.0 / system.r],
+            "stalled": float(np.mean(np.hypot(*runs.object_delta[:, :2].T) < STALL_DISTANCE)),
+            "runs": len(runs),
+        }
+        run = pulley_experiment(system, SimConfig(object_shape=s))
+        record["free_body"][s] = {
+            "pulley": run.ratio(),
+            "slip_onset": run.slip_onset(),
+            "l_min": run.l_min,
+            "turn_rate": run.turn_rate(),
+            "eq8_turn_rate": 2.0 / system.r,
+        }
+    for s in ("cylinder", "square"):
+        record["slip_sweep"][s] = slip_sweep(config=SimConfig(object_shape=s))
+    return record
+
+
+def shape_table(record: dict) -> str:
+    """Plain-text tables of a `shape_record`: the trials by shape, the fitted models, U0 and the free body."""
+    rows = [
+        f"{'shape':9s} {'plan':22s} {'err mean':>8s} {'min':>6s} {'max':>6s} {'arr':>3s} {'time':>6s} {'plan t':>6s}"
+    ]
+    for s in record["summaries"]:
+        counts = ", ".join(f"{k} {v}" for k, v in record["plans"][s["shape"]]["counts"].items() if v)
+        rows.append(
+            f"{s['shape']:9s} {counts:22s} {s['mean_error']:8.3f} {s['min_error']:6.3f} {s['max_error']:6.3f} "
+            f"{s['arrivals']:3d} {s['time_mean']:6.1f} {s['predicted_time']:6.1f}"
+        )
+    rows += ["", f"{'shape':9s} {'':4s} {'dx':>7s} {'dy':>7s} {'dth':>7s} {'sd dx':>6s} {'sd dy':>6s} {'sd dth':>6s}"]
+    for p in Primitive:
+        for shape, m in record["models"].items():
+            (mx, my, mt), (sx, sy, st) = m[p.name]["mean"], m[p.name]["sd"]
+            rows.append(f"{shape:9s} {p.name:4s} {mx:7.3f} {my:7.3f} {mt:7.2f} {sx:6.3f} {sy:6.3f} {st:6.2f}")
+    rows += [
+        "",
+        f"{'shape':9s} {'U0 gain dx':>10s} {'dth/d':>7s} {'offset':>7s} {'stalled':>7s}   {'pulley':>6s} "
+        f"{'slip':>6s} {'L_min':>6s} {'turn':>6s} {'Eq. 8':>6s}",
+    ]
+    for shape, u in record["u0"].items():
+        f = record["free_body"][shape]
+        rows.append(
+            f"{shape:9s} {u['gain'][0]:10.2f} {u['gain'][2]:7.1f} {u['offset'][0]:7.3f} {u['stalled']:7.2f}   "
+            f"{f['pulley']:6.3f} {f['slip_onset']:6.3f} {f['l_min']:6.3f} {f['turn_rate']:6.1f} "
+            f"{f['eq8_turn_rate']:6.1f}"
+        )
+    return "\n".join(rows)

@@ -32,6 +32,7 @@ from tailkit.datafiles import data_dir
 from tailkit.dubins import advance
 from tailkit.errors import ModelDataError, TailkitError
 from tailkit.pulley import check_drag_distance, u0_displacement
+from tailkit.shapes import check_shape
 from tailkit.storage import write_json
 from tailkit.system import TailSystem
 from tailkit.validation import FloatArray, generator
@@ -459,12 +460,20 @@ class PulleyDragModel:
 
 @dataclass(frozen=True, eq=False)
 class MotionModels:
-    """The models of U0, U1 and U2 that the planner and the notebooks use."""
+    """The models of U0, U1 and U2 that the planner and the notebooks use.
+
+    ``shape`` is the object they were calibrated with (`tailkit.shapes.OBJECT_SHAPES`; the paper's models
+    are the cylinder's). A simulated robot refuses models of another shape than the object in its scene.
+    """
 
     u0: PulleyDragModel
     u1: GaussianMotionModel
     u2: GaussianMotionModel
     source: str = ""
+    shape: str = "cylinder"
+
+    def __post_init__(self) -> None:
+        check_shape(self.shape)
 
     @classmethod
     def paper(cls, system: TailSystem | None = None) -> MotionModels:
@@ -488,7 +497,7 @@ class MotionModels:
         kind = PulleyDragModel if p is Primitive.U0 else GaussianMotionModel
         if not isinstance(model, kind):
             raise TailkitError(f"{p.name}'s model must be a {kind.__name__}, got {type(model).__name__}")
-        kwargs = {"u0": self.u0, "u1": self.u1, "u2": self.u2, "source": self.source}
+        kwargs = {"u0": self.u0, "u1": self.u1, "u2": self.u2, "source": self.source, "shape": self.shape}
         kwargs[p.name.lower()] = model
         return MotionModels(**kwargs)
 
@@ -532,6 +541,11 @@ def load_models(path: str | os.PathLike, system: TailSystem | None = None) -> Mo
     if wrong:
         raise ModelDataError(f"{path}: model entries {wrong} must be JSON objects")
     source = doc.get("source", "")
+    shape = doc.get("shape", "cylinder")  # files written before shapes were calibrated are the cylinder's
+    try:
+        check_shape(shape)
+    except TailkitError as exc:
+        raise ModelDataError(f"{path}: {exc}") from None
     try:
         u0 = models["U0"]
         pulley = PulleyDragModel(
@@ -557,7 +571,7 @@ def load_models(path: str | os.PathLike, system: TailSystem | None = None) -> Mo
         if isinstance(exc, ModelDataError):
             raise
         raise ModelDataError(f"{path}: malformed model entry ({exc!r})") from exc
-    loaded = MotionModels(pulley, gauss["U1"], gauss["U2"], source=source)
+    loaded = MotionModels(pulley, gauss["U1"], gauss["U2"], source=source, shape=shape)
     problem = models_scale_problem(loaded)
     if problem:
         raise ModelDataError(f"{path}: {problem}; the file says length_unit {unit!r}: {SCALE_HINT}")
@@ -611,6 +625,7 @@ def save_models(path: str | os.PathLike, models: MotionModels, source: str) -> P
     doc = {
         "format": MODEL_FORMAT,
         "source": source,
+        "shape": models.shape,
         "length_unit": "m",
         "angle_unit": "rad",
         "frame": "Object pose change for phi = 0 and direction +1; robot mean relative to the object's new "

@@ -14,15 +14,20 @@ from tailkit.validation import FloatArray
 OBJECT_SHAPES = ("cylinder", "square", "triangle", "star")
 
 
+def check_shape(shape: object) -> str:
+    """``shape`` if it is one of `OBJECT_SHAPES`; else TailkitError naming the allowed ones."""
+    if not isinstance(shape, str) or shape not in OBJECT_SHAPES:
+        raise TailkitError(f"unknown object shape {shape!r}; allowed: {', '.join(OBJECT_SHAPES)}")
+    return shape
+
+
 def object_outline(shape: str, radius: float) -> FloatArray | None:
     """Vertices (k, 2) of a non-circular object whose perimeter equals the cylinder's (2 pi r); None for it.
 
     Counterclockwise, centred on the centroid; the triangle and the star point along +x (the object's
     heading). The simulation and the 3-D view both draw the object from this outline.
     """
-    if shape not in OBJECT_SHAPES:
-        raise TailkitError(f"unknown object shape {shape!r}; allowed: {', '.join(OBJECT_SHAPES)}")
-    if shape == "cylinder":
+    if check_shape(shape) == "cylinder":
         return None
     perimeter = 2 * np.pi * radius
     if shape == "star":

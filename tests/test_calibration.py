@@ -139,7 +139,7 @@ def test_u0_fit_recovers_offset_and_gain_and_the_d_column_round_trips(tmp_path):
         append_run(path, "U0", o, r, source="synthetic", d=dd)
     runs = read_runs(path)
     np.testing.assert_array_equal(runs.d, d)
-    assert path.read_text().splitlines()[5].endswith(",d_m")
+    assert [ln for ln in path.read_text().splitlines() if not ln.startswith("#")][0].endswith(",d_m")
     model = fit_drag_model(runs, system)
     assert np.all(np.abs(model.offset - offset) < [0.006, 0.003, 0.06])  # about 2 standard errors
     assert np.all(np.abs(model.gain - gain) < [0.04, 0.02, 0.4])  # about 2 standard errors

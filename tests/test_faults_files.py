@@ -214,17 +214,24 @@ def test_tree_save_cut_short_keeps_the_previous_file(tree, tmp_path):
 # --------------------------------------------------------------------------------------------------
 
 
+def _data_lines(primitive: str) -> list[str]:
+    """The run rows of a committed run file (after its comment lines and column header)."""
+    lines = (DATA / f"sim_{primitive}.csv").read_text().splitlines()
+    return [ln for ln in lines if not ln.startswith("#")][1:]
+
+
 def _copy_runs(primitive: str, n: int, dest: Path, tail: str = "") -> Path:
     lines = (DATA / f"sim_{primitive}.csv").read_text().splitlines(keepends=True)
-    header = [ln for ln in lines if ln.startswith("#")] + [lines[5]]
-    rows = lines[6 : 6 + n]
+    k = sum(ln.startswith("#") for ln in lines)  # the comment lines, then the column header
+    header = lines[: k + 1]
+    rows = lines[k + 1 : k + 1 + n]
     path = dest / f"sim_{primitive}.csv"
     path.write_text("".join(header + rows) + tail)
     return path
 
 
 def test_torn_final_row_is_reported_and_dropped(tmp_path):
-    full = (DATA / "sim_U1.csv").read_text().splitlines()[6 + 5]
+    full = _data_lines("U1")[5]
     path = _copy_runs("U1", 5, tmp_path, tail=full[:25])
     with pytest.warns(TornRowWarning, match=r"torn"):
         runs = read_runs(path)
@@ -234,7 +241,7 @@ def test_torn_final_row_is_reported_and_dropped(tmp_path):
 
 def test_torn_number_with_all_its_fields_is_not_read_as_a_value(tmp_path):
     """A row cut inside its last number still has every field; without its newline it is a torn row."""
-    full = (DATA / "sim_U1.csv").read_text().splitlines()[6 + 5]
+    full = _data_lines("U1")[5]
     torn = full[:-6]
     assert torn.count(",") == full.count(",")
     path = _copy_runs("U1", 5, tmp_path, tail=torn)
@@ -244,7 +251,7 @@ def test_torn_number_with_all_its_fields_is_not_read_as_a_value(tmp_path):
 
 
 def test_append_after_a_torn_row_drops_it_and_keeps_every_other_run(tmp_path):
-    full = (DATA / "sim_U1.csv").read_text().splitlines()[6 + 5]
+    full = _data_lines("U1")[5]
     path = _copy_runs("U1", 5, tmp_path, tail=full[:30])
     before = read_runs(DATA / "sim_U1.csv").object_delta[:5]
     src = read_runs(DATA / "sim_U1.csv").source

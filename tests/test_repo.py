@@ -64,7 +64,7 @@ def test_demo_writes_figures(tmp_path, capsys):
 def test_calibrate_command_records_runs_and_prints_the_table(tmp_path, capsys):
     assert main(["calibrate", "--runs", "10", "--out", str(tmp_path)]) == 0
     for p in ("U0", "U1", "U2"):
-        assert len((tmp_path / f"sim_{p}.csv").read_text().splitlines()) == 6 + 10  # header lines + runs
+        assert len((tmp_path / f"sim_{p}.csv").read_text().splitlines()) == 7 + 10  # header lines + runs
     models = json.loads((tmp_path / "sim_models.json").read_text())
     assert models["models"]["U0"]["gain"] is not None
     text = capsys.readouterr().out

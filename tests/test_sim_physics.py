@@ -110,9 +110,7 @@ def test_pulley_run_rejects_what_it_cannot_measure(capstan_runs):
         short.slip_index()
 
 
-def test_free_body_needs_the_cylinder():
-    with pytest.raises(TailkitError, match="cylinder"):
-        pulley_experiment(SYSTEM, SimConfig(object_shape="square"))
+def test_free_body_refuses_a_bad_drag():
     with pytest.raises(TailkitError, match="travel must be a finite number > 0"):
         pulley_experiment(SYSTEM, travel=-0.1)
 

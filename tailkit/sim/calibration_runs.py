@@ -14,7 +14,12 @@ folder is refused at once instead of recording duplicate runs.
 U0 runs draw the drag distance d uniformly from the planner's range, [`U0_MIN_DISTANCE`, (L - L_min) / 2],
 and record it; U0's model is then fitted as offset + gain * d (`tailkit.calibration.fit_drag_model`),
 since the wrap itself moves the object before the drag begins, so the simulated U0 is not proportional
-to d (the README gives the measured values). Units: m, s, rad.
+to d (the README gives the measured values).
+
+Each object shape (Sec. VI-D) is calibrated on its own (``shape``, `calibrate_and_fit`): its run files and
+models file carry its name (``sim_square_U0.csv``, ``sim_square_models.json``; the cylinder keeps
+``sim_U0.csv`` and ``sim_models.json``) and say the shape in their headers; runs of one shape are never
+appended to, or fitted with, another's. Units: m, s, rad.
 """
 
 from __future__ import annotations
@@ -28,12 +33,13 @@ from tqdm.auto import tqdm
 
 from tailkit.calibration import MIN_RUNS, append_run, drop_torn_row, fit_drag_model, read_runs
 from tailkit.command import Command
-from tailkit.errors import TailkitError
+from tailkit.errors import ModelDataError, TailkitError
 from tailkit.motion_models import MotionModels, Primitive, save_models
 from tailkit.primitives import PrimitiveSet
 from tailkit.pulley import U0_MIN_DISTANCE
+from tailkit.shapes import check_shape
 from tailkit.sim.physical_primitives import DriveRules, PrimitiveDriver, PrimitiveRun
-from tailkit.sim.robot import simulated_primitive_set
+from tailkit.sim.robot import file_stem, models_file, simulated_primitive_set
 from tailkit.sim.scene import Scene, SimConfig
 from tailkit.storage import FolderLock
 from tailkit.validation import FloatArray, integer_at_least
@@ -47,9 +53,10 @@ START_DISTANCE = (0.8, 1.2)
 TAIL_BEND = 0.25
 
 
-def runs_file(directory: str | os.PathLike, primitive: Primitive | int | str) -> Path:
-    """Where the runs of a primitive are recorded: ``<directory>/sim_<U0|U1|U2>.csv``."""
-    return Path(directory) / f"sim_{Primitive.parse(primitive).name}.csv"
+def runs_file(directory: str | os.PathLike, primitive: Primitive | int | str, shape: str = "cylinder") -> Path:
+    """Where the runs of a primitive are recorded: ``<directory>/sim_<U0|U1|U2>.csv`` for the cylinder,
+    ``sim_<shape>_<U0|U1|U2>.csv`` for another shape (`tailkit.sim.robot.file_stem`)."""
+    return Path(directory) / f"{file_stem(shape)}_{Primitive.parse(primitive).name}.csv"
 
 
 def random_tail(
@@ -109,6 +116,7 @@ def calibrate(
     primitives_to_run: tuple[Primitive | int | str, ...] = (Primitive.U0, Primitive.U1, Primitive.U2),
     setup: CalibrationSetup | None = None,
     progress: bool = True,
+    shape: str = "cylinder",
 ) -> dict[Primitive, Path]:
     """Record ``n_runs`` runs of each primitive into ``directory`` (resuming any runs already there).
 
@@ -119,14 +127,27 @@ def calibrate(
         primitives_to_run: which primitives to calibrate.
         setup: robot, world and settings; default the simulated robot in the paper's arena.
         progress: show a progress bar over the runs.
+        shape: the object (`tailkit.shapes.OBJECT_SHAPES`); a given ``setup``'s ``sim_config`` must hold it.
     Returns:
         The run file of every calibrated primitive.
     Raises:
         FolderInUseError: another calibration holds ``directory``.
+        ModelDataError: a run file there holds runs of another shape.
     """
     integer_at_least(n_runs, "n_runs", 1)
+    setup = _setup(setup, shape)
     with FolderLock(directory):
         return _record(directory, n_runs, seed, primitives_to_run, setup, progress)
+
+
+def _setup(setup: CalibrationSetup | None, shape: str) -> CalibrationSetup:
+    """``setup``, or the default one for ``shape``; TailkitError if ``setup`` holds another shape."""
+    check_shape(shape)
+    if setup is None:
+        return CalibrationSetup(simulated_primitive_set(), World.paper(), SimConfig(object_shape=shape), DriveRules())
+    if setup.sim_config.object_shape != shape:
+        raise TailkitError(f"shape {shape!r} differs from the setup's object_shape {setup.sim_config.object_shape!r}")
+    return setup
 
 
 def _record(
@@ -134,20 +155,21 @@ def _record(
     n_runs: int,
     seed: int,
     primitives_to_run: tuple[Primitive | int | str, ...],
-    setup: CalibrationSetup | None,
+    setup: CalibrationSetup,
     progress: bool,
 ) -> dict[Primitive, Path]:
     """`calibrate`'s work, with the folder's lock held by the caller."""
-    setup = setup or CalibrationSetup(simulated_primitive_set(), World.paper(), SimConfig(), DriveRules())
-    system = setup.primitive_set.system
+    system, shape = setup.primitive_set.system, setup.sim_config.object_shape
     prims = [Primitive.parse(p) for p in primitives_to_run]
-    files = {p: runs_file(directory, p) for p in prims}
+    files = {p: runs_file(directory, p, shape) for p in prims}
     source = f"tailkit simulation (pymunk), seed {seed}, turning radius {setup.primitive_set.system.turning_radius} m"
     done = {}
     for p, f in files.items():
         if f.exists():
             drop_torn_row(f)
         existing = read_runs(f, system) if f.exists() and f.stat().st_size else None
+        if existing is not None and existing.shape != shape:
+            raise ModelDataError(f"{f} holds runs of the {existing.shape}; this calibration moves the {shape}")
         if existing is not None and existing.source != source:
             raise TailkitError(
                 f"{f} holds runs of another calibration ({existing.source!r}); resuming it with {source!r} "
@@ -158,36 +180,43 @@ def _record(
     children = {p: np.random.SeedSequence([seed, int(p)]).spawn(n_runs) for p in prims}
     for p, k in tqdm(todo, desc="calibration runs", unit="run", disable=not progress):
         run = one_run(setup, p, np.random.default_rng(children[p][k]))
-        append_run(files[p], p, run.object_delta, run.robot_relative, source=source, d=run.command.d, system=system)
+        append_run(files[p], p, run.object_delta, run.robot_relative, source, run.command.d, system, shape)
     return files
 
 
 def fit_models(
     files: dict[Primitive, Path], primitive_set: PrimitiveSet | None = None, min_runs: int = MIN_RUNS
 ) -> MotionModels:
-    """Motion models fitted from recorded run files of all three primitives (U0 as offset + gain * d)."""
+    """Motion models fitted from recorded run files of all three primitives (U0 as offset + gain * d), of
+    one object shape (the models' ``shape``)."""
     primitive_set = primitive_set or simulated_primitive_set()
     missing = {Primitive.U0, Primitive.U1, Primitive.U2} - set(files)
     if missing:
         raise TailkitError(f"fit_models needs run files of U0, U1 and U2; missing {sorted(p.name for p in missing)}")
     runs = {p: read_runs(f, primitive_set.system) for p, f in files.items()}
+    shapes = {p.name: r.shape for p, r in runs.items()}
+    if len(set(shapes.values())) != 1:
+        raise ModelDataError(f"the run files hold runs of different objects ({shapes}); fit each shape on its own")
     u0 = fit_drag_model(runs[Primitive.U0], primitive_set.system, min_runs)
     u1, u2 = (runs[p].fit(min_runs) for p in (Primitive.U1, Primitive.U2))
     counts = ", ".join(f"{p.name} {len(r)}" for p, r in runs.items())
-    return MotionModels(u0, u1, u2, source=f"fitted from simulated runs ({counts})")
+    shape = runs[Primitive.U0].shape
+    return MotionModels(u0, u1, u2, source=f"fitted from simulated runs of the {shape} ({counts})", shape=shape)
 
 
 def calibrate_and_fit(
-    directory: str | os.PathLike, n_runs: int = MIN_RUNS, seed: int = 0, progress: bool = True
+    directory: str | os.PathLike, n_runs: int = MIN_RUNS, seed: int = 0, progress: bool = True, shape: str = "cylinder"
 ) -> tuple[MotionModels, Path]:
-    """`calibrate` all three primitives, `fit_models`, and save them as ``<directory>/sim_models.json``.
+    """`calibrate` all three primitives with the object ``shape``, `fit_models`, and save them in the shape's
+    models file (`tailkit.sim.robot.models_file`: ``<directory>/sim_models.json`` for the cylinder).
 
     The folder stays locked from the first run to the saved models (saved atomically).
     """
     if integer_at_least(n_runs, "n_runs", 1) < MIN_RUNS:
         raise TailkitError(f"n_runs must be at least {MIN_RUNS} to fit the models, got {n_runs}")
+    setup = _setup(None, shape)
     with FolderLock(directory):
-        files = _record(directory, n_runs, seed, tuple(Primitive), None, progress)
+        files = _record(directory, n_runs, seed, tuple(Primitive), setup, progress)
         models = fit_models(files)
-        path = save_models(Path(directory) / "sim_models.json", models, f"{models.source}, seed {seed}")
+        path = save_models(models_file(directory, shape), models, f"{models.source}, seed {seed}")
     return models, path

@@ -17,6 +17,11 @@ point came out at 0.70 of the capstan L_min (0.14 against 0.20 m). Measured tens
 showed the floor holding the right side exactly to mu_t M_t g L_R / L, i.e. the analysis was right and the
 measurement short. With contacts the sweep agrees within 15 % (0.193 against 0.201 m for the paper).
 
+The same experiment runs with the other object shapes (Sec. VI-D): the chain is laid round the rear of
+the object's convex hull (a star's over its points), so the wrap angle is pi for every shape, and the
+analysis (tension split, L_min) does not depend on the outline. `PulleyRun.turn_rate` measures the
+object's rotation against Eq. 8's 2d/r.
+
 Units: m, s, rad.
 """
 
@@ -30,6 +35,7 @@ import pymunk
 from tailkit.errors import TailkitError
 from tailkit.paths import RobotPath
 from tailkit.pulley import l_min
+from tailkit.shapes import object_outline
 from tailkit.sim.scene import Scene, SimConfig
 from tailkit.system import TailSystem
 from tailkit.validation import FloatArray, positive_number
@@ -60,31 +66,41 @@ def _polyline_points(vertices: FloatArray, spacing: float, count: int) -> FloatA
     return np.array(out)
 
 
+def _rear_wrap(system: TailSystem, config: SimConfig, offset: float, n: int = 2000) -> FloatArray:
+    """Points (n, 2) round the rear half of the object (at the origin, heading +x), ``offset`` m off its
+    convex hull, from its lowest point (-y) through -x to its highest (+y).
+
+    Each point is the hull's support point for an outward normal plus ``offset`` times that normal, so a
+    hull vertex gives an arc and a hull edge a straight run (the joining chord); a circle gives a circle.
+    """
+    a = np.linspace(-0.5 * np.pi, -1.5 * np.pi, n)[1:-1]  # open: the lowest and highest faces are straight runs
+    normal = np.column_stack([np.cos(a), np.sin(a)])
+    outline = object_outline(config.object_shape, system.r)
+    if outline is None:
+        return (system.r + offset) * normal
+    support = outline[np.argmax(normal @ outline.T, axis=1)]
+    return support + offset * normal
+
+
 def laid_tail(
     system: TailSystem, config: SimConfig, left: float = 0.10, gap: float = 0.001
 ) -> tuple[FloatArray, FloatArray]:
     """The robot pose (3,) and chain joints (n_links + 1, 2) of Fig. 3 for an object at the origin, phi = 0.
 
     The robot heads +x on the object's right (-y) side, its rear ``left`` m ahead of the object's centre;
-    the chain runs back from the rear, round the object's rear at ``r + link_radius + gap`` from its
-    centre, and forward along the left (+y) side: the right strand (in the paper's naming: the side
-    away from the robot).
+    the chain runs back from the rear, round the object's rear at ``link_radius + gap`` from its convex
+    hull (for the cylinder: ``r + link_radius + gap`` from its centre), and forward along the left (+y)
+    side: the right strand (in the paper's naming: the side away from the robot).
     """
     left = positive_number(left, "left", "m", TailkitError)
-    c = system.r + config.link_radius + gap
-    arc = np.pi * c
+    wrap = _rear_wrap(system, config, config.link_radius + gap)
+    low, high = wrap[0, 1], wrap[-1, 1]
+    arc = float(np.linalg.norm(np.diff(wrap, axis=0), axis=1).sum() + abs(left - wrap[0, 0]))
     if left + arc >= system.L:
         raise TailkitError(f"left ({left} m) plus the wrap ({arc:.3f} m) must be shorter than L = {system.L} m")
-    s = np.linspace(0.0, system.L + 0.1, 4000)
-    ang = -np.pi / 2 - np.clip(s - left, 0.0, arc) / c
-    on_arc = np.column_stack([c * np.cos(ang), c * np.sin(ang)])
-    pts = np.where(
-        (s <= left)[:, None],
-        np.column_stack([left - s, np.full_like(s, -c)]),
-        np.where((s <= left + arc)[:, None], on_arc, np.column_stack([s - left - arc, np.full_like(s, c)])),
-    )
+    pts = np.vstack([[left, low], wrap, [wrap[-1, 0] + system.L + 0.1, high]])
     joints = _polyline_points(pts, system.L / config.n_links, config.n_links + 1)
-    robot = np.array([left + 0.5 * config.robot_size[0], -c, 0.0])
+    robot = np.array([left + 0.5 * config.robot_size[0], low, 0.0])
     return robot, joints
 
 
@@ -99,6 +115,7 @@ class PulleyRun:
             free end (m), to the link's length.
         end_travel: distance the free end of the tail has moved (m).
         l_min: the analytic L_min of `tailkit.pulley.l_min` (capstan friction), for comparison (m).
+        object_rotation: the object's rotation since the start (rad).
     """
 
     robot_travel: FloatArray
@@ -106,16 +123,27 @@ class PulleyRun:
     right_length: FloatArray
     end_travel: FloatArray
     l_min: float
+    object_rotation: FloatArray
+
+    def _phase_one(self, start: float, stop: float) -> FloatArray:
+        sel = (self.robot_travel >= start) & (self.robot_travel <= stop)
+        if sel.sum() < 2:
+            raise TailkitError(f"no recorded steps with robot travel in [{start}, {stop}] m")
+        return sel
 
     def ratio(self, start: float = 0.04, stop: float = 0.20) -> float:
         """Slope of object travel over robot travel (least squares) for robot travel in [start, stop] m.
 
         The ideal pulley of phase 1 gives 0.5.
         """
-        sel = (self.robot_travel >= start) & (self.robot_travel <= stop)
-        if sel.sum() < 2:
-            raise TailkitError(f"no recorded steps with robot travel in [{start}, {stop}] m")
+        sel = self._phase_one(start, stop)
         return float(np.polyfit(self.robot_travel[sel], self.object_travel[sel], 1)[0])
+
+    def turn_rate(self, start: float = 0.04, stop: float = 0.20) -> float:
+        """Slope of the object's rotation over its travel (rad/m, least squares) for robot travel in
+        [start, stop] m; Eq. 8 says 2/r in size (the object turns 2d/r while it moves d)."""
+        sel = self._phase_one(start, stop)
+        return float(np.polyfit(self.object_travel[sel], self.object_rotation[sel], 1)[0])
 
     def slip_index(self) -> int:
         """Index of the first step, past the first window, where the free end moves at `SLIP_SPEED`."""
@@ -163,22 +191,22 @@ def pulley_experiment(
     travel: float = 0.6,
     speed: float = 0.4,
 ) -> PulleyRun:
-    """Lay the tail as in Fig. 3 (`laid_tail`), drag it ``travel`` m at ``speed`` m/s and record the run."""
+    """Lay the tail as in Fig. 3 (`laid_tail`, round ``config.object_shape``), drag it ``travel`` m at
+    ``speed`` m/s and record the run."""
     config = config or SimConfig()
-    if config.object_shape != "cylinder":
-        raise TailkitError("the free-body experiment is the paper's cylinder; use object_shape='cylinder'")
     robot, joints = laid_tail(system, config, left)
     scene = Scene(system, World(), np.zeros(3), robot, tail=joints, config=config)
     end0 = joints[-1].copy()
-    rows: list[tuple[float, float, float, float]] = []
+    rows: list[tuple[float, float, float, float, float]] = []
 
     def record(s: Scene) -> None:
         end = float(np.linalg.norm(s.tail_points[-1] - end0))
-        rows.append((s.robot_pose[0] - robot[0], s.object_pose[0], right_side_length(s), end))
+        obj = s.object_pose
+        rows.append((s.robot_pose[0] - robot[0], obj[0], right_side_length(s), end, obj[2]))
 
     scene.drive(RobotPath.straight(robot, positive_number(travel, "travel", "m", TailkitError)), speed, record)
     a = np.array(rows)
-    return PulleyRun(a[:, 0], a[:, 1], a[:, 2], a[:, 3], l_min(system))
+    return PulleyRun(a[:, 0], a[:, 1], a[:, 2], a[:, 3], l_min(system), a[:, 4])
 
 
 #: The sweep of `slip_sweep`: (L m, M_o kg, mu_ot, r m), the paper's system first.
@@ -194,20 +222,24 @@ SWEEP = (
 
 
 def slip_sweep(
-    cases: tuple[tuple[float, float, float, float], ...] = SWEEP, system: TailSystem | None = None
+    cases: tuple[tuple[float, float, float, float], ...] = SWEEP,
+    system: TailSystem | None = None,
+    config: SimConfig | None = None,
 ) -> list[dict[str, float]]:
     """Slip onset in the physics against the capstan L_min (`tailkit.pulley.l_min`) for each case.
 
     Each case (L, M_o, mu_ot, r) replaces those fields of ``system`` (default the paper's); the tail is
-    dragged its own length. Returns one row a case: the four parameters, ``sim`` and ``analysis`` (m) and
-    their ``ratio``.
+    dragged twice its own length (a square's right side held the whole length in one case), round
+    ``config``'s object (default the cylinder). Returns one row a case: the
+    four parameters, ``sim`` and ``analysis`` (m), their ``ratio``, and the phase-1 travel ratio ``pulley``
+    (0.5 for an ideal pulley).
     """
     base = system or TailSystem.paper()
     rows = []
     for L, M_o, mu_ot, r in cases:
         s = base.replace(L=L, M_o=M_o, mu_ot=mu_ot, r=r)
-        run = pulley_experiment(s, travel=L)
+        run = pulley_experiment(s, config, travel=2 * L)
         onset = run.slip_onset()
         row = {"L": L, "M_o": M_o, "mu_ot": mu_ot, "r": r, "sim": onset, "analysis": run.l_min}
-        rows.append({**row, "ratio": onset / run.l_min})
+        rows.append({**row, "ratio": onset / run.l_min, "pulley": run.ratio()})
     return rows

@@ -3,8 +3,11 @@
 Setup (`simulated_primitive_set`). One robot: the simulated car has the geometry the planner assumes,
 `tailkit.primitives.PrimitiveSet` with the paper's system (steering lock 0.30 m, a full wrap circle, the
 strike on the steering-lock circle), so any plan from the paper's or the fitted models executes as planned.
-Its motion models come from calibration runs (`tailkit.sim.calibration_runs`), as in the paper. The
-free-body check of the pulley itself, independent of the wrap, is `tailkit.sim.free_body`.
+Its motion models come from calibration runs (`tailkit.sim.calibration_runs`), as in the paper, one set
+per object shape (Sec. VI-D: the cylinder, a square, a triangle, a star): each shape's runs and models
+have their own files (`models_file`), and a `SimulatedRobot` moves the object its models were calibrated
+with, refusing models of another shape. The free-body check of the pulley itself, independent of the
+wrap, is `tailkit.sim.free_body`.
 
 Units: m, s, rad.
 """
@@ -20,10 +23,11 @@ from numpy.typing import ArrayLike
 
 from tailkit.command import Command
 from tailkit.datafiles import data_dir
-from tailkit.errors import TailkitError
+from tailkit.errors import ModelDataError, TailkitError
 from tailkit.motion_models import MotionModels, load_models
 from tailkit.primitives import PrimitiveSet
 from tailkit.robot import TRACKER_ERROR, TRACKER_HEADING_ERROR, Observation
+from tailkit.shapes import check_shape
 from tailkit.sim.physical_primitives import DriveRules, PrimitiveDriver, PrimitiveRun
 from tailkit.sim.scene import Scene, SimConfig
 from tailkit.system import TailSystem
@@ -43,24 +47,62 @@ def simulated_primitive_set(models: MotionModels | None = None, system: TailSyst
     return PrimitiveSet(system, models or MotionModels.paper(system))
 
 
-def load_sim_models(path: str | os.PathLike | None = None) -> MotionModels:
-    """The models fitted to the simulated robot (default ``data/sim_models.json``, see `tailkit calibrate`)."""
-    return load_models(Path(path) if path is not None else data_dir() / "sim_models.json", simulated_system())
+def file_stem(shape: str) -> str:
+    """Start of a shape's data file names: ``sim`` for the cylinder (its names came first), else ``sim_<shape>``."""
+    return "sim" if check_shape(shape) == "cylinder" else f"sim_{shape}"
 
 
-def robot_primitive_set(robot: str, models_path: str | None = None) -> PrimitiveSet:
+def models_file(directory: str | os.PathLike, shape: str = "cylinder") -> Path:
+    """Where a shape's fitted models live: ``<directory>/sim_models.json``, ``sim_square_models.json``, ..."""
+    return Path(directory) / f"{file_stem(shape)}_models.json"
+
+
+def check_models_shape(models: MotionModels, shape: str, where: str) -> MotionModels:
+    """``models`` if they were calibrated with the object ``shape``; else ModelDataError (no silent mix)."""
+    if models.shape != check_shape(shape):
+        raise ModelDataError(
+            f"{where} holds models calibrated with the {models.shape}, not the {shape}: calibrate the {shape} "
+            f"(python -m tailkit calibrate --shape {shape}) and use its models"
+        )
+    return models
+
+
+def load_sim_models(path: str | os.PathLike | None = None, shape: str | None = None) -> MotionModels:
+    """The models fitted to the simulated robot moving ``shape`` (default the cylinder).
+
+    The file is ``path`` or the shape's own in the data folder (`models_file`; see `tailkit calibrate
+    --shape`). With ``shape`` given, a file of another shape's models is refused (ModelDataError).
+    """
+    if shape is not None:
+        check_shape(shape)
+    if path is None:
+        path = models_file(data_dir(), shape or "cylinder")
+        if not path.exists():
+            raise ModelDataError(
+                f"no fitted models of the {shape} in {path.parent} ({path.name}); record them with "
+                f"python -m tailkit calibrate --shape {shape}"
+            )
+    models = load_models(path, simulated_system())
+    return models if shape is None else check_models_shape(models, shape, str(path))
+
+
+def robot_primitive_set(robot: str, models_path: str | None = None, shape: str | None = None) -> PrimitiveSet:
     """The primitive set of the ``paper``'s robot or the ``simulated`` one, with models from ``models_path``.
 
     Default models: the paper's (``data/paper_models.json``) for the paper's robot, the fitted ones
-    (``data/sim_models.json``) for the simulated robot; any model file (e.g. fitted to a real car's runs)
-    can take their place.
+    (``data/sim_models.json``, or the ``shape``'s own file, `models_file`) for the simulated robot; any
+    model file (e.g. fitted to a real car's runs) can take their place. With ``shape`` given, models of
+    another shape are refused; the paper's models are the cylinder's.
     """
     if robot not in ("paper", "simulated"):
         raise TailkitError(f"robot must be 'paper' or 'simulated', got {robot!r}")
     system = simulated_system()  # one robot: the paper's system for both
     if models_path is not None:
-        return PrimitiveSet(system, load_models(models_path, system))
-    return PrimitiveSet(system, MotionModels.paper(system) if robot == "paper" else load_sim_models())
+        models = load_models(models_path, system)
+        return PrimitiveSet(system, models if shape is None else check_models_shape(models, shape, models_path))
+    if robot == "paper":
+        return PrimitiveSet(system, check_models_shape(MotionModels.paper(system), shape or "cylinder", "the paper"))
+    return PrimitiveSet(system, load_sim_models(shape=shape or "cylinder"))
 
 
 class SimulatedRobot:
@@ -78,7 +120,9 @@ class SimulatedRobot:
         tracker_error: half-width of the uniform position error (m); 0 for a perfect tracker.
         heading_error: half-width of the uniform heading error (rad).
         tail: initial chain joints (n_links + 1, 2); default straight behind the robot.
-        sim_config, drive_rules: numerical settings and execution rules.
+        sim_config, drive_rules: numerical settings and execution rules. The scene's object is the shape
+            the models were calibrated with (``primitive_set.models.shape``); a ``sim_config`` with another
+            ``object_shape`` is refused (ModelDataError), since those models would predict another object.
     """
 
     def __init__(
@@ -101,6 +145,10 @@ class SimulatedRobot:
         self.primitive_set = primitive_set or simulated_primitive_set()
         self.world, self.rng = world, rng
         self.tracker_error, self.heading_error = float(tracker_error), float(heading_error)
+        shape = self.primitive_set.models.shape
+        if sim_config is None:
+            sim_config = SimConfig(object_shape=shape)
+        check_models_shape(self.primitive_set.models, sim_config.object_shape, "the primitive set")
         self.scene = Scene(self.primitive_set.system, world, object_pose, robot_pose, tail, sim_config)
         self.driver = PrimitiveDriver(self.scene, self.primitive_set, drive_rules)
         self.runs: list[PrimitiveRun] = []

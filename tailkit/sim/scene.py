@@ -28,7 +28,7 @@ from numpy.typing import ArrayLike
 from tailkit.angles import rotation_matrices, wrap_to_pi
 from tailkit.errors import GeometryError, TailkitError
 from tailkit.paths import RobotPath
-from tailkit.shapes import OBJECT_SHAPES, object_outline
+from tailkit.shapes import check_shape, object_outline
 from tailkit.system import G, TailSystem
 from tailkit.validation import FloatArray, integer_at_least, polygon_area, pose, positive_number
 from tailkit.world import Circle, Polygon, Rectangle, World
@@ -77,8 +77,7 @@ class SimConfig:
         object.__setattr__(self, "link_radius", positive_number(self.link_radius, "link_radius", "m", TailkitError))
         if not (np.isfinite(self.dt) and 0 < self.dt <= 0.05):
             raise TailkitError(f"dt must lie in (0, 0.05] s, got {self.dt!r}")
-        if self.object_shape not in OBJECT_SHAPES:
-            raise TailkitError(f"unknown object shape {self.object_shape!r}; allowed: {', '.join(OBJECT_SHAPES)}")
+        check_shape(self.object_shape)
 
 
 def _robot_corners(robot: FloatArray, size: tuple[float, float]) -> FloatArray:

@@ -369,18 +369,24 @@ def plot_trajectory(trajectory: Trajectory, radius: float, ax: Axes | None = Non
     return ax
 
 
+def _case(item: TrialResult | Summary, every: Sequence[TrialResult | Summary]) -> str:
+    """A result's or summary's column label: its preference, with its object shape when ``every`` holds several."""
+    return item.preference if len({x.shape for x in every}) == 1 else f"{item.shape}: {item.preference}"
+
+
 def plot_trials(
     trials: Sequence[Trial], results: Sequence[TrialResult], primitive_set: PrimitiveSet, goal: ArrayLike
 ) -> plt.Figure:
-    """Fig. 9 (or 12): one column a preference, one row a planner; the plan and the trials' final poses."""
-    prefs = list(dict.fromkeys(r.preference for r in results))
+    """Fig. 9 (or 12): one column a preference (and object shape, when several), one row a planner; the plan
+    and the trials' final poses."""
+    prefs = list(dict.fromkeys(_case(r, results) for r in results))
     planners = list(dict.fromkeys(r.planner for r in results))
     fig, axes = plt.subplots(len(planners), len(prefs), figsize=(4.2 * len(prefs), 3.8 * len(planners)), squeeze=False)
     for t, r in zip(trials, results, strict=True):
-        ax = axes[planners.index(r.planner), prefs.index(r.preference)]
+        ax = axes[planners.index(r.planner), prefs.index(_case(r, results))]
         if not ax.lines:
             plot_plan(t.plan, primitive_set, t.world, ax, goal=goal, robot_paths=False)
-            ax.set_title(f"{r.preference}, {r.planner}: {t.plan.counts}", fontsize=8)
+            ax.set_title(f"{_case(r, results)}, {r.planner}: {t.plan.counts}", fontsize=8)
             x0, y0 = np.min(t.plan.states[:, :2], axis=0) - 0.5
             x1, y1 = np.max(t.plan.states[:, :2], axis=0) + 0.5
             ax.set_xlim(min(x0, -1.6), max(x1, 1.6))
@@ -392,17 +398,18 @@ def plot_trials(
 
 def plot_summary(summaries: Sequence[Summary]) -> plt.Figure:
     """Fig. 11: (a) execution time (mean, sd) against the plans' prediction, (b) distance from the goal
-    (mean, with min and max as error bars), one group of bars a preference, one bar a planner."""
-    prefs = list(dict.fromkeys(s.preference for s in summaries))
+    (mean, with min and max as error bars), one group of bars a preference (and object shape, when
+    several), one bar a planner."""
+    prefs = list(dict.fromkeys(_case(s, summaries) for s in summaries))
     planners = list(dict.fromkeys(s.planner for s in summaries))
     fig, (a, b) = plt.subplots(1, 2, figsize=(12, 4))
     width = 0.8 / (len(planners) + 1)
     x = np.arange(len(prefs))
     colours = {"simple": "tab:green", "adjustable": "tab:red", "replanning": "tab:purple"}
-    predicted = [next(s.predicted_time for s in summaries if s.preference == p) for p in prefs]
+    predicted = [next(s.predicted_time for s in summaries if _case(s, summaries) == p) for p in prefs]
     a.bar(x, predicted, width, color="tab:blue", label="model")
     for j, planner in enumerate(planners):
-        rows = [next(s for s in summaries if s.preference == p and s.planner == planner) for p in prefs]
+        rows = [next(s for s in summaries if _case(s, summaries) == p and s.planner == planner) for p in prefs]
         c = colours.get(planner, None)
         times = [s.time_mean for s in rows]
         a.bar(x + (j + 1) * width, times, width, yerr=[s.time_std for s in rows], color=c, label=planner)
