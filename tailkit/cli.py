@@ -9,8 +9,11 @@
 * ``plan``: one plan for a start, a goal and preferences alpha; writes a PNG and a JSON plan.
 * ``calibrate``: the calibration runs of Appendix A in the simulation (recorded run by run), the fitted
   models and the table beside the paper's.
-* ``experiments``: the experiments of Sec. VI-C in the simulation (Figs. 9-12), trials in parallel
-  processes; figures, a table and a JSON record.
+* ``experiments``: the experiments of Sec. VI-C in the simulation (Figs. 9-12) and, with ``--figures
+  shapes``, Sec. VI-D's other object shapes; trials in parallel processes; figures, a table and a JSON record.
+
+``--shape`` (calibrate, plan, demo, experiments) picks the object: the cylinder (default), a square, a
+triangle or a star, each with its own run and models files; models of another shape are refused.
 
 Bad arguments exit with code 2 and a one-line message, never a traceback, and are found before any long
 work: seeds, preferences, output folders (created and test-written first), model files, tree files
@@ -231,12 +234,11 @@ def _demo(args: argparse.Namespace) -> int:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
+    from tailkit.sim.robot import robot_primitive_set
     from tailkit.viz import plots
 
     out = _check_tree_args(args)
     check_alpha(args.execute_alpha)
-    from tailkit.sim.robot import robot_primitive_set
-
     executed = robot_primitive_set("simulated", shape=args.shape)  # the shape's models, before any long work
     primitive_set = PrimitiveSet.paper()
     world = scenario(args.scenario)

@@ -10,8 +10,9 @@
 * Fig. 12: the obstacle scenario (`tailkit.world.World.fig12`), the paper's three preferences Path-1..3 on
   one tree of all three primitives (a simple-mode tree for the simple planner), each planner x 10 trials;
   collisions and arrivals (within 0.30 m) counted.
-* Other shapes (Sec. VI-D, `shape_trials`): Fig. 9's U1 + U2 column with the adjustable planner for each
-  object shape, planned with that shape's fitted models and executed with that object. A trial's shape is
+* Other shapes (Sec. VI-D, `shape_trials`): Fig. 9's U1 + U2 column (and its U1-only column, which uses
+  the wrap) with the adjustable planner for each object shape, planned with that shape's fitted models
+  and executed with that object. A trial's shape is
   its models' (``Trial.shape``); results and summaries carry it.
 
 The trees use the NEAREST and J2 options that reproduce Fig. 8's plan kinds (`NEAREST`, `GOAL_TERM`: the
@@ -362,8 +363,10 @@ def fig12_trials(
     return _expand("obstacle", plans, primitive_set, world, trials, seed, settings)
 
 
-#: The shape experiment's case (Sec. VI-D beside Fig. 9): its Fig. 9 column and planner.
-SHAPE_COLUMN, SHAPE_PLANNER = "U1+U2", "adjustable"
+#: The shape experiment's cases (Sec. VI-D beside Fig. 9): Fig. 9 columns and the planner. The U1 + U2
+#: column's plans are strikes with the simulated robot's models (measured: 5-6 U2 for every shape), so the
+#: U1-only column is run too: it is the one that shows what the wrap does with each shape.
+SHAPE_COLUMNS, SHAPE_PLANNER = ("U1+U2", "U1-only"), "adjustable"
 
 
 def shape_trials(
@@ -373,8 +376,9 @@ def shape_trials(
     seed: int = 0,
     settings: ClosedLoopSettings | None = None,
     progress: bool = True,
+    columns: Sequence[str] = SHAPE_COLUMNS,
 ) -> list[Trial]:
-    """Fig. 9's U1 + U2 column with the adjustable planner (`fig9_trials`) for each primitive set, i.e. each
+    """Fig. 9's ``columns`` with the adjustable planner (`fig9_trials`) for each primitive set, i.e. each
     object shape with its own fitted models (``primitive_set.models.shape``), from the paper's start to its
     goal; the same seeds for every shape."""
     shapes = [ps.models.shape for ps in primitive_sets]
@@ -383,7 +387,7 @@ def shape_trials(
     return [
         t
         for ps in primitive_sets
-        for t in fig9_trials(ps, n_nodes, trials, seed, (SHAPE_PLANNER,), settings, progress, (SHAPE_COLUMN,))
+        for t in fig9_trials(ps, n_nodes, trials, seed, (SHAPE_PLANNER,), settings, progress, columns)
     ]
 
 
@@ -507,7 +511,8 @@ STALL_DISTANCE = 0.02
 def shape_record(trials: Sequence[Trial], results: Sequence[TrialResult], directory: str | None = None) -> dict:
     """JSON-ready record of `shape_trials` with what explains it, shape by shape (Sec. VI-D):
 
-    * ``summaries``, ``trials`` (`results_to_dict`) and ``plans``: each shape's plan (counts, predicted s);
+    * ``summaries``, ``trials`` (`results_to_dict`) and ``plans``: each shape's plan of each column (counts,
+      predicted s);
     * ``models``: each shape's fitted models (`tailkit.calibration.model_summary`, U0 at the largest d);
     * ``u0``: each shape's U0 fit (offset + gain d) beside Eq. 8's gain (1, 0, 2/r), the share of its U0
       runs that stalled (`STALL_DISTANCE`) and their number;
@@ -527,8 +532,9 @@ def shape_record(trials: Sequence[Trial], results: Sequence[TrialResult], direct
     folder = data_dir() if directory is None else directory
     shapes = list(dict.fromkeys(t.shape for t in trials))
     record = results_to_dict(summarize(trials, results), results)
-    first = {s: next(t for t in trials if t.shape == s) for s in shapes}
-    record["plans"] = {s: {"counts": t.plan.counts, "predicted_time": t.plan.time} for s, t in first.items()}
+    record["plans"] = {s: {} for s in shapes}
+    for t in trials:  # the trials of a case share its plan
+        record["plans"][t.shape][t.preference] = {"counts": t.plan.counts, "predicted_time": t.plan.time}
     record.update(models={}, u0={}, free_body={}, slip_sweep={})
     for s in shapes:
         models = load_sim_models(models_file(folder, s), s)
@@ -558,13 +564,15 @@ def shape_record(trials: Sequence[Trial], results: Sequence[TrialResult], direct
 def shape_table(record: dict) -> str:
     """Plain-text tables of a `shape_record`: the trials by shape, the fitted models, U0 and the free body."""
     rows = [
-        f"{'shape':9s} {'plan':22s} {'err mean':>8s} {'min':>6s} {'max':>6s} {'arr':>3s} {'time':>6s} {'plan t':>6s}"
+        f"{'shape':9s} {'column':8s} {'plan':14s} {'err mean':>8s} {'min':>6s} {'max':>6s} {'arr':>3s} "
+        f"{'time':>6s} {'plan t':>6s}"
     ]
     for s in record["summaries"]:
-        counts = ", ".join(f"{k} {v}" for k, v in record["plans"][s["shape"]]["counts"].items() if v)
+        plan = record["plans"][s["shape"]][s["preference"]]
+        counts = ", ".join(f"{k} {v}" for k, v in plan["counts"].items() if v)
         rows.append(
-            f"{s['shape']:9s} {counts:22s} {s['mean_error']:8.3f} {s['min_error']:6.3f} {s['max_error']:6.3f} "
-            f"{s['arrivals']:3d} {s['time_mean']:6.1f} {s['predicted_time']:6.1f}"
+            f"{s['shape']:9s} {s['preference']:8s} {counts:14s} {s['mean_error']:8.3f} {s['min_error']:6.3f} "
+            f"{s['max_error']:6.3f} {s['arrivals']:3d} {s['time_mean']:6.1f} {s['predicted_time']:6.1f}"
         )
     rows += ["", f"{'shape':9s} {'':4s} {'dx':>7s} {'dy':>7s} {'dth':>7s} {'sd dx':>6s} {'sd dy':>6s} {'sd dth':>6s}"]
     for p in Primitive:

@@ -174,11 +174,11 @@ def test_summary_table_has_a_line_per_group(trials, process_results):
     summaries = ex.summarize(trials, results)
     lines = ex.summary_table(summaries).splitlines()
     assert len(lines) == 1 + len(summaries)
-    assert lines[0].split()[:4] == ["scenario", "preference", "planner", "n"]
+    assert lines[0].split()[:5] == ["scenario", "shape", "preference", "planner", "n"]
     for s, line in zip(summaries, lines[1:], strict=True):
         fields = line.split()
-        assert fields[:4] == [s.scenario, s.preference, s.planner, str(s.n)]
-        assert float(fields[4]) == pytest.approx(s.precision, abs=5e-4)
+        assert fields[:5] == [s.scenario, s.shape, s.preference, s.planner, str(s.n)]
+        assert float(fields[5]) == pytest.approx(s.precision, abs=5e-4)
 
 
 def test_results_record_is_json(trials, process_results):

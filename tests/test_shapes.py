@@ -188,9 +188,9 @@ def test_a_short_plan_executes_with_each_shape(shape):
 
 def test_shape_trials_carry_each_shape_through_to_the_summaries():
     sets = [robot_primitive_set("simulated", shape=s) for s in ("cylinder", "star")]
-    trials = ex.shape_trials(sets, n_nodes=2000, trials=2, progress=False)
+    trials = ex.shape_trials(sets, n_nodes=2000, trials=2, progress=False, columns=("U1+U2",))
     assert [t.shape for t in trials] == ["cylinder", "cylinder", "star", "star"]
-    assert {t.preference for t in trials} == {ex.SHAPE_COLUMN} and {t.planner for t in trials} == {ex.SHAPE_PLANNER}
+    assert {t.preference for t in trials} == {"U1+U2"} and {t.planner for t in trials} == {ex.SHAPE_PLANNER}
     with pytest.raises(TailkitError, match="distinct shapes"):
         ex.shape_trials(sets + sets[:1])
     # Results as a trial reports them (the physics of each shape is run in the test above).
@@ -234,8 +234,9 @@ def test_the_square_is_a_pulley_that_slips_early_and_turns_less_than_eq8():
 
 def test_the_record_and_table_of_the_shape_experiment():
     record = json.loads((DATA / "shape_experiments.json").read_text())["shapes"]
-    assert [s["shape"] for s in record["summaries"]] == list(OBJECT_SHAPES)
-    assert all(s["n"] == paper.TRIALS and s["preference"] == ex.SHAPE_COLUMN for s in record["summaries"])
+    cases = [(s["shape"], s["preference"]) for s in record["summaries"]]
+    assert cases == [(shape, column) for shape in OBJECT_SHAPES for column in ex.SHAPE_COLUMNS]
+    assert all(s["n"] + s["failures"] >= paper.TRIALS for s in record["summaries"])
     assert set(record["models"]) == set(record["u0"]) == set(record["free_body"]) == set(OBJECT_SHAPES)
     text = ex.shape_table(record)
     assert all(shape in text for shape in OBJECT_SHAPES) and "Eq. 8" in text

@@ -73,14 +73,13 @@ def load_sim_models(path: str | os.PathLike | None = None, shape: str | None = N
     The file is ``path`` or the shape's own in the data folder (`models_file`; see `tailkit calibrate
     --shape`). With ``shape`` given, a file of another shape's models is refused (ModelDataError).
     """
-    if shape is not None:
-        check_shape(shape)
     if path is None:
-        path = models_file(data_dir(), shape or "cylinder")
+        own = check_shape(shape or "cylinder")
+        path = models_file(data_dir(), own)
         if not path.exists():
             raise ModelDataError(
-                f"no fitted models of the {shape} in {path.parent} ({path.name}); record them with "
-                f"python -m tailkit calibrate --shape {shape}"
+                f"no fitted models of the {own} in {path.parent} ({path.name}); record them with "
+                f"python -m tailkit calibrate --shape {own}"
             )
     models = load_models(path, simulated_system())
     return models if shape is None else check_models_shape(models, shape, str(path))
