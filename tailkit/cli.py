@@ -519,8 +519,8 @@ def build_parser() -> argparse.ArgumentParser:
         nargs="+",
         choices=("fig9", "fig12", "shapes"),
         default=["fig9", "fig12"],
-        help="which experiments: Figs. 9-11, Fig. 12, and/or 'shapes' (Sec. VI-D: Fig. 9's U1 + U2 column with the "
-        "adjustable planner for every object shape, each with its own fitted models) (default fig9 fig12)",
+        help="which experiments: Figs. 9-11, Fig. 12, and/or 'shapes' (Sec. VI-D: Fig. 9's U1-only and U1 + U2 columns "
+        "with the adjustable planner for every object shape, each with its own fitted models) (default fig9 fig12)",
     )
     _shape_option(exp, "the object of fig9 and fig12 (with its fitted models)")
     exp.add_argument("--trials", type=_positive_int, default=10, help="trials a preference and planner (default 10)")

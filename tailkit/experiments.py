@@ -12,8 +12,8 @@
   collisions and arrivals (within 0.30 m) counted.
 * Other shapes (Sec. VI-D, `shape_trials`): Fig. 9's U1 + U2 column (and its U1-only column, which uses
   the wrap) with the adjustable planner for each object shape, planned with that shape's fitted models
-  and executed with that object. A trial's shape is
-  its models' (``Trial.shape``); results and summaries carry it.
+  and executed with that object. A trial's shape is its models' (``Trial.shape``); results and summaries
+  carry it.
 
 The trees use the NEAREST and J2 options that reproduce Fig. 8's plan kinds (`NEAREST`, `GOAL_TERM`: the
 measured reasons are in `tailkit.planning.rrt` and the README). Trials run in parallel processes through
@@ -366,7 +366,7 @@ def fig12_trials(
 #: The shape experiment's cases (Sec. VI-D beside Fig. 9): Fig. 9 columns and the planner. The U1 + U2
 #: column's plans are strikes with the simulated robot's models (measured: 5-6 U2 for every shape), so the
 #: U1-only column is run too: it is the one that shows what the wrap does with each shape.
-SHAPE_COLUMNS, SHAPE_PLANNER = ("U1+U2", "U1-only"), "adjustable"
+SHAPE_COLUMNS, SHAPE_PLANNER = ("U1-only", "U1+U2"), "adjustable"  # in Fig. 9's order
 
 
 def shape_trials(
