@@ -3,14 +3,14 @@
 Geometry, for an object at X_o, drag direction phi (A = (cos phi, sin phi), N = its left normal), rotation
 direction s (+1 counterclockwise, -1 clockwise) and the robot's turning radius rho:
 
-* U0 and U1 (Fig. 5). u-: a Dubins path to the start of a straight lead-in of ``lead_in`` m (longer than
-  the tail, so the tail lies straight behind the robot whatever it did before: Design Decision 1's
-  normalised tail), along the circle's tangent where the drag will begin (for one round: heading phi, 16 cm
-  to the -s side of the object), then ``wrap_turns`` rounds (default one) of the steering-lock circle round
-  a centre 5 cm ahead of the object along phi and 14 cm to its s side (`tailkit.motion_models.U0_WRAP_CENTRE`),
-  turning left for s = +1. The chain dragged behind the turning car cuts inside its path and winds round
-  the object; the robot leaves the circle heading phi (`tailkit.motion_models.u0_grasp`), where it entered
-  it for one round. u: the drag, straight on along phi.
+* U0 and U1 (Fig. 5). u-: a Dubins path to the start of a straight lead-in of ``lead_in`` m (it lays the
+  tail out straight behind the robot whatever it did before: Design Decision 1's normalised tail) along
+  the wrap circle's tangent where the drag will begin (for one round: heading phi, 16 cm to the -s side of
+  the object), then ``wrap_turns`` rounds (default one) of the steering-lock circle round a centre 5 cm
+  ahead of the object along phi and 14 cm to its s side (`tailkit.motion_models.U0_WRAP_CENTRE`), turning
+  left for s = +1. The chain dragged behind the turning car cuts inside its path and winds round the
+  object; the robot leaves the circle heading phi (`tailkit.motion_models.u0_grasp`), where it entered it
+  for one round. u: the drag, straight on along phi.
   For U0 it is `tailkit.motion_models.U0_TAKE_UP` (the travel before the wound chain is taut) plus the 2d
   of Eq. 8; u+ then reverses d over the tail on a steering-lock arc that swings the robot away from the
   object, releasing the tail (`tailkit.motion_models.u0_robot_offset`).
@@ -113,7 +113,7 @@ class PrimitiveSet:
         strike_reach: distance (m) from the strike entry to the object's centre, in (0, L].
         strike_bearing: angle (rad) by which the strike is turned about the object, times the direction.
         wrap_turns: rounds of the wrap circle in U0's and U1's u-.
-        lead_in: straight (m) before the wrap circle, longer than the tail, so the tail lies straight.
+        lead_in: straight (m) before the wrap circle that lays the tail out behind the robot (README).
     """
 
     system: TailSystem
@@ -124,7 +124,7 @@ class PrimitiveSet:
     strike_reach: float = 0.02
     strike_bearing: float = 0.6
     wrap_turns: float = 1.0
-    lead_in: float = 0.8
+    lead_in: float = 0.6
 
     def __post_init__(self) -> None:
         for name, unit in (

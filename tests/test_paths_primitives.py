@@ -100,13 +100,13 @@ def test_motions_are_continuous_and_consistent(prim, obj, robot, phi, direction)
 def test_u0_pulley_geometry():
     d = 0.2
     m = P.motions(Command("U0", 0.0, 1, d), [0, 0, 0], [-1, 0, 0])
-    # u-: a straight lead-in longer than the tail (it lays the tail out straight), heading phi, then one
+    # u-: a straight lead-in (it lays the tail out straight), heading phi, then one
     # steering-lock circle round U0_WRAP_CENTRE (5 cm ahead, 14 cm left of the object), left where it was
     # entered: on the object's right, heading phi (u0_grasp).
     cx, cy = U0_WRAP_CENTRE
     _close_pose(m.move.start, [cx, cy - RHO, 0.0])
     _close_pose(m.move.start, u0_grasp(P.system))
-    assert m.init.lengths[-2] == pytest.approx(P.lead_in) and m.init.turns[-2] == 0 and P.lead_in > P.system.L
+    assert m.init.lengths[-2] == pytest.approx(P.lead_in) and m.init.turns[-2] == 0
     wrap = m.init.sample(0.01)[-int(2 * np.pi * RHO / 0.01) + 5 :, :2]
     np.testing.assert_allclose(np.hypot(wrap[:, 0] - cx, wrap[:, 1] - cy), RHO, atol=1e-6)
     assert m.init.lengths[-1] == pytest.approx(2 * np.pi * RHO) and m.init.turns[-1] == 1

@@ -36,7 +36,7 @@ def test_u0_targets():
     short = d <= 0.2
     assert short.sum() >= 15 and np.all(np.abs(forward[short] / d[short] - 1) <= 0.25)
     # Missed above (the README): the chain has passed wholly round the object after about 0.6 m of drag,
-    # so the object moves at most about 0.16 m, 0.62-0.75 d for d in (0.21, 0.25] m.
+    # so the object moves at most about 0.16 m, 0.62-0.76 d for d in (0.21, 0.25] m.
     assert 0.14 <= forward.max() <= 0.18
     assert np.all(forward[d > 0.21] < 0.18)
 
