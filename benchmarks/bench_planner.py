@@ -9,7 +9,8 @@ What is measured (wall times with ``time.perf_counter``; the machine may be shar
    from (-1, 1, 0) in ``World.paper()`` with ``PrimitiveSet.paper()``, clockwise rotations only, ``--nodes``
    vertices of ``--particles`` particles each. Reported: wall time, vertices/s, the tree's arrays
    (``Tree.nbytes()``) and the process's peak RSS (``ru_maxrss``) right after growth, next to the RSS before
-   it (imports, world, primitives and the warm-up).
+   it (imports, world, primitives and the warm-up). Also its CPU time (all threads, ``time.process_time``),
+   against OMPL's, as a second ratio that other processes on a shared machine disturb less.
    Peak Python/numpy allocations (``tracemalloc``) are taken in a separate, untimed second pass of
    ``--trace-nodes`` vertices (tracing slows growth by roughly 70%, so it never touches the timed pass).
    Its default, 70,000, is past the 65,536 vertices from which batches have their largest size
@@ -137,11 +138,12 @@ def bench_growth(world: World, primitives: PrimitiveSet, nodes: int, particles: 
     """Timed growth; its wall time, rate, array bytes and RSS figures."""
     gc.collect()
     rss_before = rss_mb()
-    t0 = time.perf_counter()
+    c0, t0 = time.process_time(), time.perf_counter()
     tree = grow(world, primitives, nodes, particles, seed)
-    secs = time.perf_counter() - t0
+    secs, cpu = time.perf_counter() - t0, time.process_time() - c0
     return tree, {
         "secs": secs,
+        "cpu": cpu,
         "vertices": len(tree),
         "rate": len(tree) / secs,
         "tree_mb": tree.nbytes() / MB,
@@ -252,13 +254,14 @@ def bench_ompl(bounds: tuple[float, float, float, float], nodes: int, seed: int,
     ptc = ob.PlannerTerminationCondition(done)
     gc.collect()
     heap0 = heap_in_use_mb()
-    t0 = time.perf_counter()
+    c0, t0 = time.process_time(), time.perf_counter()
     status = rrt.solve(ptc)
-    secs = time.perf_counter() - t0
+    secs, cpu = time.perf_counter() - t0, time.process_time() - c0
     heap1 = heap_in_use_mb()
     vertices = _num_vertices(ob, si, rrt)
     out = {
         "secs": secs,
+        "cpu": cpu,
         "vertices": vertices,
         "rate": vertices / secs,
         "status": status.asString(),
@@ -408,6 +411,7 @@ def main(argv: list[str] | None = None) -> int:
     rows = [
         ("first calls (JIT or cache load)", f"{jit:.2f} s", f"{args.warmup_nodes:,}-vertex growth + Search, untimed"),
         ("tailkit growth wall time", f"{g['secs']:.2f} s", f"{g['vertices']:,} vertices, P = {P}"),
+        ("tailkit growth CPU time", f"{g['cpu']:.2f} s", "all threads"),
         ("tailkit growth rate", f"{g['rate']:,.0f} vertices/s", f"{g['rate'] * P:,.0f} particles/s"),
         ("tailkit tree arrays", f"{g['tree_mb']:.1f} MB", "Tree.nbytes()"),
         (
@@ -430,6 +434,7 @@ def main(argv: list[str] | None = None) -> int:
     if o is not None:
         rows += [
             ("OMPL RRT wall time", f"{o['secs']:.2f} s", f"{o['vertices']:,} vertices, SE2, all valid"),
+            ("OMPL RRT CPU time", f"{o['cpu']:.2f} s", "one thread"),
             ("OMPL RRT rate", f"{o['rate']:,.0f} vertices/s", "incl. Python termination callback"),
             (
                 "OMPL termination callback",
@@ -449,6 +454,10 @@ def main(argv: list[str] | None = None) -> int:
         # Time to the same number of vertices (issue 10's target: at most 0.5).
         t_ratio = (g["secs"] / g["vertices"]) / (o["secs"] / o["vertices"])
         rows.append(("time ratio tailkit / OMPL", f"{t_ratio:.3f}", "per vertex; target <= 0.5"))
+        # CPU seconds (all threads) per vertex: tailkit's two threads against OMPL's one; less sensitive than
+        # wall time to other processes on a shared machine.
+        c_ratio = (g["cpu"] / g["vertices"]) / (o["cpu"] / o["vertices"])
+        rows.append(("CPU-time ratio tailkit / OMPL", f"{c_ratio:.3f}", "per vertex, all threads"))
         if "ref_rate" in o:
             rows.append(
                 ("ratio vs C++-only OMPL", f"{g['rate'] / o['ref_rate']:.3f}", "tailkit / OMPL with the timed stop")
