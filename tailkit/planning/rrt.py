@@ -233,6 +233,7 @@ class _Workspace:
 
     def __init__(self, size: int, n_particles: int, path_samples: int) -> None:
         self.particles = np.empty((size, n_particles, 3), np.float32)
+        self.noise = np.empty((size, n_particles, 3), np.float32)
         self.weights = np.empty((size, n_particles), np.float32)
         self.collision = np.empty(size)
         self.good = np.empty(size, np.bool_)
@@ -503,7 +504,7 @@ def _propagate(
     rows = np.flatnonzero(b.ok)
     if rows.size == 0:
         return b.ok
-    z = rng.standard_normal((rows.size, P, 3), dtype=np.float32)
+    z = rng.standard_normal(dtype=np.float32, out=ws.noise[: rows.size])
     adjustable = cfg.mode == "adjustable"
     kernels.move_particles(
         particles, b.near, rows, b.local, sqrt, b.prim, b.phi, b.sign, b.new, adjustable, z, ws.particles
