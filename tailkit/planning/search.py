@@ -65,9 +65,9 @@ def _fractions(particles, weights, targets, radius, angle):  # pragma: no cover 
     """Weighted fraction of each vertex's particles within (radius, angle) of its target, without temporaries.
 
     Serial on purpose: numba's parallel (OpenMP) layer aborts processes forked after it ran (process pools).
-    In float32 like the stored particles and weights (as ToleranceRegion.fraction computes it), without a
-    branch in the loop over the particles when the heading is free: numba vectorizes it (measured 5x faster
-    than a float64 sum with branches, 250,000 x 64 particles).
+    Positions in float32 like the stored particles (as ToleranceRegion.contains computes them), weights summed
+    in float64 (as ToleranceRegion.fraction); no branch in the loop over the particles (measured about 1.5x
+    faster than the loop with branches, 250,000 x 64 particles).
 
     particles (n, P, 3) float32, weights (n, P) float32, targets (n, 3) or (1, 3) float64 -> (n,) float64.
     """
@@ -75,24 +75,23 @@ def _fractions(particles, weights, targets, radius, angle):  # pragma: no cover 
     out = np.empty(n)
     r2 = np.float32(radius * radius)
     step = 1 if targets.shape[0] > 1 else 0
-    zero = np.float32(0.0)
     for i in range(n):
         t = targets[i * step]
         tx, ty = np.float32(t[0]), np.float32(t[1])
-        inside = total = zero
+        inside = total = 0.0
         if angle >= np.pi:
             for j in range(P):
-                w = weights[i, j]
+                w = np.float64(weights[i, j])
                 dx, dy = particles[i, j, 0] - tx, particles[i, j, 1] - ty
                 total += w
-                inside += w if dx * dx + dy * dy <= r2 else zero
+                inside += w if dx * dx + dy * dy <= r2 else 0.0
         else:
             for j in range(P):
-                w = weights[i, j]
+                w = np.float64(weights[i, j])
                 dx, dy = particles[i, j, 0] - tx, particles[i, j, 1] - ty
                 total += w
                 d = (particles[i, j, 2] - t[2] + np.pi) % (2.0 * np.pi) - np.pi
-                inside += w if dx * dx + dy * dy <= r2 and abs(d) <= angle else zero
+                inside += w if dx * dx + dy * dy <= r2 and abs(d) <= angle else 0.0
         out[i] = inside / total
     return out
 
@@ -100,8 +99,8 @@ def _fractions(particles, weights, targets, radius, angle):  # pragma: no cover 
 def region_fraction(tree: Tree, region: ToleranceRegion, targets: ArrayLike) -> FloatArray:
     """Weighted fraction of every vertex's particles within ``region`` of ``targets`` ((n, 3) or one (3,)), (n,).
 
-    The same numbers as ``region.fraction(tree.particles, targets, tree.weights)`` (to float32 rounding),
-    compiled: several times faster on a 250,000 x 64 tree, with no (n, P) temporaries.
+    The same numbers as ``region.fraction(tree.particles, targets, tree.weights)``, compiled: several times faster
+    on a 250,000 x 64 tree, with no (n, P) temporaries.
     """
     t = np.atleast_2d(np.asarray(targets, dtype=np.float64))
     return _fractions(tree.particles, tree.weights, t, float(region.radius), float(region.angle))
