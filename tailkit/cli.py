@@ -356,7 +356,9 @@ def _experiments(args: argparse.Namespace) -> int:
     make = {
         "fig9": lambda: ex.fig9_trials(primitive_set, args.nodes, args.trials, args.seed),
         "fig12": lambda: ex.fig12_trials(primitive_set, args.nodes, args.trials, args.seed),
-        "shapes": lambda: ex.shape_trials(shape_sets, args.nodes, args.trials, args.seed),
+        "shapes": lambda: ex.shape_trials(
+            shape_sets, args.nodes, args.trials, args.seed, columns=args.columns or ex.SHAPE_COLUMNS
+        ),
     }
     record = {}
     records = [out / "experiments.json"] + ([Path(args.record)] if args.record else [])
@@ -523,6 +525,13 @@ def build_parser() -> argparse.ArgumentParser:
         "with the adjustable planner for every object shape, each with its own fitted models) (default fig9 fig12)",
     )
     _shape_option(exp, "the object of fig9 and fig12 (with its fitted models)")
+    exp.add_argument(
+        "--columns",
+        nargs="+",
+        choices=list(paper.FIG9_PREFERENCES),
+        default=None,
+        help="the Fig. 9 columns of the 'shapes' experiment (default U1-only U1+U2)",
+    )
     exp.add_argument("--trials", type=_positive_int, default=10, help="trials a preference and planner (default 10)")
     exp.add_argument("--nodes", type=_positive_int, default=250_000, help="vertices of each tree (default 250000)")
     exp.add_argument("--workers", type=_positive_int, default=None, help="processes (default: one a core)")

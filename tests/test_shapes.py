@@ -247,3 +247,10 @@ def test_models_save_and_load_their_shape(tmp_path):
     path = save_models(tmp_path / "s.json", star, "copy")
     assert load_models(path).shape == "star"
     assert PrimitiveSet(simulated_system(), load_models(path)).models.shape == "star"
+
+
+def test_cli_shape_experiment_columns_are_fig9_columns(capsys):
+    with pytest.raises(SystemExit) as exc:
+        main(["experiments", "--figures", "shapes", "--columns", "U3-only"])
+    assert exc.value.code == 2
+    assert "invalid choice: 'U3-only'" in capsys.readouterr().err
