@@ -16,7 +16,8 @@ LAYERS: list[set[str]] = [
         "shapes", "trajectory",
     },
     {"pulley", "motion_models", "command", "calibration", "primitives"},  # models
-    {"planning", "planning.tree", "planning.kernels", "planning.rrt", "planning.search", "planning.regimes"},  # planning
+    # planning
+    {"planning", "planning.tree", "planning.kernels", "planning.rrt", "planning.search", "planning.regimes"},
     {"robot", "execution", "testing"},  # execution
     {  # simulation, viewers, experiments
         "sim", "sim.scene", "sim.physical_primitives", "sim.free_body", "sim.robot", "sim.calibration_runs",
