@@ -14,6 +14,7 @@ import contextlib
 import json
 import os
 import tempfile
+from collections import Counter
 from collections.abc import Iterable, Iterator, Sequence
 from concurrent.futures import Executor, as_completed
 from dataclasses import asdict, dataclass
@@ -248,12 +249,10 @@ def fig8_regimes(records: Sequence[dict]) -> dict[str, object]:
     still win (`tailkit.planning.regimes.time_allowance`), against how much slower it is (seeds holding both).
     """
     recs = [r for r in records if r["task"]["figure"] == "fig8" and "regimes" in r]
-    wins: dict[str, int] = {}
-    for r in recs:
-        for label in {reg[2] for reg in r["regimes"]}:
-            wins[label] = wins.get(label, 0) + 1
+    wins: Counter[str] = Counter()
     gaps = []
     for r in recs:
+        wins.update({reg[2] for reg in r["regimes"]})
         best = r["best"]["0.0001"]
         if "U1" in best and "U2" in best:
             allowed = time_allowance(best, "U1", "U2", 1e-4)

@@ -191,28 +191,31 @@ class PrimitiveDriver:
         rho = self.primitive_set.system.turning_radius
         world = self.scene.world
 
-        def clear_word(origin: FloatArray) -> RobotPath | None:
-            for word in sorted(dubins.all_paths(origin, goal, rho).values(), key=lambda w: w.length):
-                path = RobotPath.from_dubins(word)
-                q = path.sample(0.01)
-                off_object = np.min(np.hypot(*(q[:, :2] - xy_obj).T)) >= keep
-                # The planner's disc, and the body, whose corners reach further than the disc.
-                if off_object and np.all(world.points_free(q[:, :2], self.config.robot_radius)):
-                    if np.all(self.scene.bodies_free(q)):
-                        return path
-            return None
+        def words(origin: FloatArray) -> list[RobotPath]:
+            paths = dubins.all_paths(origin, goal, rho).values()
+            return [RobotPath.from_dubins(w) for w in sorted(paths, key=lambda w: w.length)]
 
-        start = np.asarray(start, dtype=float)
-        path = clear_word(start)
+        def clear(path: RobotPath) -> bool:
+            q = path.sample(0.01)
+            # Off the object, the planner's disc off walls and obstacles, and the body, whose corners reach
+            # further than the disc.
+            return bool(
+                np.min(np.hypot(*(q[:, :2] - xy_obj).T)) >= keep
+                and np.all(world.points_free(q[:, :2], self.config.robot_radius))
+                and np.all(self.scene.bodies_free(q))
+            )
+
+        direct = words(np.asarray(start, dtype=float))
+        path = next(filter(clear, direct), None)
         if path is not None:
             return path
         for back in BACK_UP:
             reverse = RobotPath.straight(start, -back)
             if np.all(self.scene.bodies_free(reverse.sample(0.01))):
-                path = clear_word(reverse.end)
+                path = next(filter(clear, words(reverse.end)), None)
                 if path is not None:
                     return reverse.then(path)
-        return RobotPath.from_dubins(min(dubins.all_paths(start, goal, rho).values(), key=lambda w: w.length))
+        return direct[0]
 
     def execute(self, command: Command, believed_object: ArrayLike | None = None) -> PrimitiveRun:
         """Execute one command; ``believed_object`` is the object pose the robot plans its motions from

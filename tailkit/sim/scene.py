@@ -303,9 +303,10 @@ class Scene:
         dt = self.config.dt
         steps = max(int(np.ceil(path.length / (speed * dt))), 1)
         targets = path.pose_at(np.linspace(0.0, path.length, steps + 1)[1:])
+        free = self.bodies_free(targets)  # once for the whole path, not every control step
         stopped = False
-        for target in targets:
-            if not self.bodies_free(target)[0]:
+        for target, ok in zip(targets, free, strict=True):
+            if not ok:
                 self.bumped = True
                 break
             here = self.robot_pose
