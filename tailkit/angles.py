@@ -6,6 +6,7 @@ is not (measured: about 50x slower on NaN-holding arrays).
 
 from __future__ import annotations
 
+import numba
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
@@ -25,6 +26,18 @@ def mod_2pi(angle: ArrayLike) -> NDArray[np.float64]:
 def wrap_to_pi(angle: ArrayLike) -> NDArray[np.float64]:
     """Map angles (rad, any shape) into [-pi, pi)."""
     return mod_2pi(np.asarray(angle, dtype=float) + np.pi) - np.pi
+
+
+@numba.njit(cache=True, nogil=True)
+def wrap_angle(angle: float) -> float:
+    """`wrap_to_pi` of one angle (rad), compiled for compiled callers; the same bits as `wrap_to_pi`."""
+    a = angle + np.pi
+    out = a - TWO_PI * np.floor(a / TWO_PI)
+    if out < 0.0:
+        out += TWO_PI
+    if out >= TWO_PI:
+        out -= TWO_PI
+    return out - np.pi
 
 
 def rotation_matrices(phi: ArrayLike) -> NDArray[np.float64]:

@@ -59,7 +59,7 @@ import numba
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from tailkit.angles import TWO_PI, wrap_to_pi
+from tailkit.angles import TWO_PI, wrap_angle, wrap_to_pi
 from tailkit.errors import GeometryError
 from tailkit.validation import FloatArray, positive_number
 
@@ -269,6 +269,41 @@ def _ccc(vx, vy, th0, th1, c0, s0, c1, s1, turn):  # pragma: no cover - compiled
 
 
 @numba.njit(cache=True, nogil=True)
+def _words(x, y, a0, a1):  # pragma: no cover - compiled
+    """All six words for one pose pair in normalized units: a tuple, indexed like ``WORDS``, of
+    (t, p, q, t + p + q); see :func:`_solve`."""
+    s0, c0 = math.sin(a0), math.cos(a0)
+    s1, c1 = math.sin(a1), math.cos(a1)
+    # Vectors between turning-circle centres (left: (x - sin, y + cos), right: (x + sin, y - cos)), with
+    # the heading terms grouped so that short hops do not lose digits to cancellation.
+    ds, dc, ss, sc = s1 - s0, c1 - c0, s1 + s0, c1 + c0
+    llx, lly = x - ds, y + dc  # left circle at the start -> left circle at the goal
+    rrx, rry = x + ds, y - dc
+    # |v|**2 - 4 for LSR (+) and RSL (-), expanded likewise: d**2 +- 2 (dx ss - dy sc) - (ds**2 + dc**2).
+    base = x * x + y * y - (ds * ds + dc * dc)
+    cross = 2.0 * (x * ss - y * sc)
+    left, right = _arc(a1 - a0), _arc(a0 - a1)
+    lsl = _csc(llx, lly, False, 0.0, a0, a1, c0, s0, c1, s1, left, right, 1.0, 1.0)
+    # Coincident poses: length 0, word LSL (wins every tie as WORDS[0]).
+    b = a1 - a0 + math.pi  # wrap_to_pi(th1 - th0), as in tailkit.angles
+    b -= TWO_PI * math.floor(b / TWO_PI)
+    if b < 0.0:
+        b += TWO_PI
+    if b >= TWO_PI:
+        b -= TWO_PI
+    if abs(x) < _TOL and abs(y) < _TOL and abs(b - math.pi) < _TOL:
+        lsl = (0.0, 0.0, 0.0, 0.0)
+    return (
+        lsl,
+        _csc(rrx, rry, False, 0.0, a0, a1, c0, s0, c1, s1, left, right, -1.0, -1.0),  # RSR
+        _csc(x + ss, y - sc, True, base + cross, a0, a1, c0, s0, c1, s1, left, right, 1.0, -1.0),  # LSR
+        _csc(x - ss, y + sc, True, base - cross, a0, a1, c0, s0, c1, s1, left, right, -1.0, 1.0),  # RSL
+        _ccc(rrx, rry, a0, a1, c0, s0, c1, s1, -1.0),  # RLR
+        _ccc(llx, lly, a0, a1, c0, s0, c1, s1, 1.0),  # LRL
+    )
+
+
+@numba.njit(cache=True, nogil=True)
 def _solve(dx, dy, th0, th1):  # pragma: no cover - compiled
     """All six words for n pose pairs in normalized units, compiled (one pair at a time, no temporaries).
 
@@ -283,39 +318,28 @@ def _solve(dx, dy, th0, th1):  # pragma: no cover - compiled
     segs = np.empty((6, 3, n))
     totals = np.empty((6, n))
     for i in range(n):
-        x, y, a0, a1 = dx[i], dy[i], th0[i], th1[i]
-        s0, c0 = math.sin(a0), math.cos(a0)
-        s1, c1 = math.sin(a1), math.cos(a1)
-        # Vectors between turning-circle centres (left: (x - sin, y + cos), right: (x + sin, y - cos)), with
-        # the heading terms grouped so that short hops do not lose digits to cancellation.
-        ds, dc, ss, sc = s1 - s0, c1 - c0, s1 + s0, c1 + c0
-        llx, lly = x - ds, y + dc  # left circle at the start -> left circle at the goal
-        rrx, rry = x + ds, y - dc
-        # |v|**2 - 4 for LSR (+) and RSL (-), expanded likewise: d**2 +- 2 (dx ss - dy sc) - (ds**2 + dc**2).
-        base = x * x + y * y - (ds * ds + dc * dc)
-        cross = 2.0 * (x * ss - y * sc)
-        left, right = _arc(a1 - a0), _arc(a0 - a1)
-        words = (
-            _csc(llx, lly, False, 0.0, a0, a1, c0, s0, c1, s1, left, right, 1.0, 1.0),  # LSL
-            _csc(rrx, rry, False, 0.0, a0, a1, c0, s0, c1, s1, left, right, -1.0, -1.0),  # RSR
-            _csc(x + ss, y - sc, True, base + cross, a0, a1, c0, s0, c1, s1, left, right, 1.0, -1.0),  # LSR
-            _csc(x - ss, y + sc, True, base - cross, a0, a1, c0, s0, c1, s1, left, right, -1.0, 1.0),  # RSL
-            _ccc(rrx, rry, a0, a1, c0, s0, c1, s1, -1.0),  # RLR
-            _ccc(llx, lly, a0, a1, c0, s0, c1, s1, 1.0),  # LRL
-        )
+        words = _words(dx[i], dy[i], th0[i], th1[i])
         for w in range(6):
             segs[w, 0, i], segs[w, 1, i], segs[w, 2, i], totals[w, i] = words[w]
-        # Coincident poses: length 0, word LSL (wins every tie as WORDS[0]).
-        b = a1 - a0 + math.pi  # wrap_to_pi(th1 - th0), as in tailkit.angles
-        b -= TWO_PI * math.floor(b / TWO_PI)
-        if b < 0.0:
-            b += TWO_PI
-        if b >= TWO_PI:
-            b -= TWO_PI
-        if abs(x) < _TOL and abs(y) < _TOL and abs(b - math.pi) < _TOL:
-            segs[0, :, i] = 0.0
-            totals[0, i] = 0.0
     return segs, totals
+
+
+@numba.njit(cache=True, nogil=True)
+def shortest_pair(x0, y0, th0, x1, y1, th1, radius):  # pragma: no cover - compiled
+    """The shortest word from pose (x0, y0, th0) to (x1, y1, th1) for compiled callers: (word index, three
+    ground segment lengths in m), exactly as :func:`shortest_segments` gives them (same ties, same bits)."""
+    inv_r = 1.0 / radius
+    words = _words((x1 - x0) * inv_r, (y1 - y0) * inv_r, wrap_angle(th0), wrap_angle(th1))
+    best = words[0][3]
+    for w in range(1, 6):
+        best = min(best, words[w][3])
+    limit = best + _TIE * (1.0 + best)
+    k = 5
+    for w in range(4, -1, -1):
+        if words[w][3] <= limit:
+            k = w
+    t, p, q, _ = words[k]
+    return k, t * radius, p * radius, q * radius
 
 
 def _pick(totals: NDArray[np.float64]) -> NDArray[np.intp]:

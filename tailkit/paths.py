@@ -79,6 +79,17 @@ class PathBatch:
         if not (np.all(np.isfinite(lengths)) and np.all(np.isfinite(radii)) and np.all(radii > 0.0)):
             raise GeometryError("segment lengths must be finite and radii finite and > 0 (m)")
         starts[:, 2] = wrap_to_pi(starts[:, 2])
+        self._store(starts, turns, lengths, radii)
+
+    @classmethod
+    def trusted(cls, starts: FloatArray, turns: FloatArray, lengths: FloatArray, radii: FloatArray) -> PathBatch:
+        """A batch from arrays a compiled producer made valid (shapes as the attributes, finite, turns in
+        {-1, 0, +1}, radii > 0, start headings in [-pi, pi)): no checks and no copies; the arrays are frozen."""
+        batch = object.__new__(cls)
+        batch._store(starts, turns, lengths, radii)
+        return batch
+
+    def _store(self, starts: FloatArray, turns: FloatArray, lengths: FloatArray, radii: FloatArray) -> None:
         for name, arr in (("starts", starts), ("turns", turns), ("lengths", lengths), ("radii", radii)):
             arr.setflags(write=False)
             object.__setattr__(self, name, arr)

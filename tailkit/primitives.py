@@ -30,14 +30,17 @@ U1, 1.5 m/s for every motion of U2. Lengths in m, times in s, angles in rad.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
+import numba
 import numpy as np
 from numpy.typing import ArrayLike
 
 from tailkit import dubins
+from tailkit.angles import wrap_angle
 from tailkit.command import Command
-from tailkit.dubins import advance
+from tailkit.dubins import advance_pose
 from tailkit.errors import TailkitError
 from tailkit.motion_models import (
     U0_RELEASE_TURN,
@@ -57,6 +60,8 @@ __all__ = ["ROBOT_RADIUS", "Primitive", "PrimitiveMotions", "PrimitiveSet"]
 
 #: Radius (m) of the disc the robot occupies in collision checks, planned and executed.
 ROBOT_RADIUS = 0.12
+
+_WORD_TURNS = dubins.WORD_TURNS.copy()  # a global array numba freezes into the compiled code
 
 
 @dataclass(frozen=True, eq=False)
@@ -219,56 +224,41 @@ class PrimitiveSet:
         p = Primitive.parse(primitive)
         obj, ph, sign = self._inputs(objects, phi, direction)
         n = len(obj)
-        robots = np.broadcast_to(np.asarray(robots, dtype=float), obj.shape)
+        robots = np.ascontiguousarray(np.broadcast_to(np.asarray(robots, dtype=float), obj.shape))
+        if not np.all(np.isfinite(robots)):
+            raise TailkitError(f"robot poses must be finite, shape (3,) or (n, 3), got {robots!r}")
         after = (
             obj + self.displacement_means(p, ph, sign, d)
             if objects_after is None
             else np.asarray(objects_after, dtype=float).reshape(obj.shape)
         )
+        if not np.all(np.isfinite(after)):
+            raise TailkitError(f"objects_after must be finite poses of shape (n, 3), got {objects_after!r}")
+        dd = np.zeros(n)
+        if p is Primitive.U0:
+            dd = np.broadcast_to(self.system.max_drag_distance if d is None else np.asarray(d, dtype=float), (n,))
+        robot_mean = np.zeros(3) if p is Primitive.U0 else self.model(p).robot_mean
         rho = self.system.turning_radius
-        robot_after = self.model(p).robot_poses(after, ph, None, sign)
-
-        def dubins_to(q0: FloatArray, q1: FloatArray) -> tuple[FloatArray, FloatArray]:
-            words, seg = dubins.shortest_segments(q0, q1, rho)
-            return dubins.WORD_TURNS[words], seg
-
-        def fixed(turn: ArrayLike, length: ArrayLike) -> tuple[FloatArray, FloatArray]:
-            return np.broadcast_to(turn, (n,))[:, None].astype(float), np.broadcast_to(length, (n,))[:, None]
-
-        radii = np.full((n, 8), rho)
-        if p is Primitive.U2:
-            # The strike circle turns against the direction (module docstring): its centre is on the -s side.
-            psi = ph + sign * self.strike_bearing
-            entry = np.column_stack(
-                [obj[:, :2] - (sign * self.strike_reach)[:, None] * np.stack([-np.sin(psi), np.cos(psi)], -1), psi]
-            )
-            strike = 2 * np.pi * self.strike_turns * rho
-            x, y, th = advance(entry[:, 0], entry[:, 1], entry[:, 2], -sign, strike, rho)
-            pieces = [
-                dubins_to(robots, entry),
-                fixed(-sign, strike),
-                dubins_to(np.column_stack([x, y, th]), robot_after),
-            ]
-            parts = (slice(0, 3), slice(3, 4), slice(4, 7))
-        else:
-            grasp = np.column_stack([obj[:, :2], ph]) + frame_to_world(u0_grasp(self.system), ph, sign)
-            wrap = 2 * np.pi * self.wrap_turns * rho
-            entry = np.column_stack(advance(grasp[:, 0], grasp[:, 1], grasp[:, 2], sign, -wrap, rho))
-            lead = np.column_stack(advance(entry[:, 0], entry[:, 1], entry[:, 2], 0.0, -self.lead_in, rho))
-            # the lead-in that lays the tail straight, then the circle that winds it on
-            pieces = [dubins_to(robots, lead), fixed(0.0, self.lead_in), fixed(sign, wrap)]
-            if p is Primitive.U0:
-                dd = np.broadcast_to(self.system.max_drag_distance if d is None else d, (n,))
-                # The robot takes up the slack and drags 2d (Eq. 8), then reverses d on an arc away from the
-                # object (u0_robot_offset).
-                pieces += [fixed(0.0, U0_TAKE_UP + 2 * dd), fixed(U0_RELEASE_TURN * sign, -dd)]
-                parts = (slice(0, 5), slice(5, 6), slice(6, 7))
-            else:
-                pieces.append(dubins_to(grasp, robot_after))
-                parts = (slice(0, 5), slice(5, 8), None)
-        turns = np.concatenate([t for t, _ in pieces], axis=1)
-        lengths = np.concatenate([seg for _, seg in pieces], axis=1)
-        return PathBatch(robots, turns, lengths, radii[:, : lengths.shape[1]]), parts
+        starts, turns, lengths = _path_segments(
+            int(p),
+            obj,
+            robots,
+            ph,
+            sign,
+            np.ascontiguousarray(dd, dtype=float),
+            np.ascontiguousarray(after),
+            np.asarray(robot_mean, dtype=float),
+            rho,
+            np.array([self.strike_bearing, self.strike_reach, 2 * np.pi * self.strike_turns * rho]),
+            np.array([2 * np.pi * self.wrap_turns * rho, self.lead_in, U0_TAKE_UP, U0_RELEASE_TURN]),
+            u0_grasp(self.system),
+        )
+        parts = {
+            Primitive.U0: (slice(0, 5), slice(5, 6), slice(6, 7)),
+            Primitive.U1: (slice(0, 5), slice(5, 8), None),
+            Primitive.U2: (slice(0, 3), slice(3, 4), slice(4, 7)),
+        }[p]
+        return PathBatch.trusted(starts, turns, lengths, np.full(lengths.shape, rho)), parts
 
     def motions(
         self,
@@ -308,3 +298,62 @@ class PrimitiveSet:
         """Total execution time (s) of u-, u and u+, vectorized: poses (n, 3), phi and direction (n,)."""
         batch, _ = self.path_batch(primitive, object_poses, robot_poses, phi, direction, d, objects_after)
         return batch.total_lengths / self.speed(primitive)
+
+
+@numba.njit(cache=True, nogil=True)
+def _path_segments(kind, obj, robots, phi, sign, d, after, robot_mean, rho, strike, wrap, grasp):  # pragma: no cover
+    """The segments of `PrimitiveSet.path_batch`, compiled, one execution at a time (module docstring).
+
+    ``strike`` = (strike_bearing, strike_reach, strike arc length), ``wrap`` = (wrap arc length, lead_in,
+    U0_TAKE_UP, U0_RELEASE_TURN), ``grasp`` = `u0_grasp` (3,). Returns the start poses (n, 3), headings
+    wrapped, and turns and lengths (n, S): S = 7 for U0 and U2, 8 for U1.
+    """
+    n = obj.shape[0]
+    size = 8 if kind == 1 else 7
+    starts = np.empty((n, 3))
+    turns = np.empty((n, size))
+    lengths = np.empty((n, size))
+    for i in range(n):
+        s, c, si = math.sin(phi[i]), math.cos(phi[i]), sign[i]
+        starts[i, 0], starts[i, 1], starts[i, 2] = robots[i, 0], robots[i, 1], wrap_angle(robots[i, 2])
+        if kind != 0:  # the robot's pose relative to the object's new pose (GaussianMotionModel.robot_poses)
+            ry = si * robot_mean[1]
+            rx = after[i, 0] + (c * robot_mean[0] - s * ry)
+            ry = after[i, 1] + (s * robot_mean[0] + c * ry)
+            rth = wrap_angle(phi[i] + si * robot_mean[2])
+        if kind == 2:
+            # The strike circle turns against the direction: its centre is on the -s side.
+            psi = phi[i] + si * strike[0]
+            ex = obj[i, 0] - (si * strike[1]) * (-math.sin(psi))
+            ey = obj[i, 1] - (si * strike[1]) * math.cos(psi)
+            _dubins_into(turns, lengths, i, 0, robots[i, 0], robots[i, 1], robots[i, 2], ex, ey, psi, rho)
+            turns[i, 3], lengths[i, 3] = -si, strike[2]
+            x, y, th = advance_pose(ex, ey, psi, -si, strike[2], rho)
+            _dubins_into(turns, lengths, i, 4, x, y, th, rx, ry, rth, rho)
+            continue
+        gy = si * grasp[1]
+        gx = obj[i, 0] + (c * grasp[0] - s * gy)
+        gy = obj[i, 1] + (s * grasp[0] + c * gy)
+        gth = phi[i] + si * grasp[2]
+        x, y, th = advance_pose(gx, gy, gth, si, -wrap[0], rho)
+        x, y, th = advance_pose(x, y, th, 0.0, -wrap[1], rho)
+        # the lead-in that lays the tail straight, then the circle that winds it on
+        _dubins_into(turns, lengths, i, 0, robots[i, 0], robots[i, 1], robots[i, 2], x, y, th, rho)
+        turns[i, 3], lengths[i, 3] = 0.0, wrap[1]
+        turns[i, 4], lengths[i, 4] = si, wrap[0]
+        if kind == 0:
+            # The robot takes up the slack and drags 2d (Eq. 8), then reverses d on an arc away from the
+            # object (u0_robot_offset).
+            turns[i, 5], lengths[i, 5] = 0.0, wrap[2] + 2 * d[i]
+            turns[i, 6], lengths[i, 6] = wrap[3] * si, -d[i]
+        else:
+            _dubins_into(turns, lengths, i, 5, gx, gy, gth, rx, ry, rth, rho)
+    return starts, turns, lengths
+
+
+@numba.njit(cache=True, nogil=True)
+def _dubins_into(turns, lengths, i, j, x0, y0, th0, x1, y1, th1, rho):  # pragma: no cover - compiled
+    """Write the shortest Dubins path from pose (x0, y0, th0) to (x1, y1, th1) as segments j..j+2 of row i."""
+    k, a, b, e = dubins.shortest_pair(x0, y0, th0, x1, y1, th1, rho)
+    turns[i, j], turns[i, j + 1], turns[i, j + 2] = _WORD_TURNS[k, 0], _WORD_TURNS[k, 1], _WORD_TURNS[k, 2]
+    lengths[i, j], lengths[i, j + 1], lengths[i, j + 2] = a, b, e

@@ -11,7 +11,15 @@ from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
 from tailkit.angles import wrap_to_pi
-from tailkit.dubins import WORDS, DubinsPath, all_paths, path_lengths, shortest_path, shortest_segments
+from tailkit.dubins import (
+    WORDS,
+    DubinsPath,
+    all_paths,
+    path_lengths,
+    shortest_pair,
+    shortest_path,
+    shortest_segments,
+)
 from tailkit.errors import GeometryError
 
 TWO_PI = 2.0 * math.pi
@@ -278,6 +286,19 @@ def test_pose_at_vectorized_and_matches_sample():
         path.pose_at(path.length + 1e-3)
     with pytest.raises(GeometryError, match="path length"):
         path.pose_at([-0.1])
+
+
+def test_compiled_pair_is_bitwise_the_vectorized_shortest_path():
+    """The compiled callers' `shortest_pair` (PrimitiveSet.path_batch) gives shortest_segments' very bits."""
+    rng = np.random.default_rng(4)
+    q0, q1 = random_poses(rng, 400), random_poses(rng, 400)
+    q1[:50] = q0[:50]  # coincident
+    q1[50:100, :2] = q0[50:100, :2] + 1e-12  # nearly coincident: ties and the tolerance rules
+    q1[100:150] = q0[100:150] + [0.5, 0.0, 2 * np.pi]  # headings off by a full turn
+    words, segments = shortest_segments(q0, q1, 0.3)
+    pairs = np.array([shortest_pair(*a, *b, 0.3) for a, b in zip(q0, q1, strict=True)])
+    np.testing.assert_array_equal(pairs[:, 0], words)
+    np.testing.assert_array_equal(pairs[:, 1:], segments)
 
 
 def test_path_lengths_vectorized_and_broadcast():
