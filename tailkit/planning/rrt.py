@@ -328,6 +328,16 @@ def grow_tree(
         b.ok &= _propagate(b, particles, weights, world, primitive_set, cfg, chunk_rng, ws, sqrt)
         return b
 
+    def store(b: _Batch, idx: NDArray[np.intp], start: int) -> None:
+        sl = slice(start, start + len(idx))
+        states[sl], robots[sl], parents[sl] = b.new[idx], b.robot[idx], b.near[idx]
+        prims[sl], phis[sl], dirs[sl], dists[sl] = b.prim[idx], b.phi[idx], b.sign[idx], b.d[idx]
+        np.take(b.particles, idx, axis=0, out=particles[sl])  # no (k, P, 3) temporary
+        np.take(b.weights, idx, axis=0, out=weights[sl])
+        e_time[sl], e_coll[sl] = b.time[idx], b.collision[idx]
+        up = lineage[b.near[idx]]  # parents are older than the batch, so the parts are independent
+        lineage[sl] = np.where((up < 0) | (up == b.prim[idx]), b.prim[idx], _MIXED)
+
     n = 1
     # A batch is split into `chunks` parts, each with its own child generator, computed by threads (numpy
     # and scipy release the GIL in their loops). The split, not the thread count, fixes the result.
@@ -346,19 +356,15 @@ def grow_tree(
             size = int(min(cfg.max_batch, max(16, np.ceil(cfg.batch_fraction * n))))
             parts = max(1, min(cfg.chunks, size // 512))
             sizes = [size // parts + (i < size % parts) for i in range(parts)]
-            for b in list(pool.map(candidates, sizes, rng.spawn(parts), [n] * parts, workspaces)):
-                idx = np.flatnonzero(b.ok)[: N - n]
-                k = len(idx)
-                sl = slice(n, n + k)
-                states[sl], robots[sl], parents[sl] = b.new[idx], b.robot[idx], b.near[idx]
-                prims[sl], phis[sl], dirs[sl], dists[sl] = b.prim[idx], b.phi[idx], b.sign[idx], b.d[idx]
-                np.take(b.particles, idx, axis=0, out=particles[sl])  # no (k, P, 3) temporary
-                np.take(b.weights, idx, axis=0, out=weights[sl])
-                e_time[sl], e_coll[sl] = b.time[idx], b.collision[idx]
-                up = lineage[b.near[idx]]
-                lineage[sl] = np.where((up < 0) | (up == b.prim[idx]), b.prim[idx], _MIXED)
-                n += k
-                bar.update(k)
+            batches = list(pool.map(candidates, sizes, rng.spawn(parts), [n] * parts, workspaces))
+            kept, starts = [], []
+            for b in batches:
+                kept.append(np.flatnonzero(b.ok)[: N - n])
+                starts.append(n)
+                n += len(kept[-1])
+            # The parts are stored in parallel too: the particle copies are most of the work (fresh pages).
+            list(pool.map(store, batches, kept, starts))
+            bar.update(n - n_before)
             empty = empty + 1 if n == n_before else 0
             _index_add(
                 index,
