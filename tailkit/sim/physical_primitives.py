@@ -137,9 +137,11 @@ class PrimitiveDriver:
         self._listeners.append(listener)
 
     def _on_step(self, scene: Scene) -> None:
-        world, cfg = scene.world, self.config
-        self._hits[0] |= not bool(world.discs_free(scene.object_pose[:2], self.primitive_set.system.r * 0.999))
-        self._hits[1] |= not bool(world.discs_free(scene.robot_pose[:2], cfg.robot_radius))
+        cfg = self.config
+        # The object's and the robot's discs, in one clearance query (this runs every control step).
+        clear = scene.world.clearance(np.array([scene.object.position, scene.robot.position]))
+        self._hits[0] |= not clear[0] >= self.primitive_set.system.r * 0.999
+        self._hits[1] |= not clear[1] >= cfg.robot_radius
         self._step += 1
         if self._step % cfg.record_every == 0:
             self.trajectory.add(scene)

@@ -25,7 +25,7 @@ import numpy as np
 import pymunk
 from numpy.typing import ArrayLike, NDArray
 
-from tailkit.angles import rotation_matrices, wrap_to_pi
+from tailkit.angles import rotation_matrices, wrap_angle
 from tailkit.errors import GeometryError, TailkitError
 from tailkit.paths import RobotPath
 from tailkit.shapes import check_shape, object_outline
@@ -250,7 +250,7 @@ class Scene:
     @property
     def robot_pose(self) -> FloatArray:
         """Robot pose (3,)."""
-        return np.array([*self.robot.position, wrap_to_pi(self.robot.angle)], dtype=float)
+        return np.array([*self.robot.position, wrap_angle(self.robot.angle)], dtype=float)
 
     @property
     def object_pose(self) -> FloatArray:
@@ -311,7 +311,7 @@ class Scene:
                 break
             here = self.robot_pose
             self.robot.velocity = tuple((target[:2] - here[:2]) / dt)
-            self.robot.angular_velocity = float(wrap_to_pi(target[2] - here[2]) / dt)
+            self.robot.angular_velocity = wrap_angle(target[2] - here[2]) / dt
             if self._tick(on_step, until):
                 stopped = True
                 break
