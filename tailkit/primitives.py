@@ -55,6 +55,7 @@ from tailkit.motion_models import (
 from tailkit.paths import PathBatch, RobotPath
 from tailkit.system import TailSystem
 from tailkit.validation import FloatArray, positive_number
+from tailkit.world import wall_clearance
 
 __all__ = ["ROBOT_RADIUS", "Primitive", "PrimitiveMotions", "PrimitiveSet"]
 
@@ -222,11 +223,55 @@ class PrimitiveSet:
             The batch (segments along axis 1) and the segment slices of u-, u and u+ (None when empty).
         """
         p = Primitive.parse(primitive)
-        obj, ph, sign = self._inputs(objects, phi, direction)
-        n = len(obj)
-        robots = np.ascontiguousarray(np.broadcast_to(np.asarray(robots, dtype=float), obj.shape))
+        args = self._geometry(p, objects, phi, direction, d, objects_after)
+        robots = np.ascontiguousarray(np.broadcast_to(np.asarray(robots, dtype=float), args[0].shape))
         if not np.all(np.isfinite(robots)):
             raise TailkitError(f"robot poses must be finite, shape (3,) or (n, 3), got {robots!r}")
+        starts, turns, lengths = _path_segments(int(p), args[0], robots, *args[1:])
+        parts = {
+            Primitive.U0: (slice(0, 5), slice(5, 6), slice(6, 7)),
+            Primitive.U1: (slice(0, 5), slice(5, 8), None),
+            Primitive.U2: (slice(0, 3), slice(3, 4), slice(4, 7)),
+        }[p]
+        rho = self.system.turning_radius
+        return PathBatch.trusted(starts, turns, lengths, np.full(lengths.shape, rho)), parts
+
+    def wall_clearance_bound(
+        self,
+        primitive: Primitive | int | str,
+        objects: ArrayLike,
+        phi: ArrayLike,
+        direction: ArrayLike = 1,
+        d: ArrayLike | None = None,
+        objects_after: ArrayLike | None = None,
+        half_extents: tuple[float, float] = (np.inf, np.inf),
+    ) -> FloatArray:
+        """An upper bound (m), (n,), on how far the robot's path of each execution stays from the walls.
+
+        It is the least wall clearance (`tailkit.world.wall_clearance`, arena centred on the origin with
+        ``half_extents`` (m)) of points every such path passes through, wherever the robot starts: the wrap
+        or strike circle (all round, if driven all round), the lead-in's start, the grasp, U0's drag end and
+        U1's and U2's stop. A path whose bound is below a robot's radius cannot be driven; the planner
+        skips building those (`tailkit.planning.rrt`). Arguments as `path_batch`.
+        """
+        p = Primitive.parse(primitive)
+        obj, *rest = self._geometry(p, objects, phi, direction, d, objects_after)
+        full = (self.strike_turns if p is Primitive.U2 else self.wrap_turns) >= 1.0
+        return _wall_bound(int(p), obj, *rest, full, *(float(h) for h in half_extents))
+
+    def _geometry(
+        self,
+        p: Primitive,
+        objects: ArrayLike,
+        phi: ArrayLike,
+        direction: ArrayLike,
+        d: ArrayLike | None,
+        objects_after: ArrayLike | None,
+    ) -> tuple:
+        """The compiled kernels' inputs, validated: obj, phi, sign, d, after, robot_mean, rho, strike, wrap,
+        grasp (`_path_segments`)."""
+        obj, ph, sign = self._inputs(objects, phi, direction)
+        n = len(obj)
         after = (
             obj + self.displacement_means(p, ph, sign, d)
             if objects_after is None
@@ -239,10 +284,8 @@ class PrimitiveSet:
             dd = np.broadcast_to(self.system.max_drag_distance if d is None else np.asarray(d, dtype=float), (n,))
         robot_mean = np.zeros(3) if p is Primitive.U0 else self.model(p).robot_mean
         rho = self.system.turning_radius
-        starts, turns, lengths = _path_segments(
-            int(p),
-            obj,
-            robots,
+        return (
+            np.ascontiguousarray(obj),
             ph,
             sign,
             np.ascontiguousarray(dd, dtype=float),
@@ -253,12 +296,6 @@ class PrimitiveSet:
             np.array([2 * np.pi * self.wrap_turns * rho, self.lead_in, U0_TAKE_UP, U0_RELEASE_TURN]),
             u0_grasp(self.system),
         )
-        parts = {
-            Primitive.U0: (slice(0, 5), slice(5, 6), slice(6, 7)),
-            Primitive.U1: (slice(0, 5), slice(5, 8), None),
-            Primitive.U2: (slice(0, 3), slice(3, 4), slice(4, 7)),
-        }[p]
-        return PathBatch.trusted(starts, turns, lengths, np.full(lengths.shape, rho)), parts
 
     def motions(
         self,
@@ -301,6 +338,37 @@ class PrimitiveSet:
 
 
 @numba.njit(cache=True, nogil=True)
+def _anchors(kind, i, obj, phi, sign, after, robot_mean, rho, strike, wrap, grasp):  # pragma: no cover
+    """The poses that fix execution i's path (module docstring): (robot stop, a, b), each (x, y, theta).
+
+    For U2, a is the strike entry and b where the strike circle ends; for U0 and U1, a is the grasp (where
+    the wrap circle ends and the drag begins) and b the lead-in's start. The robot's stop (U1 and U2) is its
+    pose relative to the object's new pose (GaussianMotionModel.robot_poses); U0's is not needed (zeros).
+    """
+    s, c, si = math.sin(phi[i]), math.cos(phi[i]), sign[i]
+    rx = ry = rth = 0.0
+    if kind != 0:
+        ry = si * robot_mean[1]
+        rx = after[i, 0] + (c * robot_mean[0] - s * ry)
+        ry = after[i, 1] + (s * robot_mean[0] + c * ry)
+        rth = wrap_angle(phi[i] + si * robot_mean[2])
+    if kind == 2:
+        # The strike circle turns against the direction: its centre is on the -s side.
+        psi = phi[i] + si * strike[0]
+        ex = obj[i, 0] - (si * strike[1]) * (-math.sin(psi))
+        ey = obj[i, 1] - (si * strike[1]) * math.cos(psi)
+        x, y, th = advance_pose(ex, ey, psi, -si, strike[2], rho)
+        return (rx, ry, rth), (ex, ey, psi), (x, y, th)
+    gy = si * grasp[1]
+    gx = obj[i, 0] + (c * grasp[0] - s * gy)
+    gy = obj[i, 1] + (s * grasp[0] + c * gy)
+    gth = phi[i] + si * grasp[2]
+    x, y, th = advance_pose(gx, gy, gth, si, -wrap[0], rho)
+    x, y, th = advance_pose(x, y, th, 0.0, -wrap[1], rho)
+    return (rx, ry, rth), (gx, gy, gth), (x, y, th)
+
+
+@numba.njit(cache=True, nogil=True)
 def _path_segments(kind, obj, robots, phi, sign, d, after, robot_mean, rho, strike, wrap, grasp):  # pragma: no cover
     """The segments of `PrimitiveSet.path_batch`, compiled, one execution at a time (module docstring).
 
@@ -314,31 +382,18 @@ def _path_segments(kind, obj, robots, phi, sign, d, after, robot_mean, rho, stri
     turns = np.empty((n, size))
     lengths = np.empty((n, size))
     for i in range(n):
-        s, c, si = math.sin(phi[i]), math.cos(phi[i]), sign[i]
+        si = sign[i]
         starts[i, 0], starts[i, 1], starts[i, 2] = robots[i, 0], robots[i, 1], wrap_angle(robots[i, 2])
-        if kind != 0:  # the robot's pose relative to the object's new pose (GaussianMotionModel.robot_poses)
-            ry = si * robot_mean[1]
-            rx = after[i, 0] + (c * robot_mean[0] - s * ry)
-            ry = after[i, 1] + (s * robot_mean[0] + c * ry)
-            rth = wrap_angle(phi[i] + si * robot_mean[2])
+        (rx, ry, rth), (ax, ay, ath), (bx, by, bth) = _anchors(
+            kind, i, obj, phi, sign, after, robot_mean, rho, strike, wrap, grasp
+        )
         if kind == 2:
-            # The strike circle turns against the direction: its centre is on the -s side.
-            psi = phi[i] + si * strike[0]
-            ex = obj[i, 0] - (si * strike[1]) * (-math.sin(psi))
-            ey = obj[i, 1] - (si * strike[1]) * math.cos(psi)
-            _dubins_into(turns, lengths, i, 0, robots[i, 0], robots[i, 1], robots[i, 2], ex, ey, psi, rho)
+            _dubins_into(turns, lengths, i, 0, robots[i, 0], robots[i, 1], robots[i, 2], ax, ay, ath, rho)
             turns[i, 3], lengths[i, 3] = -si, strike[2]
-            x, y, th = advance_pose(ex, ey, psi, -si, strike[2], rho)
-            _dubins_into(turns, lengths, i, 4, x, y, th, rx, ry, rth, rho)
+            _dubins_into(turns, lengths, i, 4, bx, by, bth, rx, ry, rth, rho)
             continue
-        gy = si * grasp[1]
-        gx = obj[i, 0] + (c * grasp[0] - s * gy)
-        gy = obj[i, 1] + (s * grasp[0] + c * gy)
-        gth = phi[i] + si * grasp[2]
-        x, y, th = advance_pose(gx, gy, gth, si, -wrap[0], rho)
-        x, y, th = advance_pose(x, y, th, 0.0, -wrap[1], rho)
         # the lead-in that lays the tail straight, then the circle that winds it on
-        _dubins_into(turns, lengths, i, 0, robots[i, 0], robots[i, 1], robots[i, 2], x, y, th, rho)
+        _dubins_into(turns, lengths, i, 0, robots[i, 0], robots[i, 1], robots[i, 2], bx, by, bth, rho)
         turns[i, 3], lengths[i, 3] = 0.0, wrap[1]
         turns[i, 4], lengths[i, 4] = si, wrap[0]
         if kind == 0:
@@ -347,8 +402,35 @@ def _path_segments(kind, obj, robots, phi, sign, d, after, robot_mean, rho, stri
             turns[i, 5], lengths[i, 5] = 0.0, wrap[2] + 2 * d[i]
             turns[i, 6], lengths[i, 6] = wrap[3] * si, -d[i]
         else:
-            _dubins_into(turns, lengths, i, 5, gx, gy, gth, rx, ry, rth, rho)
+            _dubins_into(turns, lengths, i, 5, ax, ay, ath, rx, ry, rth, rho)
     return starts, turns, lengths
+
+
+@numba.njit(cache=True, nogil=True)
+def _wall_bound(kind, obj, phi, sign, d, after, robot_mean, rho, strike, wrap, grasp, full, hw, hh):  # pragma: no cover
+    """`PrimitiveSet.wall_clearance_bound`, compiled: the least wall clearance of each path's fixed points
+    (`_anchors`; U0's drag end; the four extreme points of the wrap or strike circle when ``full``, i.e. it
+    is driven all round)."""
+    n = obj.shape[0]
+    out = np.empty(n)
+    for i in range(n):
+        si = sign[i]
+        (rx, ry, _), (ax, ay, ath), (bx, by, _) = _anchors(
+            kind, i, obj, phi, sign, after, robot_mean, rho, strike, wrap, grasp
+        )
+        low = min(wall_clearance(ax, ay, hw, hh), wall_clearance(bx, by, hw, hh))
+        if kind == 0:
+            u = wrap[2] + 2 * d[i]
+            low = min(low, wall_clearance(ax + u * math.cos(ath), ay + u * math.sin(ath), hw, hh))
+        else:
+            low = min(low, wall_clearance(rx, ry, hw, hh))
+        if full:
+            t = -si if kind == 2 else si  # the circle's turn; it passes through a (entry or grasp)
+            cx, cy = ax - t * rho * math.sin(ath), ay + t * rho * math.cos(ath)
+            for ex, ey in ((rho, 0.0), (-rho, 0.0), (0.0, rho), (0.0, -rho)):
+                low = min(low, wall_clearance(cx + ex, cy + ey, hw, hh))
+        out[i] = low
+    return out
 
 
 @numba.njit(cache=True, nogil=True)

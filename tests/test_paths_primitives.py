@@ -97,6 +97,31 @@ def test_motions_are_continuous_and_consistent(prim, obj, robot, phi, direction)
     np.testing.assert_allclose(vec, m.time, rtol=1e-9)
 
 
+@pytest.mark.parametrize("prim", list(Primitive))
+def test_wall_clearance_bound_is_reached_by_every_path(prim):
+    """The planner skips paths whose bound is below its robot's radius: the bound must never lie below the
+    path's true least wall clearance, and it is attained (up to rounding) at a point of the path."""
+    rng = np.random.default_rng(int(prim))
+    n, hw, hh = 300, 2.59, 2.135
+    obj = np.column_stack([rng.uniform(-3, 3, n), rng.uniform(-2.5, 2.5, n), rng.uniform(-4, 4, n)])
+    robot = np.column_stack([rng.uniform(-3, 3, n), rng.uniform(-2.5, 2.5, n), rng.uniform(-4, 4, n)])
+    phi, sign = rng.uniform(-4, 4, n), rng.choice([-1.0, 1.0], n)
+    d = rng.uniform(0.05, P.system.max_drag_distance, n) if prim is Primitive.U0 else None
+    bound = P.wall_clearance_bound(prim, obj, phi, sign, d, None, (hw, hh))
+    batch, _ = P.path_batch(prim, obj, robot, phi, sign, d)
+    s = batch.total_lengths[:, None] * np.linspace(0.0, 1.0, 4001)
+    xy = batch.poses_at(s)[..., :2]
+    # The sampled least clearance overestimates the path's by at most the spacing (1-Lipschitz).
+    sampled = np.minimum(hw - np.abs(xy[..., 0]), hh - np.abs(xy[..., 1])).min(axis=1)
+    inside = sampled > 0  # the formula above is the clearance inside the arena
+    spacing = batch.total_lengths / 4000
+    assert inside.sum() > n // 4
+    assert np.all(bound[inside] >= sampled[inside] - spacing[inside] - 1e-9)
+    assert np.mean(np.abs(bound - sampled)[inside] < 0.05) > 0.2  # often attained: not a loose guess
+    # Without walls nothing is bounded.
+    assert np.all(np.isinf(P.wall_clearance_bound(prim, obj, phi, sign, d)))
+
+
 def test_u0_pulley_geometry():
     d = 0.2
     m = P.motions(Command("U0", 0.0, 1, d), [0, 0, 0], [-1, 0, 0])

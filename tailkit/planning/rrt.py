@@ -46,7 +46,10 @@ particles and weights differ for the same seed; states, parents, edges and their
 
 from __future__ import annotations
 
+import ctypes
 import os
+import sys
+import threading
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 
@@ -312,6 +315,9 @@ def grow_tree(
     lineage = np.full(N, -1, np.int8)  # the one primitive a vertex's path used, _MIXED, or -1 (root)
     states[0], robots[0] = q0, robot0
     particles[0], weights[0] = q0, 1.0 / P
+    # The kernel maps the arrays' pages in the background (a fresh page costs several us to fault in).
+    populating = threading.Thread(target=_populate, args=((particles, weights),), daemon=True)
+    populating.start()
 
     # NEAREST's indexes: the whole tree, and for each primitive the vertices of pure lineage (and the root).
     index = {
@@ -373,6 +379,7 @@ def grow_tree(
                 lineage[len(index["all"]) : n],
                 cfg.theta_weight,
             )
+    populating.join()
     meta = {
         "config": cfg.to_dict(),
         "start": q0.tolist(),
@@ -381,6 +388,27 @@ def grow_tree(
         "inputs": inputs_digest(primitive_set, world),
     }
     return Tree(states, robots, parents, prims, phis, dirs, dists, particles, weights, e_time, e_coll, meta)
+
+
+_MADV_POPULATE_WRITE = 23  # Linux 5.14+: fault pages in, writable, without changing their contents
+
+
+def _populate(arrays: tuple[NDArray, ...]) -> None:
+    """Ask Linux to fault in the pages of ``arrays`` now: safe while other threads write them, since the
+    contents stay as they are. Elsewhere, or on an older kernel, nothing happens (pages fault on first use)."""
+    if not sys.platform.startswith("linux"):
+        return
+    try:
+        madvise = ctypes.CDLL(None, use_errno=True).madvise
+    except (OSError, AttributeError):
+        return
+    madvise.argtypes, madvise.restype = [ctypes.c_void_p, ctypes.c_size_t, ctypes.c_int], ctypes.c_int
+    page = os.sysconf("SC_PAGE_SIZE")
+    for a in arrays:
+        start = -(-a.ctypes.data // page) * page  # whole pages inside the array only
+        end = (a.ctypes.data + a.nbytes) // page * page
+        if end > start:
+            madvise(start, end - start, _MADV_POPULATE_WRITE)
 
 
 def _index_add(index: dict, ids: NDArray[np.intp], states: FloatArray, lineage: NDArray[np.int8], w: float) -> None:
@@ -433,6 +461,11 @@ def _extend(
     away = np.zeros((size, 2))
     for p in cfg.allowed:
         m = np.flatnonzero((prim == p) & ok)
+        # Most rejected candidates' paths cross a wall at a point every such path passes through: skip
+        # building those (the bound is exact at those points, and the check below is no looser there).
+        if m.size:
+            bound = primitive_set.wall_clearance_bound(p, states[near[m]], phi[m], sign[m], d[m], new[m], (hw, hh))
+            m = m[bound >= cfg.robot_radius - 1e-9]
         if m.size == 0:
             continue
         batch, _ = primitive_set.path_batch(p, states[near[m]], robots[near[m]], phi[m], sign[m], d[m], new[m])
