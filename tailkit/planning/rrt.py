@@ -242,6 +242,8 @@ class _Workspace:
         self.good = np.empty(size, np.bool_)
         self.path_xy = np.empty((size, path_samples, 2))
         self.path_clearance = np.empty((size, path_samples))
+        self.time, self.robot = np.empty(size), np.empty((size, 3))
+        self.clear, self.away = np.empty(size), np.empty((size, 2))
 
 
 @dataclass
@@ -457,8 +459,8 @@ def _extend(
     new = states[near] + delta
     new[:, 2] = wrap_to_pi(new[:, 2])
     ok = world.discs_free(new[:, :2], r) & world.segments_free(states[near, :2], new[:, :2], clearance=r)
-    time, robot, clear = np.zeros(size), np.zeros((size, 3)), np.full(size, -np.inf)
-    away = np.zeros((size, 2))
+    time, robot, clear, away = ws.time[:size], ws.robot[:size], ws.clear[:size], ws.away[:size]
+    time.fill(0.0), robot.fill(0.0), clear.fill(-np.inf), away.fill(0.0)
     for p in cfg.allowed:
         m = np.flatnonzero((prim == p) & ok)
         # Most rejected candidates' paths cross a wall at a point every such path passes through: skip
