@@ -19,6 +19,9 @@ One pass of the loop below is Alg. 2's lines 4-9 for a batch of samples at once:
 * NEW_STATE: the predicted state X_near + mean, kept only if the object's disc stays free along its
   (straight) transition and the robot's u-, u, u+ keep ``robot_radius`` from walls and obstacles (checked
   at ``path_samples`` poses with half their spacing as margin, which bounds the path between them).
+  More than half the candidates fail here, most at a point every such path passes through (the wrap or
+  strike circle, the lead-in, the robot's stop): `PrimitiveSet.wall_clearance_bound` finds those before
+  their paths are built. It is never below the path's true clearance, so exactly the same candidates fail.
 * PROPAGATE (Alg. 3): every particle of X_near advances by a draw from the primitive's model. In
   ``simple`` mode every particle uses the edge's fixed phi, so the spread grows along a path; in
   ``adjustable`` mode phi is re-aimed from each particle's own pose at the predicted state (Alg. 2,
