@@ -96,7 +96,11 @@ def _run_nbgrader(course: Path, *args: str) -> None:
         text=True,
         timeout=600,
     )
-    assert proc.returncode == 0 and "ERROR" not in proc.stderr, f"nbgrader {' '.join(args)} failed:\n{proc.stderr}"
+    # nbgrader's own log lines, "[AutogradeApp | ERROR] ...". Not any "ERROR": a kernel that nbgrader shuts
+    # down can print ipykernel's harmless shutdown race (a tornado "Uncaught exception in ZMQStream
+    # callback", ZMQError ENOTSOCK, cf. ipython/ipykernel#1518) to the same stream.
+    errors = re.findall(r"^\[\w+ \| (?:ERROR|CRITICAL)\].*$", proc.stderr, re.MULTILINE)
+    assert proc.returncode == 0 and not errors, f"nbgrader {' '.join(args)} failed:\n{proc.stderr}"
 
 
 @pytest.fixture(scope="module")
