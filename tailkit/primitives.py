@@ -26,6 +26,10 @@ direction s (+1 counterclockwise, -1 clockwise) and the robot's turning radius r
 
 Execution times are path lengths over the paper's speeds (Sec. VI-A): 0.4 m/s for every motion of U0 and
 U1, 1.5 m/s for every motion of U2. Lengths in m, times in s, angles in rad.
+
+One compiled kernel (`_path_segments`) builds these paths for a whole batch; the planner, the simulated
+robot and the notebooks all go through it (`PrimitiveSet.path_batch`), and `wall_clearance_bound` reads the
+same anchor poses (`_anchors`).
 """
 
 from __future__ import annotations
