@@ -29,15 +29,20 @@ def wrap_to_pi(angle: ArrayLike) -> NDArray[np.float64]:
 
 
 @numba.njit(cache=True, nogil=True)
-def wrap_angle(angle: float) -> float:
-    """`wrap_to_pi` of one angle (rad), compiled for compiled callers; the same bits as `wrap_to_pi`."""
-    a = angle + np.pi
-    out = a - TWO_PI * np.floor(a / TWO_PI)
+def mod_angle(angle: float) -> float:
+    """`mod_2pi` of one angle (rad), compiled for compiled callers; the same bits as `mod_2pi`."""
+    out = angle - TWO_PI * np.floor(angle / TWO_PI)
     if out < 0.0:
         out += TWO_PI
     if out >= TWO_PI:
         out -= TWO_PI
-    return out - np.pi
+    return out
+
+
+@numba.njit(cache=True, nogil=True)
+def wrap_angle(angle: float) -> float:
+    """`wrap_to_pi` of one angle (rad), compiled for compiled callers; the same bits as `wrap_to_pi`."""
+    return mod_angle(angle + np.pi) - np.pi
 
 
 def rotation_matrices(phi: ArrayLike) -> NDArray[np.float64]:

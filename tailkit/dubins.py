@@ -59,7 +59,7 @@ import numba
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from tailkit.angles import TWO_PI, wrap_angle, wrap_to_pi
+from tailkit.angles import TWO_PI, mod_angle, wrap_angle, wrap_to_pi
 from tailkit.errors import GeometryError
 from tailkit.validation import FloatArray, positive_number
 
@@ -168,11 +168,7 @@ def advance_pose(x: float, y: float, theta: float, turn: float, u: float, radius
 def _arc(angle: float) -> float:  # pragma: no cover - compiled
     """Turning angle of an arc (rad): ``mod_2pi(angle)``, with values within _TOL of a full turn set to 0
     (a full turn that is only there through rounding of a tiny negative angle is a spurious loop)."""
-    a = angle - TWO_PI * math.floor(angle / TWO_PI)  # tailkit.angles.mod_2pi
-    if a < 0.0:
-        a += TWO_PI
-    if a >= TWO_PI:
-        a -= TWO_PI
+    a = mod_angle(angle)
     # (a < 0: mod_2pi returns the smallest negative subnormals unchanged, as x / 2*pi underflows to -0.)
     return 0.0 if a > TWO_PI - _TOL or a < 0.0 else a
 
@@ -285,13 +281,7 @@ def _words(x, y, a0, a1):  # pragma: no cover - compiled
     left, right = _arc(a1 - a0), _arc(a0 - a1)
     lsl = _csc(llx, lly, False, 0.0, a0, a1, c0, s0, c1, s1, left, right, 1.0, 1.0)
     # Coincident poses: length 0, word LSL (wins every tie as WORDS[0]).
-    b = a1 - a0 + math.pi  # wrap_to_pi(th1 - th0), as in tailkit.angles
-    b -= TWO_PI * math.floor(b / TWO_PI)
-    if b < 0.0:
-        b += TWO_PI
-    if b >= TWO_PI:
-        b -= TWO_PI
-    if abs(x) < _TOL and abs(y) < _TOL and abs(b - math.pi) < _TOL:
+    if abs(x) < _TOL and abs(y) < _TOL and abs(wrap_angle(a1 - a0)) < _TOL:
         lsl = (0.0, 0.0, 0.0, 0.0)
     return (
         lsl,
@@ -330,26 +320,33 @@ def shortest_pair(x0, y0, th0, x1, y1, th1, radius):  # pragma: no cover - compi
     ground segment lengths in m), exactly as :func:`shortest_segments` gives them (same ties, same bits)."""
     inv_r = 1.0 / radius
     words = _words((x1 - x0) * inv_r, (y1 - y0) * inv_r, wrap_angle(th0), wrap_angle(th1))
-    best = words[0][3]
-    for w in range(1, 6):
-        best = min(best, words[w][3])
-    limit = best + _TIE * (1.0 + best)
-    k = 5
-    for w in range(4, -1, -1):
-        if words[w][3] <= limit:
-            k = w
+    k = _best((words[0][3], words[1][3], words[2][3], words[3][3], words[4][3], words[5][3]))
     t, p, q, _ = words[k]
     return k, t * radius, p * radius, q * radius
 
 
-def _pick(totals: NDArray[np.float64]) -> NDArray[np.intp]:
-    """Index of the shortest word per column of ``totals`` (6, n), ties within 1e-12 relative going to the
-    first word of ``WORDS`` (so rounding does not make a straight line come out as "RSL")."""
-    best = np.minimum.reduce(totals)
+@numba.njit(cache=True, nogil=True)
+def _best(totals):  # pragma: no cover - compiled
+    """Index of the shortest of the six words' ``totals`` (6,), ties within 1e-12 relative going to the first
+    word of ``WORDS`` (so rounding does not make a straight line come out as "RSL")."""
+    best = totals[0]
+    for w in range(1, 6):
+        best = min(best, totals[w])
     limit = best + _TIE * (1.0 + best)
-    k = np.full(totals.shape[1:], len(WORDS) - 1, dtype=np.intp)
-    for i in range(len(WORDS) - 2, -1, -1):
-        np.copyto(k, i, where=totals[i] <= limit)
+    k = 5
+    for w in range(4, -1, -1):
+        if totals[w] <= limit:
+            k = w
+    return k
+
+
+@numba.njit(cache=True, nogil=True)
+def _pick(totals):  # pragma: no cover - compiled
+    """`_best` of every column of ``totals`` (6, n): the shortest word's index per pose pair, (n,)."""
+    n = totals.shape[1]
+    k = np.empty(n, np.intp)
+    for i in range(n):
+        k[i] = _best(totals[:, i])
     return k
 
 

@@ -44,7 +44,7 @@ from numpy.typing import ArrayLike
 from tailkit import dubins
 from tailkit.angles import wrap_angle
 from tailkit.command import Command
-from tailkit.dubins import advance_pose
+from tailkit.dubins import WORD_TURNS, advance_pose
 from tailkit.errors import TailkitError
 from tailkit.motion_models import (
     U0_RELEASE_TURN,
@@ -65,8 +65,6 @@ __all__ = ["ROBOT_RADIUS", "Primitive", "PrimitiveMotions", "PrimitiveSet"]
 
 #: Radius (m) of the disc the robot occupies in collision checks, planned and executed.
 ROBOT_RADIUS = 0.12
-
-_WORD_TURNS = dubins.WORD_TURNS.copy()  # a global array numba freezes into the compiled code
 
 
 @dataclass(frozen=True, eq=False)
@@ -441,5 +439,5 @@ def _wall_bound(kind, obj, phi, sign, d, after, robot_mean, rho, strike, wrap, g
 def _dubins_into(turns, lengths, i, j, x0, y0, th0, x1, y1, th1, rho):  # pragma: no cover - compiled
     """Write the shortest Dubins path from pose (x0, y0, th0) to (x1, y1, th1) as segments j..j+2 of row i."""
     k, a, b, e = dubins.shortest_pair(x0, y0, th0, x1, y1, th1, rho)
-    turns[i, j], turns[i, j + 1], turns[i, j + 2] = _WORD_TURNS[k, 0], _WORD_TURNS[k, 1], _WORD_TURNS[k, 2]
+    turns[i, j], turns[i, j + 1], turns[i, j + 2] = WORD_TURNS[k, 0], WORD_TURNS[k, 1], WORD_TURNS[k, 2]
     lengths[i, j], lengths[i, j + 1], lengths[i, j + 2] = a, b, e

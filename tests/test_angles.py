@@ -4,7 +4,7 @@ import numpy as np
 from hypothesis import given
 from hypothesis import strategies as st
 
-from tailkit.angles import TWO_PI, mod_2pi, wrap_angle, wrap_to_pi
+from tailkit.angles import TWO_PI, mod_2pi, mod_angle, wrap_angle, wrap_to_pi
 
 angles = st.floats(-1e6, 1e6, allow_nan=False) | st.sampled_from([-5e-324, -1e-17, 0.0, np.pi, -np.pi, TWO_PI])
 
@@ -31,3 +31,4 @@ def test_compiled_scalar_wrap_is_bitwise_wrap_to_pi():
         ]
     )
     np.testing.assert_array_equal([wrap_angle(x) for x in a], wrap_to_pi(a))
+    np.testing.assert_array_equal([mod_angle(x) for x in a], mod_2pi(a))

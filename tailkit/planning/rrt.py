@@ -373,7 +373,7 @@ def grow_tree(
                 kept.append(np.flatnonzero(b.ok)[: N - n])
                 starts.append(n)
                 n += len(kept[-1])
-            # The parts are stored in parallel too: the particle copies are most of the work (fresh pages).
+            # The parts are stored in parallel too: the particle copies are most of the storing.
             list(pool.map(store, batches, kept, starts))
             bar.update(n - n_before)
             empty = empty + 1 if n == n_before else 0
