@@ -16,7 +16,6 @@ Model files (``data/*.json``) carry their length unit (m or cm) and source; `loa
 
 from __future__ import annotations
 
-import json
 import os
 from collections.abc import Mapping
 from dataclasses import dataclass
@@ -33,7 +32,7 @@ from tailkit.dubins import advance
 from tailkit.errors import ModelDataError, TailkitError
 from tailkit.pulley import check_drag_distance, u0_displacement
 from tailkit.shapes import check_shape
-from tailkit.storage import write_json
+from tailkit.storage import json_numbers, read_json, write_json
 from tailkit.system import TailSystem
 from tailkit.validation import FloatArray, generator
 
@@ -521,9 +520,9 @@ def load_models(path: str | os.PathLike, system: TailSystem | None = None) -> Mo
     """Read a model file (JSON, format ``tailkit.motion_models/1``) into SI `MotionModels`."""
     path = Path(path)
     try:
-        doc = json.loads(path.read_text())
-    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
-        raise ModelDataError(f"cannot read motion-model file {path}: {exc}") from exc
+        doc = read_json(path, "motion-model file")
+    except TailkitError as exc:
+        raise ModelDataError(str(exc)) from None
     if not isinstance(doc, dict):
         raise ModelDataError(f"{path}: a motion-model file is a JSON object, got a {type(doc).__name__}")
     if doc.get("format") != MODEL_FORMAT:
@@ -552,22 +551,29 @@ def load_models(path: str | os.PathLike, system: TailSystem | None = None) -> Mo
         check_shape(shape)
     except TailkitError as exc:
         raise ModelDataError(f"{path}: {exc}") from None
+
+    def num(entry: str, key: str, shape: tuple[int, ...]) -> FloatArray:
+        # Strict JSON types: a string or a bool where a number belongs is refused, not converted.
+        return json_numbers(models[entry].get(key), f"{path}: {entry}'s {key!r}", shape, ModelDataError)
+
+    if not all(isinstance(t, str) for t in [source] + [models[n].get("note", source) for n in ("U0", "U1", "U2")]):
+        raise ModelDataError(f"{path}: 'source' and every model's 'note' must be JSON strings")
     try:
         u0 = models["U0"]
         pulley = PulleyDragModel(
             system,
-            _to_si(u0["noise_cov"], k),
-            _to_si(u0["robot_cov"], k),
+            _to_si(num("U0", "noise_cov", (3, 3)), k),
+            _to_si(num("U0", "robot_cov", (3, 3)), k),
             source=u0.get("note", source),
-            gain=None if u0.get("gain") is None else np.asarray(u0["gain"], dtype=float) * np.array([1.0, 1.0, 1 / k]),
-            offset=None if u0.get("offset") is None else np.asarray(u0["offset"], dtype=float) * vec,
+            gain=None if u0.get("gain") is None else num("U0", "gain", (3,)) * np.array([1.0, 1.0, 1 / k]),
+            offset=None if u0.get("offset") is None else num("U0", "offset", (3,)) * vec,
         )
         gauss = {
             name: GaussianMotionModel(
-                np.asarray(m["mean"], dtype=float) * vec,
-                _to_si(m["cov"], k),
-                np.asarray(m["robot_mean"], dtype=float) * vec,
-                _to_si(m["robot_cov"], k),
+                num(name, "mean", (3,)) * vec,
+                _to_si(num(name, "cov", (3, 3)), k),
+                num(name, "robot_mean", (3,)) * vec,
+                _to_si(num(name, "robot_cov", (3, 3)), k),
                 name=name,
                 source=m.get("note", source),
             )

@@ -25,10 +25,13 @@ import numba
 import numpy as np
 from numpy.typing import NDArray
 
+from tailkit.angles import wrap_to_pi
 from tailkit.command import Command
 from tailkit.errors import TailkitError
-from tailkit.motion_models import Primitive
-from tailkit.storage import atomic_write
+from tailkit.motion_models import Primitive, frame_to_world
+from tailkit.primitives import PrimitiveSet
+from tailkit.storage import atomic_write, check_regular, json_number, open_regular, parse_json
+from tailkit.world import World
 
 TREE_FORMAT = "tailkit.tree/2"
 
@@ -145,7 +148,9 @@ class Tree:
             return _read_meta(zf, headers, path)
 
     @classmethod
-    def load(cls, path: str | os.PathLike) -> Tree:
+    def load(
+        cls, path: str | os.PathLike, world: World | None = None, primitive_set: PrimitiveSet | None = None
+    ) -> Tree:
         """Read a tree written by `save`, validated before use (TailkitError naming what is wrong).
 
         Checked before anything is allocated: every array is there with the dtype kind and the shape of
@@ -153,7 +158,9 @@ class Tree:
         claims more is refused, not allocated). Checked on the values: parents[0] = -1 and
         0 <= parents[i] < i (so the parent links are a tree: no cycle, no dangling index), primitive
         codes in {0, 1, 2} and directions in {+1, -1} (the root's -1 and 0), every float finite, edge
-        times and U0 distances >= 0, collision likelihoods in [0, 1], weights >= 0 summing to 1 a vertex.
+        times and U0 distances >= 0, collision likelihoods in [0, 1], weights >= 0 summing to 1 a vertex,
+        every path's time finite; integers are range-checked before they are cast to their dtype. With
+        ``world`` and ``primitive_set``, the tree must also fit them (`check_tree_fits`).
         """
         with _open_tree(path) as (zf, headers):
             meta = _read_meta(zf, headers, path)
@@ -162,9 +169,12 @@ class Tree:
                 arrays = {name: _read_array(zf, name) for name in cls.array_names()}
             except (OSError, ValueError, EOFError, zipfile.BadZipFile) as exc:
                 raise TailkitError(f"cannot read tree {path}: {exc}") from exc
-        arrays = {name: a.astype(_DTYPES[name], copy=False) for name, a in arrays.items()}
+        arrays = _cast(arrays, path)
         _check_values(arrays, path)
-        return cls(meta=meta, **arrays)
+        tree = cls(meta=meta, **arrays)
+        if world is not None and primitive_set is not None:
+            check_tree_fits(tree, world, primitive_set, path)
+        return tree
 
 
 #: The dtype each array is kept in, and the shape of each as (vertices, particles, ...) placeholders.
@@ -222,12 +232,14 @@ def check_tree_memory(n_nodes: int, n_particles: int) -> int:
 def _open_tree(path: str | os.PathLike) -> Iterator[tuple[zipfile.ZipFile, dict]]:
     """The tree archive and every member's npy header (shape, dtype), checked against the file's bytes."""
     path = Path(path)
+    fh = open_regular(path, "tree")  # a FIFO would block forever, a folder cannot be read
     try:
-        size = path.stat().st_size
-        zf = zipfile.ZipFile(path)
+        size = check_regular(fh, path, "tree")
+        zf = zipfile.ZipFile(fh)
     except (OSError, zipfile.BadZipFile, ValueError) as exc:
+        fh.close()
         raise TailkitError(f"cannot read tree {path}: {exc}") from exc
-    with zf:
+    with fh, zf:
         try:
             headers = _headers(zf, path, size)
         except (OSError, ValueError, EOFError, zipfile.BadZipFile) as exc:
@@ -243,6 +255,11 @@ def _headers(zf: zipfile.ZipFile, path: Path, size: int) -> dict:
         name = info.filename.removesuffix(".npy")
         if info.compress_type != zipfile.ZIP_STORED:
             raise TailkitError(f"cannot read tree {path}: {info.filename} is compressed; tailkit trees are not")
+        if info.file_size != info.compress_size:  # a stored member's two sizes agree unless the index lies
+            raise TailkitError(
+                f"cannot read tree {path}: its index gives {info.filename} {info.file_size} bytes but stores "
+                f"{info.compress_size}"
+            )
         stored += info.compress_size
         with zf.open(info) as fh:
             version = np.lib.format.read_magic(fh)
@@ -274,14 +291,96 @@ def _read_meta(zf: zipfile.ZipFile, headers: dict, path: str | os.PathLike) -> d
     if "meta" not in headers or headers["meta"][0] != () or headers["meta"][1].kind != "U":
         raise TailkitError(f"{path} is not a tailkit tree (format {TREE_FORMAT}): no metadata string")
     try:
-        meta = json.loads(str(_read_array(zf, "meta")))
+        text = str(_read_array(zf, "meta"))
     except (OSError, ValueError, EOFError, zipfile.BadZipFile) as exc:
-        raise TailkitError(f"cannot read tree {path}: its metadata is not JSON ({exc})") from exc
+        raise TailkitError(f"cannot read tree {path}: its metadata cannot be read ({exc})") from exc
+    meta = parse_json(text, f"tree {path}'s metadata")
     if not isinstance(meta, dict):
         raise TailkitError(f"{path}: tree metadata must be a JSON object, got a {type(meta).__name__}")
     if meta.pop("format", None) != TREE_FORMAT:
         raise TailkitError(f"{path} is not a tailkit tree (format {TREE_FORMAT})")
+    _check_meta_types(meta, path)
     return meta
+
+
+#: The JSON type of the metadata fields a tree's use depends on (start and config values are numbers).
+_META_TYPES = {"seed": int, "scenario": str, "inputs": str, "start": list, "config": dict}
+
+
+def _check_meta_types(meta: dict, path: str | os.PathLike) -> None:
+    """Strict JSON types of the metadata a tree is matched by: no string or bool where a number belongs."""
+    for key, kind in _META_TYPES.items():
+        if key in meta and (not isinstance(meta[key], kind) or isinstance(meta[key], bool)):
+            raise TailkitError(f"{path}: tree metadata {key!r} must be a JSON {kind.__name__}, got {meta[key]!r:.60}")
+    if "start" in meta:
+        if len(meta["start"]) != 3:
+            raise TailkitError(f"{path}: tree metadata 'start' must be a pose (x, y, theta), got {meta['start']!r:.60}")
+        for v in meta["start"]:
+            json_number(v, f"{path}: tree metadata 'start'")
+    for key, v in meta.get("config", {}).items():
+        if isinstance(v, bool) or v is None or isinstance(v, str):
+            continue
+        for x in v if isinstance(v, list) else [v]:
+            if not isinstance(x, (int, float, str)) or isinstance(x, bool):
+                raise TailkitError(f"{path}: tree metadata config {key!r} holds {x!r:.60}, not a JSON number or name")
+
+
+def _cast(arrays: dict, path: str | os.PathLike) -> dict:
+    """Every array in its dtype (`_DTYPES`); an integer array's values are range-checked before the cast,
+    so a code such as 257 is refused instead of wrapping round to 1."""
+    out = {}
+    for name, a in arrays.items():
+        want = np.dtype(_DTYPES[name])
+        if want.kind == "i" and a.size:
+            info = np.iinfo(want)
+            low, high = a.min(), a.max()
+            if low < info.min or high > info.max:
+                raise TailkitError(
+                    f"{path}: corrupt tree: {name} holds {low if low < info.min else high}, outside its type "
+                    f"{want} ([{info.min}, {info.max}])"
+                )
+        out[name] = a.astype(want, copy=False)
+    return out
+
+
+def check_tree_fits(
+    tree: Tree, world: World, primitive_set: PrimitiveSet, path: str | os.PathLike = "the tree"
+) -> None:
+    """Check by content that ``tree`` was grown in ``world`` with ``primitive_set``'s models (TailkitError if not).
+
+    Every vertex's object state must be free in the world (inside the arena, off the obstacles) and every
+    edge's straight object transition free, as growing checks them; and every edge must move the object by
+    its primitive's mean pose change (the models' mean for its phi, direction and U0 distance), which is
+    how the tree predicts it. A copied settings digest cannot pass this.
+    """
+    r = primitive_set.system.r
+    bad = ~world.discs_free(tree.states[:, :2], r)
+    child = np.arange(1, len(tree))
+    parent = tree.parents[1:]
+    bad[1:] |= ~world.segments_free(tree.states[parent, :2], tree.states[child, :2], clearance=r)
+    if bad.any():
+        k = int(np.flatnonzero(bad)[0])
+        raise TailkitError(
+            f"{path} does not fit this world: vertex {k} at {tree.states[k, :2].round(3).tolist()} m is outside "
+            f"the arena or in an obstacle, or reached through one ({int(bad.sum())} vertices in all)"
+        )
+    if not len(child):
+        return
+    local = primitive_set.local_means(tree.kinds[1:], tree.distances[1:].astype(np.float64))
+    step = tree.states[child] - tree.states[parent] - frame_to_world(local, tree.phis[1:], tree.directions[1:])
+    step[:, 2] = wrap_to_pi(step[:, 2])
+    off = np.abs(step).max(axis=1) > FIT_TOLERANCE
+    if off.any():
+        k = int(np.flatnonzero(off)[0]) + 1
+        raise TailkitError(
+            f"{path} was not grown with these motion models: vertex {k}'s edge moves the object by "
+            f"{(tree.states[k] - tree.states[tree.parents[k]]).round(4).tolist()}, the models predict another "
+            f"step ({int(off.sum())} edges in all)"
+        )
+
+
+#: How far (m, rad) an edge's step may differ from its models' mean step (a float32 drag distance's rounding).
+FIT_TOLERANCE = 1e-4
 
 
 def _check_headers(headers: dict, path: str | os.PathLike) -> None:
@@ -334,6 +433,9 @@ def _check_values(a: dict, path: str | os.PathLike) -> None:
     ):
         if not ok.all():
             fail(f"{name} out of range (edge_time, distances >= 0; edge_collision in [0, 1]; weights >= 0)", ~ok)
+    path_time = accumulate(parents, a["edge_time"].astype(np.float64))
+    if not np.isfinite(path_time).all():
+        fail("every path's time must be finite (its edge times sum to infinity)", ~np.isfinite(path_time))
     total = a["weights"].sum(axis=1, dtype=np.float64)
     bad = np.abs(total - 1.0) > 1e-3
     if bad.any():
