@@ -21,12 +21,15 @@ work: seeds, preferences, output folders (created and test-written first), model
 A ``--tree`` file is reused only if it was grown with the same settings and for the same models, system
 and world (its content digest, not file names); otherwise a new tree is grown and the file kept, unless
 ``--overwrite-tree`` (replace it) or ``--strict-tree`` (exit 2 instead). Every JSON file is written
-atomically. An error of the machine itself (a full disk, no memory) exits with code 1 and one line.
+atomically. An error of the machine itself (a full disk, no memory) exits with code 1 and one line;
+Ctrl-C exits with code 130 and one line, and a closed pipe on stdout (``tailkit plan | head -1``) is
+ignored: the command still writes its files.
 """
 
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 import warnings
 from collections.abc import Sequence
@@ -44,8 +47,11 @@ from tailkit.planning.search import GOAL_TERMS, Plan, Search, check_alpha
 from tailkit.planning.tree import Tree, check_tree_memory, inputs_digest
 from tailkit.primitives import PrimitiveSet
 from tailkit.shapes import OBJECT_SHAPES
-from tailkit.storage import check_writable_folder, write_json
+from tailkit.storage import check_output_file, check_writable_folder, write_json
 from tailkit.world import SCENARIOS, World, scenario
+
+#: The largest count an option takes (vertices, particles, seeds, ...): the arrays index with 32-bit integers.
+MAX_COUNT = 2**31 - 1
 
 
 def _positive_int(text: str) -> int:
@@ -53,8 +59,8 @@ def _positive_int(text: str) -> int:
         value = int(text)
     except ValueError:
         raise argparse.ArgumentTypeError(f"expected a positive integer, got {text!r}") from None
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"expected a positive integer, got {text!r}")
+    if not 1 <= value <= MAX_COUNT:
+        raise argparse.ArgumentTypeError(f"expected a positive integer of at most {MAX_COUNT}, got {text!r}")
     return value
 
 
@@ -159,6 +165,8 @@ def _tree_request(args: argparse.Namespace, world: World, primitive_set: Primiti
         return request
     path = request["path"] = Path(args.tree)
     check_writable_folder(path.parent, "--tree's folder")
+    if (path.exists() or path.is_symlink()) and not path.is_file():  # a folder or a FIFO: not read, not replaced
+        raise TailkitError(f"--tree {path} exists and is not a regular file; give the path of an .npz file")
     request["save"] = True
     if not path.exists():
         return request
@@ -192,7 +200,7 @@ def _tree(
     """The tree `_tree_request` decided on: loaded, or grown (and saved if it said so)."""
     path = request["path"]
     if request["load"]:
-        tree = Tree.load(path)
+        tree = Tree.load(path, world, primitive_set)  # its states and steps checked against both
         print(f"loaded tree {path} ({len(tree)} vertices)")
         return tree
     tree = grow_tree(start, world, primitive_set, request["config"], np.random.default_rng(args.seed))
@@ -204,10 +212,14 @@ def _tree(
     return tree
 
 
-def _check_tree_args(args: argparse.Namespace) -> Path:
-    """The checks every tree-growing command makes first: the tree's memory and the output folder."""
+def _check_tree_args(args: argparse.Namespace, outputs: Sequence[str]) -> Path:
+    """The checks every tree-growing command makes first: the tree's memory, the output folder and the
+    files it will write there."""
     check_tree_memory(args.nodes, args.particles)
-    return check_writable_folder(args.out, "--out")
+    out = check_writable_folder(args.out, "--out")
+    for name in outputs:
+        check_output_file(out / name, "output file")
+    return out
 
 
 def _figure_plans(plans, titles, primitive_set, world, goal, path: Path) -> None:
@@ -237,7 +249,9 @@ def _demo(args: argparse.Namespace) -> int:
     from tailkit.sim.robot import robot_primitive_set
     from tailkit.viz import plots
 
-    out = _check_tree_args(args)
+    out = _check_tree_args(
+        args, ("primitives.png", "fig8_plans.png", "fig8_plans.json", "execution.png", "replay.html")
+    )
     check_alpha(args.execute_alpha)
     executed = robot_primitive_set("simulated", shape=args.shape)  # the shape's models, before any long work
     primitive_set = PrimitiveSet.paper()
@@ -348,8 +362,9 @@ def _experiments(args: argparse.Namespace) -> int:
 
     check_tree_memory(args.nodes, PlannerConfig().n_particles)
     out = check_writable_folder(args.out, "--out")
+    check_output_file(out / "experiments.json", "output file")
     if args.record:
-        check_writable_folder(Path(args.record).parent, "--record's folder")
+        check_output_file(args.record, "--record")
     # Every shape's models are loaded first, so a missing or mismatched file stops the command at once.
     primitive_set = robot_primitive_set("simulated", shape=args.shape)
     shape_sets = [robot_primitive_set("simulated", shape=s) for s in OBJECT_SHAPES] if "shapes" in args.figures else []
@@ -385,7 +400,7 @@ def _experiments(args: argparse.Namespace) -> int:
 def _plan(args: argparse.Namespace) -> int:
     from tailkit.sim.robot import robot_primitive_set
 
-    out = _check_tree_args(args)
+    out = _check_tree_args(args, ("plan.png", "plan.json"))
     primitive_set = robot_primitive_set(args.robot, args.models, args.shape)
     world = scenario(args.scenario)
     alpha = check_alpha(args.alpha)
@@ -478,12 +493,18 @@ class _Parser(argparse.ArgumentParser):
 def _sweep(args: argparse.Namespace) -> int:
     from tailkit import sweep
 
-    # Every task is validated here, before a cluster starts.
+    # Every task, the output file, the tree's memory and the scheduler's address are checked here, and the
+    # results file is locked, before a cluster starts.
     tasks = sweep.sweep_tasks(
         args.figures, range(args.seed, args.seed + args.seeds), args.nodes, args.particles, args.nearest, args.goal_term
     )
-    with sweep.dask_executor(args.scheduler, args.workers) as executor:
-        records = sweep.run_sweep(tasks, args.out, executor)
+    check_tree_memory(args.nodes, args.particles)
+    check_output_file(args.out, "--out")
+    sweep.read_results(args.out)  # a corrupt results file is reported now, not after the cluster starts
+    if args.scheduler is not None:
+        sweep.check_scheduler_address(args.scheduler)
+    with sweep.results_lock(args.out), sweep.dask_executor(args.scheduler, args.workers) as executor:
+        records = sweep.run_sweep(tasks, args.out, executor, lock=False)
     failed = len(tasks) - len(records)
     print(sweep.frequency_table(records))
     if failed:
@@ -586,8 +607,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     """Entry point; returns the exit code (2 for bad arguments or input)."""
     parser = build_parser()
     args = parser.parse_args(argv)
+    stdout = sys.stdout
     with warnings.catch_warnings():
         warnings.showwarning = _one_line_warning
+        sys.stdout = _PipeSafe(stdout)
         try:
             return args.func(args)
         except TailkitError as exc:
@@ -596,6 +619,49 @@ def main(argv: Sequence[str] | None = None) -> int:
         except (OSError, MemoryError) as exc:  # the machine's, not the input's: a full disk, memory taken by others
             print(f"tailkit: error: {type(exc).__name__}: {exc}", file=sys.stderr)
             return 1
+        except KeyboardInterrupt:
+            print("tailkit: interrupted", file=sys.stderr)
+            return 130
+        finally:
+            sys.stdout.flush()  # a closed pipe is found here at the latest, not in the interpreter's exit
+            sys.stdout = stdout
+
+
+class _PipeSafe:
+    """stdout that keeps going when its reader has gone (``| head -1``): the rest of the output is dropped,
+    the command still writes its files."""
+
+    def __init__(self, stream) -> None:
+        self._stream = stream
+        self._broken = False
+
+    def write(self, text: str) -> int:
+        if not self._broken:
+            try:
+                self._stream.write(text)
+            except BrokenPipeError:
+                self._drop()
+        return len(text)
+
+    def flush(self) -> None:
+        if not self._broken:
+            try:
+                self._stream.flush()
+            except BrokenPipeError:
+                self._drop()
+
+    def _drop(self) -> None:
+        # Later writes (and the interpreter's flush at exit) go to the null device, not to the closed pipe.
+        self._broken = True
+        try:
+            devnull = os.open(os.devnull, os.O_WRONLY)
+            os.dup2(devnull, self._stream.fileno())
+            os.close(devnull)
+        except (OSError, ValueError, AttributeError):
+            pass
+
+    def __getattr__(self, name: str):
+        return getattr(self._stream, name)
 
 
 def _one_line_warning(message, category, filename, lineno, file=None, line=None) -> None:

@@ -18,15 +18,24 @@ observation must hold finite poses inside the arena and every duration must be a
 seconds >= 0. On a bad report, or any error while executing, the robot is stopped at once and
 `ExecutionInterrupted` carries what was executed up to then (the fault is its ``__cause__``; a ``stop()``
 that fails too is kept as its ``stop_error``). Units: m, s, rad.
+
+Nothing the robot does can hang a run: every ``observe()``, ``execute()`` and ``stop()`` runs in a worker
+thread that is waited for at most ``observe_timeout``, ``execute_timeout`` or ``stop_timeout``
+(`ClosedLoopSettings`). A call past its limit is a `RobotTimeout`: the robot is told to stop (that call
+bounded too) and `ExecutionInterrupted` is raised with the partial result. Python cannot kill a thread, so
+a call that never returns stays blocked in its (daemon) thread; what a real driver must do about that is
+in `tailkit.robot`.
 """
 
 from __future__ import annotations
 
 import math
 import numbers
+import threading
 import time as _time
+from collections.abc import Callable
 from dataclasses import dataclass, replace
-from typing import NoReturn
+from typing import NoReturn, TypeVar
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -38,7 +47,7 @@ from tailkit.planning.rrt import PlannerConfig, check_pose_free, check_robot_cle
 from tailkit.planning.search import GOAL_REGION, GOAL_TERMS, Plan, Search
 from tailkit.primitives import PrimitiveSet
 from tailkit.robot import TRACKER_ERROR, Observation, Robot
-from tailkit.validation import FloatArray, integer_at_least, pose
+from tailkit.validation import FloatArray, integer_at_least, pose, positive_number
 from tailkit.world import World
 
 PLANNERS = ("simple", "adjustable", "replanning")
@@ -58,6 +67,12 @@ class ClosedLoopSettings:
         start_tolerance: largest distance (m) between the plan's start and the observed object.
         max_steps: most primitives a run executes (a guard against endless replanning).
         goal_term: the J2 goal term of replanning searches (`tailkit.planning.search.Search`).
+        observe_timeout: longest wait for one ``observe()`` (s); a tracker answers in milliseconds, so a
+            reading 5 s late means it has dropped out.
+        execute_timeout: longest wait for one ``execute()`` (s); the paper's primitives take 3-16 s (the
+            planner's edge times), a simulated one under 1 s of computing, so 300 s is a stalled robot, not a
+            slow primitive, even on a busy machine.
+        stop_timeout: longest wait for ``stop()`` (s).
     """
 
     replan_rule: str = "every_motion"
@@ -68,6 +83,9 @@ class ClosedLoopSettings:
     start_tolerance: float = 0.10 + 2 * TRACKER_ERROR
     max_steps: int = 60
     goal_term: str = "every"
+    observe_timeout: float = 5.0
+    execute_timeout: float = 300.0
+    stop_timeout: float = 5.0
 
     def __post_init__(self) -> None:
         if self.replan_rule not in REPLAN_RULES:
@@ -80,6 +98,8 @@ class ClosedLoopSettings:
                 raise TailkitError(f"{name} must be > 0 m, got {v!r}")
         for name, low in (("max_replans", 0), ("replan_nodes", 2), ("replan_particles", 1), ("max_steps", 1)):
             integer_at_least(getattr(self, name), name, low)
+        for name in ("observe_timeout", "execute_timeout", "stop_timeout"):
+            positive_number(getattr(self, name), name, "s", TailkitError)
 
 
 @dataclass(frozen=True, eq=False)
@@ -142,9 +162,41 @@ class RobotReportError(TailkitError):
     """The robot reported something impossible: a pose that is not finite or outside the arena, a bad duration."""
 
 
-def _observe(robot: Robot, world: World) -> Observation:
+class RobotTimeout(RobotReportError):
+    """A call to the robot did not return within its limit (`ClosedLoopSettings`)."""
+
+
+_T = TypeVar("_T")
+
+
+def _bounded(call: Callable[[], _T], timeout: float, what: str) -> _T:
+    """``call()`` in a worker thread, waited for at most ``timeout`` s; RobotTimeout if it has not returned.
+
+    The thread is a daemon: a call that never returns cannot be killed, but it keeps neither this run nor
+    the interpreter's exit waiting.
+    """
+    out: list = []
+
+    def work() -> None:
+        try:
+            out.append((True, call()))
+        except BaseException as exc:  # handed to the caller's thread below
+            out.append((False, exc))
+
+    worker = threading.Thread(target=work, name=f"tailkit robot {what}", daemon=True)
+    worker.start()
+    worker.join(timeout)
+    if not out:
+        raise RobotTimeout(f"the robot's {what} did not return within {timeout:g} s")
+    ok, value = out[0]
+    if not ok:
+        raise value
+    return value
+
+
+def _observe(robot: Robot, world: World, timeout: float) -> Observation:
     """The robot's observation, checked: object and robot poses (3,), finite, inside the arena."""
-    obs = robot.observe()
+    obs = _bounded(robot.observe, timeout, "observe()")
     xmin, ymin, xmax, ymax = world.bounds
     poses = []
     for name in ("object", "robot"):
@@ -169,11 +221,12 @@ def _duration(value: object, primitive: Primitive, step: int) -> float:
     return float(value)
 
 
-def _interrupt(robot: Robot, fault: BaseException, result: ExecutionResult) -> NoReturn:
-    """Stop the robot and raise ExecutionInterrupted from ``fault`` (KeyboardInterrupt and the like pass on)."""
+def _interrupt(robot: Robot, fault: BaseException, result: ExecutionResult, timeout: float) -> NoReturn:
+    """Stop the robot (waiting at most ``timeout`` s) and raise ExecutionInterrupted from ``fault``
+    (KeyboardInterrupt and the like pass on)."""
     stop_error = None
     try:
-        robot.stop()
+        _bounded(robot.stop, timeout, "stop()")
     except Exception as exc:  # the original fault matters more; keep this one beside it
         stop_error = exc
     if not isinstance(fault, Exception):
@@ -255,9 +308,9 @@ def execute_plan(
         return ExecutionResult(planner, goal, tuple(steps), final, len(plans) - 1, planning_time, tuple(plans))
 
     try:
-        obs = _observe(robot, world)
+        obs = _observe(robot, world, settings.observe_timeout)
     except Exception as exc:
-        _interrupt(robot, exc, result())
+        _interrupt(robot, exc, result(), settings.stop_timeout)
     gap = float(np.hypot(*(obs.object_pose[:2] - plan.states[0, :2])))
     if gap > settings.start_tolerance:
         raise PlanningError(
@@ -292,12 +345,13 @@ def execute_plan(
                 local = primitive_set.model(command.primitive, command.d).mean
                 phi = float(aim(local, command.direction, obs.object_pose[:2], plan.states[i + 1, :2]))
                 command = replace(command, phi=phi)
-            duration = _duration(robot.execute(command), command.primitive, len(steps))
+            executed = _bounded(lambda c=command: robot.execute(c), settings.execute_timeout, f"execute({command})")
+            duration = _duration(executed, command.primitive, len(steps))
             steps.append(Step(command, obs.object_pose, plan.states[i].copy(), duration))
             i += 1
-            obs = _observe(robot, world)
+            obs = _observe(robot, world, settings.observe_timeout)
     except BaseException as exc:
-        _interrupt(robot, exc, result())
+        _interrupt(robot, exc, result(), settings.stop_timeout)
     return result()
 
 

@@ -15,6 +15,20 @@ simulated one (`tailkit.sim.robot.SimulatedRobot`):
 A real implementation: ``observe`` reads the tracker; ``execute`` computes the motions with
 `tailkit.primitives.PrimitiveSet.motions` from the observed poses, sends them to the car at the
 primitive's speed and, for U1 and U2, watches the tracker until the object has come to rest.
+
+Execution waits for each call at most ``observe_timeout``, ``execute_timeout`` or ``stop_timeout``
+(`tailkit.execution.ClosedLoopSettings`), then calls ``stop()`` and gives up. Each call runs in a thread of
+its own, and Python cannot kill a thread: a call that never returns is abandoned, not ended. So a real
+driver must:
+
+* give every blocking read and write its own timeout (socket timeouts, a tracker frame older than a
+  limit), raising an exception rather than waiting; a stalled tracker is an error, not a wait;
+* make ``stop()`` safe to call from another thread while ``execute()`` is still running, and quick: it is
+  the emergency stop, so it should need no answer from a link that may be the thing that stalled;
+* have the car stop by itself when commands stop arriving (a watchdog on the car), because a stalled
+  ``execute()`` may be the one left holding the link;
+* return a finite duration in seconds from ``execute()`` and finite poses inside the arena from
+  ``observe()``; anything else stops the run.
 """
 
 from __future__ import annotations

@@ -6,6 +6,10 @@ finishes (flushed, so an interrupted sweep loses at most the tasks that were run
 without redoing finished work. `dask_executor` gives a ``distributed`` client's executor on a
 ``LocalCluster`` (default) or on the scheduler at an address. `fig8_frequencies` and `fig12_frequencies`
 count, over the seeds, how often each preference gives the paper's kind of plan.
+
+`run_sweep` holds a lock on its results file (`results_lock`): a second sweep on the same file is refused
+at once instead of duplicating every record. Every line it writes is strict JSON (a record holding NaN or
+infinity is recorded as an error), and `read_results` refuses a middle line that is not a record.
 """
 
 from __future__ import annotations
@@ -29,7 +33,7 @@ from tailkit.planning.regimes import SAFER_BY, SAFETY_FROM, best_by_label, regim
 from tailkit.planning.rrt import NEAREST_RULES, PlannerConfig, grow_tree
 from tailkit.planning.search import GOAL_TERMS, Search
 from tailkit.primitives import PrimitiveSet
-from tailkit.storage import cut_torn_line
+from tailkit.storage import FolderLock, cut_torn_line, parse_json
 from tailkit.validation import integer_at_least
 from tailkit.world import World
 
@@ -125,25 +129,54 @@ def run_task(task: SweepTask) -> dict:
 
 
 def read_results(path: str | os.PathLike) -> list[dict]:
-    """The records of a JSON-lines results file (a torn last line, from an interruption, is skipped)."""
+    """The records of a JSON-lines results file (a torn last line, from an interruption, is skipped).
+
+    Every other line must be a JSON object with a string ``key`` (parsed with `tailkit.storage.parse_json`'s
+    limits); TailkitError naming the line if not.
+    """
     p = Path(path)
     if not p.exists():
         return []
     out = []
-    with open(p) as fh:
+    with open(p, "rb") as fh:
         for number, line in enumerate(fh, 1):
             if not line.strip():
                 continue
             try:
-                out.append(json.loads(line))
-            except json.JSONDecodeError as exc:
+                record = parse_json(line, f"{p} line {number}")
+            except TailkitError:
                 if fh.read().strip():  # only the last line may be torn
-                    raise TailkitError(f"{p} line {number} is not JSON: {exc}") from exc
+                    raise
+                break
+            if not isinstance(record, dict) or not isinstance(record.get("key"), str):
+                raise TailkitError(f"{p} line {number} is not a sweep record (a JSON object with a 'key' string)")
+            out.append(record)
     return out
 
 
+def results_lock(out: str | os.PathLike) -> FolderLock:
+    """The exclusive lock of a results file (``.<name>.lock`` beside it, see `tailkit.storage.FolderLock`)."""
+    out = Path(out)
+    return FolderLock(out.parent, f".{out.name}.lock", f"another sweep writing {out.name}")
+
+
+def check_scheduler_address(address: str) -> str:
+    """``address`` if it names a Dask scheduler's host and port (``tcp://host:8786``); TailkitError if not."""
+    from distributed.comm.addressing import get_address_host_port
+
+    try:
+        _, port = get_address_host_port(address)
+    except ValueError as exc:
+        raise TailkitError(
+            f"--scheduler {address!r} is not a scheduler address such as tcp://host:8786 ({exc})"
+        ) from None
+    if not 0 < port < 65536:
+        raise TailkitError(f"--scheduler {address!r}: port {port} is not in 1-65535")
+    return address
+
+
 def run_sweep(
-    tasks: Sequence[SweepTask], out: str | os.PathLike, executor: Executor, progress: bool = True
+    tasks: Sequence[SweepTask], out: str | os.PathLike, executor: Executor, progress: bool = True, lock: bool = True
 ) -> list[dict]:
     """Run the tasks not yet finished in ``out`` on ``executor``, appending each record as it finishes.
 
@@ -152,12 +185,19 @@ def run_sweep(
         out: JSON-lines file; finished tasks (records without "error") are not run again.
         executor: any ``concurrent.futures.Executor`` (a Dask client's ``get_executor()``, a process pool).
         progress: show a progress bar.
+        lock: hold `results_lock` while running (False when the caller holds it already).
     Returns:
         The successful records of every task, in task order (failed tasks are recorded with their error and
         run again on the next call).
     """
     out = Path(out)
     out.parent.mkdir(parents=True, exist_ok=True)
+    with results_lock(out) if lock else contextlib.nullcontext():
+        return _run_sweep(tasks, out, executor, progress)
+
+
+def _run_sweep(tasks: Sequence[SweepTask], out: Path, executor: Executor, progress: bool) -> list[dict]:
+    """`run_sweep`'s work, with the file's lock held."""
     cut_torn_line(out)  # an interrupted append: new records start on a line of their own
     done = {r["key"]: r for r in read_results(out) if "error" not in r}
     todo = [t for t in tasks if t.key not in done]
@@ -169,10 +209,12 @@ def run_sweep(
                 task = futures[fut]
                 try:
                     record = fut.result()
+                    line = json.dumps(record, allow_nan=False)
                     done[task.key] = record
                 except Exception as exc:  # one failed tree must not lose the others
                     record = {"key": task.key, "task": asdict(task), "error": f"{type(exc).__name__}: {exc}"}
-                fh.write(json.dumps(record) + "\n")
+                    line = json.dumps(record)
+                fh.write(line + "\n")
                 fh.flush()
                 bar.update(1)
     return [done[t.key] for t in tasks if t.key in done]
@@ -199,6 +241,9 @@ def dask_executor(scheduler: str | None = None, n_workers: int | None = None) ->
                 threads_per_worker=1,
                 processes=True,
                 dashboard_address=None,
+                # The scheduler serves HTTP even without a dashboard, on 8787 unless told: any free port, so a
+                # second Dask on the machine neither blocks it nor makes it warn.
+                scheduler_kwargs={"dashboard_address": ":0"},
                 local_directory=scratch,
             ) as cluster,
             Client(cluster) as client,

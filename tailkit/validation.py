@@ -7,6 +7,7 @@ Each check returns the validated value (as a float, an int or a float array) or 
 from __future__ import annotations
 
 import math
+import numbers
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -36,10 +37,22 @@ def integer_at_least(value: object, name: str, low: int, error: type[TailkitErro
     return int(value)
 
 
+def real_array(value: ArrayLike) -> FloatArray:
+    """``value`` as a new float array if it holds real numbers only; TypeError for strings, complex numbers,
+    bools or other objects (which ``np.array(value, dtype=float)`` would convert or only warn about)."""
+    a = np.asarray(value)
+    ok = a.dtype.kind in "iuf" or (
+        a.dtype.kind == "O" and all(isinstance(v, numbers.Real) and not isinstance(v, bool) for v in a.flat)
+    )
+    if not ok:
+        raise TypeError(f"not real numbers (dtype {a.dtype})")
+    return np.array(a, dtype=float)
+
+
 def pose(value: ArrayLike, name: str, wrap: bool = False, error: type[TailkitError] = GeometryError) -> FloatArray:
-    """One finite pose (x, y, theta) as a new (3,) float array; ``wrap`` maps theta to [-pi, pi)."""
+    """One finite pose (x, y, theta) of real numbers as a new (3,) float array; ``wrap`` maps theta to [-pi, pi)."""
     try:
-        a = np.array(value, dtype=float)
+        a = real_array(value)
     except (TypeError, ValueError):
         raise error(f"{name} must be a finite pose (x, y, theta) in m, m, rad, got {value!r}") from None
     if a.shape != (3,) or not np.all(np.isfinite(a)):
@@ -50,9 +63,9 @@ def pose(value: ArrayLike, name: str, wrap: bool = False, error: type[TailkitErr
 
 
 def poses(value: ArrayLike, name: str, error: type[TailkitError] = GeometryError) -> FloatArray:
-    """Finite poses of shape (3,) or (n, 3) as a float array of the same shape."""
+    """Finite poses of real numbers of shape (3,) or (n, 3) as a float array of the same shape."""
     try:
-        a = np.asarray(value, dtype=float)
+        a = value if isinstance(value, np.ndarray) and value.dtype == np.float64 else real_array(value)
     except (TypeError, ValueError):
         raise error(f"{name} must be poses (x, y, theta) of shape (3,) or (n, 3), got {value!r}") from None
     if not (a.shape == (3,) or (a.ndim == 2 and a.shape[1] == 3)):
