@@ -14,6 +14,12 @@ last line without its newline: `read_runs` reports it (`TornRowWarning`) and lea
 finite is refused when it is recorded, and with a ``system`` given, runs whose sizes are implausible for
 it (`tailkit.motion_models.scale_problem`: a file in cm labelled m) are refused on reading and recording.
 
+What a file claims is checked wherever it is used: `read_runs` refuses a row that is not finite (naming
+the file and the row) and, given the ``primitive`` it is read for, a file of another primitive;
+`append_run` refuses a run of another primitive, shape or source (the source names the physical setup).
+A file whose first write was cut short inside its header holds no run; `drop_torn_row` empties it, so the
+next append writes the header again.
+
 Angles: dtheta may be recorded unwrapped (total rotation, e.g. 4.9 rad) or wrapped to [-pi, pi). The fit
 treats it as circular: deviations are taken about the circular mean, and the mean is reported in the 2*pi
 window nearest the arithmetic mean of the recorded values, so both recordings give the same model.
@@ -146,6 +152,11 @@ class RecordedRuns:
     def __len__(self) -> int:
         return len(self.object_delta)
 
+    def first(self, n: int) -> RecordedRuns:
+        """The first ``n`` runs (all of them if there are fewer): run k of a calibration is always the same."""
+        d = None if self.d is None else self.d[:n]
+        return RecordedRuns(self.primitive, self.object_delta[:n], self.robot_relative[:n], self.source, d, self.shape)
+
     def fit(self, min_runs: int = MIN_RUNS) -> GaussianMotionModel:
         """Fit the primitive's Gaussian model (Eq. 9/10): object change and robot relative pose."""
         obj = fit_gaussian(self.object_delta, min_runs)
@@ -207,13 +218,31 @@ def _check_scale(runs: RecordedRuns, system: TailSystem, where: str) -> None:
 
 
 def drop_torn_row(path: str | os.PathLike) -> str | None:
-    """Cut a torn final row (no newline, see the module docstring) from a run file; returns it, or None."""
+    """Cut a torn final row (no newline, see the module docstring) from a run file; returns it, or None.
+
+    A file left holding a cut header and no run (its first write was cut short) is emptied.
+    """
     torn = cut_torn_line(path)
-    if torn is None:
-        return None
-    text = torn.decode("utf-8", "replace")
-    warnings.warn(f"{path}: dropped a torn final row (a write cut short): {text!r}", TornRowWarning, stacklevel=2)
-    return text
+    if torn is not None:
+        text = torn.decode("utf-8", "replace")
+        warnings.warn(f"{path}: dropped a torn final row (a write cut short): {text!r}", TornRowWarning, stacklevel=2)
+    path = Path(path)
+    if path.exists() and path.stat().st_size and _torn_header(path.read_bytes()):
+        with open(path, "rb+") as fh:
+            fh.truncate(0)
+            os.fsync(fh.fileno())
+        warnings.warn(f"{path}: its header was cut short and it holds no run; emptied", TornRowWarning, stacklevel=2)
+    return None if torn is None else text
+
+
+def _torn_header(data: bytes) -> bool:
+    """Whether ``data`` is a run file's header cut short: comment lines (and at most the column header
+    line) without every header field, and no data row."""
+    lines = data.decode("utf-8", "replace").splitlines()
+    comments = [line for line in lines if line.startswith("#")]
+    rest = [line for line in lines if not line.startswith("#") and line.strip()]
+    complete = any(line.startswith("# units:") for line in comments)
+    return bool(comments) and lines[0].startswith("# tailkit recorded runs") and not rest and not complete
 
 
 def write_runs(path: str | os.PathLike, runs: RecordedRuns) -> Path:
@@ -253,6 +282,11 @@ def append_run(
         existing = read_runs(path, system)
         if existing.primitive is not p:
             raise ModelDataError(f"{path} records {existing.primitive.name} runs; cannot append a {p.name} run")
+        if source and existing.source != source.replace(chr(10), " "):
+            raise ModelDataError(
+                f"{path} records runs of {existing.source!r}; cannot append a run of {source!r} (another setup or "
+                "calibration: use another file)"
+            )
         if existing.shape != shape:
             raise ModelDataError(f"{path} records runs of the {existing.shape}; cannot append a run of the {shape}")
         if (existing.d is not None) != (d is not None):
@@ -274,11 +308,14 @@ def append_run(
     return path
 
 
-def read_runs(path: str | os.PathLike, system: TailSystem | None = None) -> RecordedRuns:
+def read_runs(
+    path: str | os.PathLike, system: TailSystem | None = None, primitive: Primitive | int | str | None = None
+) -> RecordedRuns:
     """Read a CSV of recorded runs (as written by `write_runs` / `append_run`).
 
-    A torn final row (no newline) is left out with a `TornRowWarning`. With ``system``, runs of
-    implausible size for it are refused (ModelDataError naming the likely unit error).
+    A torn final row (no newline) is left out with a `TornRowWarning`. A row that is not finite is refused
+    (ModelDataError naming the file and the row). With ``system``, runs of implausible size for it are
+    refused (ModelDataError naming the likely unit error); with ``primitive``, a file of another primitive.
     """
     path = Path(path)
     try:
@@ -320,6 +357,17 @@ def read_runs(path: str | os.PathLike, system: TailSystem | None = None) -> Reco
         values = np.array([[float(v) for v in row] for row in rows], dtype=float).reshape(-1, k)
     except ValueError as exc:
         raise ModelDataError(f"{path}: a row is not {k} numbers ({exc})") from exc
+    bad = np.flatnonzero(~np.all(np.isfinite(values), axis=1))
+    if bad.size:
+        raise ModelDataError(
+            f"{path}: data row {int(bad[0]) + 1} is not finite (NaN or infinity; {bad.size} rows in all); a run is "
+            "finite numbers"
+        )
+    if primitive is not None and Primitive.parse(meta["primitive"]) is not Primitive.parse(primitive):
+        raise ModelDataError(
+            f"{path} records {meta['primitive']} runs (its '# primitive:' line); it is read as the "
+            f"{Primitive.parse(primitive).name} runs"
+        )
     d = values[:, 6] if k == 7 else None
     shape = meta.get("shape", "cylinder")
     try:

@@ -19,13 +19,16 @@ to d (the README gives the measured values).
 Each object shape (Sec. VI-D) is calibrated on its own (``shape``, `calibrate_and_fit`): its run files and
 models file carry its name (``sim_square_U0.csv``, ``sim_square_models.json``; the cylinder keeps
 ``sim_U0.csv`` and ``sim_models.json``) and say the shape in their headers; runs of one shape are never
-appended to, or fitted with, another's. Units: m, s, rad.
+appended to, or fitted with, another's. A setup other than the default one (another tail, robot or
+world) is named in the runs' source, so its runs are never appended to the default's or resumed with
+them; a file is fitted only as the primitive its header names, and with its first ``n_runs`` runs (the
+runs a calibration of ``n_runs`` records). Units: m, s, rad.
 """
 
 from __future__ import annotations
 
 import os
-from dataclasses import dataclass
+from dataclasses import dataclass, fields, is_dataclass
 from pathlib import Path
 
 import numpy as np
@@ -163,11 +166,13 @@ def _record(
     prims = [Primitive.parse(p) for p in primitives_to_run]
     files = {p: runs_file(directory, p, shape) for p in prims}
     source = f"tailkit simulation (pymunk), seed {seed}, turning radius {setup.primitive_set.system.turning_radius} m"
+    changed = _changed(setup, _setup(None, shape))
+    source += f", setup {'; '.join(changed)}" if changed else ""
     done = {}
     for p, f in files.items():
         if f.exists():
             drop_torn_row(f)
-        existing = read_runs(f, system) if f.exists() and f.stat().st_size else None
+        existing = read_runs(f, system, p) if f.exists() and f.stat().st_size else None
         if existing is not None and existing.shape != shape:
             raise ModelDataError(f"{f} holds runs of the {existing.shape}; this calibration moves the {shape}")
         if existing is not None and existing.source != source:
@@ -184,16 +189,40 @@ def _record(
     return files
 
 
+def _changed(setup: CalibrationSetup, default: CalibrationSetup) -> list[str]:
+    """The settings in which ``setup`` differs from ``default`` ("sim_config.n_links=10"), by their reprs."""
+    out = []
+    for f in fields(setup):
+        a, b = getattr(setup, f.name), getattr(default, f.name)
+        if repr(a) == repr(b):
+            continue
+        sub = (
+            [g.name for g in fields(a) if repr(getattr(a, g.name)) != repr(getattr(b, g.name))]
+            if is_dataclass(a)
+            else []
+        )
+        for name in sub or [None]:
+            value = a if name is None else getattr(a, name)
+            label = f.name if name is None else f"{f.name}.{name}"
+            out.append(f"{label}={value!r}" if len(repr(value)) <= 40 else label)
+    return out
+
+
 def fit_models(
-    files: dict[Primitive, Path], primitive_set: PrimitiveSet | None = None, min_runs: int = MIN_RUNS
+    files: dict[Primitive, Path],
+    primitive_set: PrimitiveSet | None = None,
+    min_runs: int = MIN_RUNS,
+    n_runs: int | None = None,
 ) -> MotionModels:
     """Motion models fitted from recorded run files of all three primitives (U0 as offset + gain * d), of
-    one object shape (the models' ``shape``)."""
+    one object shape (the models' ``shape``); each file must hold its primitive's runs, and with ``n_runs``
+    only its first ``n_runs`` runs are fitted."""
     primitive_set = primitive_set or simulated_primitive_set()
     missing = {Primitive.U0, Primitive.U1, Primitive.U2} - set(files)
     if missing:
         raise TailkitError(f"fit_models needs run files of U0, U1 and U2; missing {sorted(p.name for p in missing)}")
-    runs = {p: read_runs(f, primitive_set.system) for p, f in files.items()}
+    runs = {p: read_runs(f, primitive_set.system, p) for p, f in files.items()}
+    runs = {p: r if n_runs is None else r.first(n_runs) for p, r in runs.items()}
     shapes = {p.name: r.shape for p, r in runs.items()}
     if len(set(shapes.values())) != 1:
         raise ModelDataError(f"the run files hold runs of different objects ({shapes}); fit each shape on its own")
@@ -217,6 +246,6 @@ def calibrate_and_fit(
     setup = _setup(None, shape)
     with FolderLock(directory):
         files = _record(directory, n_runs, seed, tuple(Primitive), setup, progress)
-        models = fit_models(files)
+        models = fit_models(files, n_runs=n_runs)
         path = save_models(models_file(directory, shape), models, f"{models.source}, seed {seed}")
     return models, path
