@@ -1,14 +1,20 @@
-"""Files under faults (issue 11): corrupt and hostile tree files, stale trees, saves cut short by a full
-disk, torn run rows, concurrent calibrations, implausible units and NaN runs.
+"""Files under faults: corrupt and hostile tree files, stale trees, saves cut short by a full
+disk, torn run rows, concurrent calibrations, implausible units and NaN runs; what a file claims checked
+against where it is used (primitive, setup, world, models, sizes, JSON types), parsers that cannot crash,
+FIFOs, and atomic writes that keep modes and leave no temporary file.
 
 A full disk is simulated with RLIMIT_FSIZE: a write past the limit fails with EFBIG, as a full disk fails
 with ENOSPC, after the bytes below the limit have been written.
 """
 
+import io
 import json
+import os
 import resource
 import shutil
 import signal
+import subprocess
+import sys
 import threading
 import warnings
 import zipfile
@@ -27,7 +33,7 @@ from tailkit.primitives import PrimitiveSet
 from tailkit.sim import calibration_runs
 from tailkit.sim.calibration_runs import calibrate, fit_models, runs_file
 from tailkit.sim.robot import simulated_system
-from tailkit.storage import FolderInUseError, FolderLock
+from tailkit.storage import FolderInUseError, FolderLock, atomic_write, write_json
 from tailkit.world import Circle, World
 
 DATA = Path(__file__).resolve().parents[1] / "data"
@@ -387,3 +393,253 @@ def test_two_concurrent_calibrations_leave_no_duplicate_runs(tmp_path, monkeypat
         first.join(20)
     assert len(errors) == 1 and not first.is_alive()
     assert len(read_runs(runs_file(tmp_path, "U2"))) == 2
+
+
+# --------------------------------------------------------------------------------------------------
+# What a file claims, checked where it is used
+# --------------------------------------------------------------------------------------------------
+
+
+def _full_folder(dest: Path, n: int = 30) -> None:
+    for p in Primitive:
+        _copy_runs(p.name, n, dest)
+
+
+def test_fitting_reads_each_run_file_as_its_primitive(tmp_path):
+    """With enough runs nothing is appended, so only the fit reads the files: a U2 file named as U1's is refused."""
+    _full_folder(tmp_path)
+    shutil.copy(DATA / "sim_U2.csv", tmp_path / "sim_U1.csv")
+    with pytest.raises(ModelDataError, match=r"sim_U1\.csv records U2 runs"):
+        calibration_runs.calibrate_and_fit(tmp_path, 30, progress=False)
+    with pytest.raises(ModelDataError, match=r"records U2 runs"):
+        fit_models({p: tmp_path / f"sim_{p.name}.csv" for p in Primitive})
+    assert not (tmp_path / "sim_models.json").exists()
+
+
+def test_calibrate_fits_the_runs_it_was_asked_for(tmp_path):
+    """calibrate --runs 10 on a folder of 30 runs fits runs 1-10: what a calibration of 10 records."""
+    _full_folder(tmp_path)
+    models, _ = calibration_runs.calibrate_and_fit(tmp_path, 10, progress=False)
+    assert "U0 10, U1 10, U2 10" in models.source
+    first = read_runs(DATA / "sim_U1.csv").first(10).fit()
+    np.testing.assert_allclose(models.u1.mean, first.mean)
+
+
+def test_runs_of_another_physical_setup_are_not_mixed(tmp_path):
+    from tailkit.sim.calibration_runs import CalibrationSetup
+    from tailkit.sim.physical_primitives import DriveRules
+    from tailkit.sim.robot import simulated_primitive_set
+    from tailkit.sim.scene import SimConfig
+
+    calibrate(tmp_path, 1, primitives_to_run=("U2",), progress=False)
+    ten_links = CalibrationSetup(simulated_primitive_set(), World.paper(), SimConfig(n_links=10), DriveRules())
+    with pytest.raises(TailkitError, match=r"another calibration.*n_links=10"):
+        calibrate(tmp_path, 2, primitives_to_run=("U2",), setup=ten_links, progress=False)
+    runs = read_runs(runs_file(tmp_path, "U2"))
+    assert len(runs) == 1
+    with pytest.raises(ModelDataError, match=r"cannot append a run of 'a 10-link tail'"):
+        append_run(runs_file(tmp_path, "U2"), "U2", runs.object_delta[0], runs.robot_relative[0], "a 10-link tail")
+    assert len(read_runs(runs_file(tmp_path, "U2"))) == 1
+
+
+def test_nan_row_in_a_file_is_refused_on_reading_with_its_name(tmp_path):
+    path = _copy_runs("U1", 12, tmp_path, tail="nan,0.1,0.2,0.3,0.4,0.5\n")
+    with pytest.raises(ModelDataError, match=r"sim_U1\.csv: data row 13 is not finite"):
+        read_runs(path)
+
+
+def test_run_file_torn_inside_its_header_is_resumed(tmp_path):
+    """The first write (header and run 1) cut inside the header: no run is lost, the calibration resumes."""
+    calibrate(tmp_path / "whole", 2, primitives_to_run=("U2",), progress=False)
+    whole = runs_file(tmp_path / "whole", "U2").read_bytes()
+    path = runs_file(tmp_path, "U2")
+    path.write_bytes(whole[:60])  # inside the '# primitive:' line
+    with pytest.warns(TornRowWarning):
+        calibrate(tmp_path, 2, primitives_to_run=("U2",), progress=False)
+    assert path.read_bytes() == whole
+
+
+def _lying_meta(tree: Tree, tmp_path: Path, claimed: int) -> Path:
+    """A tree whose zip index says its metadata member holds ``claimed`` bytes (its npy header agrees)."""
+    good = tree.save(tmp_path / "good.npz")
+    bad = tmp_path / "lie.npz"
+    with zipfile.ZipFile(good) as zin, zipfile.ZipFile(bad, "w", zipfile.ZIP_STORED) as zout:
+        for item in zin.infolist():
+            data = zin.read(item)
+            if item.filename == "meta.npy":
+                header = io.BytesIO()
+                chars = (claimed - 128) // 4
+                np.lib.format.write_array_header_2_0(
+                    header, {"descr": f"<U{chars}", "fortran_order": False, "shape": ()}
+                )
+                data = header.getvalue() + data[-64:]
+                size = len(header.getvalue()) + 4 * chars
+            zout.writestr(item, data)
+        meta = next(i for i in zout.filelist if i.filename == "meta.npy")
+        meta.file_size = size  # the central directory (zip64) now claims it
+    return bad
+
+
+def test_zip_index_lying_about_a_member_size_is_refused(tree, tmp_path):
+    """A 10 KB file whose index claims 327 TiB for one member: refused, not MemoryError."""
+    bad = _lying_meta(tree, tmp_path, 360 * 2**40)
+    for read in (Tree.load, Tree.read_meta):
+        with pytest.raises(TailkitError, match=r"meta\.npy.*bytes"):
+            read(bad)
+
+
+def test_tree_states_are_checked_against_the_world_it_is_used_in(tree, tmp_path):
+    path = tree.save(tmp_path / "t.npz")
+    Tree.load(path, WORLD, PRIMS)  # where it was grown
+    blocked = WORLD.with_obstacles(Circle(tuple(tree.states[len(tree) // 2, :2]), 0.05))
+    with pytest.raises(TailkitError, match=r"does not fit this world: vertex"):
+        Tree.load(path, blocked, PRIMS)
+
+
+def test_tree_is_checked_against_the_models_by_content_not_only_by_digest(tree, tmp_path):
+    """A digest is metadata that can be copied; the edges' steps are the models' own."""
+    doc = json.loads((DATA / "paper_models.json").read_text())
+    doc["models"]["U1"]["mean"][0] *= 1.05
+    (tmp_path / "m.json").write_text(json.dumps(doc))
+    other = PrimitiveSet(PRIMS.system, load_models(tmp_path / "m.json", PRIMS.system))
+    meta = {**tree.meta, "inputs": inputs_digest(other, WORLD)}  # the other models' digest, copied in
+    forged = _write_npz(tmp_path / "forged.npz", _arrays(tree), {"format": TREE_FORMAT, **meta})
+    with pytest.raises(TailkitError, match=r"not grown with these motion models"):
+        Tree.load(forged, WORLD, other)
+
+
+def test_integer_codes_are_range_checked_before_the_cast(tree, tmp_path):
+    """kinds 257 as int64 would become 1 as int8; parents 2**32 + 3 would become 3 as int32."""
+    kinds = _arrays(tree)["kinds"].astype(np.int64)
+    kinds[5] = 257
+    with pytest.raises(TailkitError, match=r"kinds holds 257"):
+        Tree.load(_corrupt(tree, tmp_path / "k.npz", kinds=kinds))
+    parents = _arrays(tree)["parents"].astype(np.int64)
+    parents[7] += 2**32
+    with pytest.raises(TailkitError, match=r"parents holds"):
+        Tree.load(_corrupt(tree, tmp_path / "p.npz", parents=parents))
+
+
+@pytest.mark.parametrize(
+    ("key", "value"), [("seed", True), ("seed", "0"), ("start", ["-1", 1, 0]), ("start", [True, 1.0, 0.0])]
+)
+def test_tree_metadata_json_types_are_strict(tree, tmp_path, key, value):
+    path = _write_npz(tmp_path / "t.npz", _arrays(tree), {"format": TREE_FORMAT, **tree.meta, key: value})
+    with pytest.raises(TailkitError, match=rf"'{key}'"):
+        Tree.read_meta(path)
+
+
+@pytest.mark.parametrize("value", ["0.16", True, None, [0.1, 0.2]])
+def test_model_file_numbers_have_strict_json_types(tmp_path, value):
+    doc = json.loads((DATA / "paper_models.json").read_text())
+    doc["models"]["U1"]["mean"][0] = value
+    path = tmp_path / "m.json"
+    path.write_text(json.dumps(doc))
+    with pytest.raises(ModelDataError, match=r"U1's 'mean'.*JSON"):
+        load_models(path)
+
+
+# --------------------------------------------------------------------------------------------------
+# Parsers that cannot crash
+# --------------------------------------------------------------------------------------------------
+
+DEEP = "[" * 100_000 + "]" * 100_000
+HUGE_INT = "1" * 5000
+
+
+@pytest.mark.parametrize("text", [DEEP, HUGE_INT, "NaN", b"\xff\xfe"], ids=["deep", "5000-digits", "nan", "bytes"])
+def test_models_file_that_would_crash_the_parser(tmp_path, text):
+    path = tmp_path / "m.json"
+    path.write_bytes(text if isinstance(text, bytes) else text.encode())
+    with pytest.raises(ModelDataError, match=r"m\.json"):
+        load_models(path)
+
+
+@pytest.mark.parametrize(
+    "text",
+    [DEEP, '{"format": "' + TREE_FORMAT + '", "seed": ' + HUGE_INT + "}"],
+    ids=["deep", "digits"],
+)
+def test_tree_metadata_that_would_crash_the_parser(tree, tmp_path, text):
+    path = tmp_path / "t.npz"
+    with open(path, "wb") as fh:
+        np.savez(fh, meta=np.array(text), **_arrays(tree))
+    with pytest.raises(TailkitError, match=r"metadata"):
+        Tree.load(path)
+
+
+def test_fifo_as_a_tree_or_models_file_is_refused_without_blocking(tmp_path):
+    fifo = tmp_path / "fifo"
+    os.mkfifo(fifo)
+    result = {}
+
+    def read_all():
+        for name, read in (("tree", Tree.load), ("read_meta", Tree.read_meta), ("models", load_models)):
+            try:
+                read(fifo)
+            except TailkitError as exc:
+                result[name] = str(exc)
+
+    worker = threading.Thread(target=read_all, daemon=True)
+    worker.start()
+    worker.join(30)
+    if worker.is_alive():  # release the blocked open so no thread is left behind
+        with open(fifo, "wb"):
+            pass
+        pytest.fail("reading a FIFO blocked")
+    assert set(result) == {"tree", "read_meta", "models"}
+    assert all("not a regular file" in m for m in result.values()), result
+
+
+# --------------------------------------------------------------------------------------------------
+# Atomic writes: modes and leftovers
+# --------------------------------------------------------------------------------------------------
+
+
+def test_atomic_write_keeps_the_mode_of_the_file_it_replaces(tmp_path):
+
+    path = tmp_path / "shared.json"
+    path.write_text("old")
+    path.chmod(0o644)
+    atomic_write(path, "new")
+    assert path.stat().st_mode & 0o777 == 0o644
+    path.chmod(0o640)
+    atomic_write(path, "newer")
+    assert path.stat().st_mode & 0o777 == 0o640
+    umask = os.umask(0o022)
+    try:
+        atomic_write(tmp_path / "fresh.json", "x")
+    finally:
+        os.umask(umask)
+    assert (tmp_path / "fresh.json").stat().st_mode & 0o777 == 0o644
+
+
+def test_temporary_file_of_a_killed_save_is_removed_by_the_next_save(tmp_path):
+    path = tmp_path / "models.json"
+    code = (
+        "import os, signal, sys\n"
+        "from tailkit.storage import atomic_write\n"
+        "def die(fh):\n"
+        "    fh.write(b'x' * 1000); fh.flush(); os.kill(os.getpid(), signal.SIGKILL)\n"
+        f"atomic_write({str(path)!r}, die)\n"
+    )
+    root = Path(__file__).resolve().parents[1]
+    run = subprocess.run([sys.executable, "-c", code], cwd=root, capture_output=True, timeout=300)
+    assert run.returncode == -signal.SIGKILL
+    left = list(tmp_path.glob(".models.json.*.tmp"))
+    assert len(left) == 1 and not path.exists()
+    save_models(path, MotionModels.paper(), "paper")
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["models.json"]
+
+
+def test_write_json_refuses_values_that_are_not_json(tmp_path):
+    with pytest.raises(TailkitError, match=r"NaN or infinite"):
+        write_json(tmp_path / "plan.json", {"time_s": float("inf")})
+    assert not any(tmp_path.iterdir())
+
+
+def test_a_path_time_summing_to_infinity_is_refused(tree, tmp_path):
+    """Edge times of 1e308 are finite, their sum is not: a plan.json would hold Infinity."""
+    path = _corrupt(tree, tmp_path / "t.npz", edge_time=lambda a: np.where(np.arange(len(a)) > 0, 1e308, 0.0))
+    with pytest.raises(TailkitError, match=r"path's time must be finite"):
+        Tree.load(path)
