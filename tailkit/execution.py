@@ -47,7 +47,7 @@ from tailkit.planning.rrt import PlannerConfig, check_pose_free, check_robot_cle
 from tailkit.planning.search import GOAL_REGION, GOAL_TERMS, Plan, Search
 from tailkit.primitives import PrimitiveSet
 from tailkit.robot import TRACKER_ERROR, Observation, Robot
-from tailkit.validation import FloatArray, integer_at_least, pose, positive_number
+from tailkit.validation import FloatArray, integer_at_least, pose
 from tailkit.world import World
 
 PLANNERS = ("simple", "adjustable", "replanning")
@@ -99,7 +99,9 @@ class ClosedLoopSettings:
         for name, low in (("max_replans", 0), ("replan_nodes", 2), ("replan_particles", 1), ("max_steps", 1)):
             integer_at_least(getattr(self, name), name, low)
         for name in ("observe_timeout", "execute_timeout", "stop_timeout"):
-            positive_number(getattr(self, name), name, "s", TailkitError)
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, numbers.Real) or not (math.isfinite(v) and v > 0):
+                raise TailkitError(f"{name} must be a finite number of seconds > 0, got {v!r}")
 
 
 @dataclass(frozen=True, eq=False)

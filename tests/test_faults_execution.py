@@ -1,18 +1,28 @@
-"""Execution under faults (issue 11): a fault-injecting wrapper round any Robot feeds execution NaN or
+"""Execution under faults: a fault-injecting wrapper round any Robot feeds execution NaN or
 out-of-arena observations, bad durations and a failing stop(); impossible simulated states; and the
-minor input checks (directions, numpy scalars, start at the goal).
+minor input checks (directions, numpy scalars, start at the goal); robots whose calls hang, bounded by
+the settings' timeouts, and observed poses that are not real numbers.
 
 Most tests wrap `tailkit.testing.ScriptedRobot`, which moves the object by the models' means (no physics,
 so a test takes milliseconds); one wraps the simulated robot.
 """
 
 import math
+import threading
+from dataclasses import replace
 
 import numpy as np
 import pytest
 
 from tailkit.errors import TailkitError
-from tailkit.execution import PLANNERS, ClosedLoopSettings, ExecutionInterrupted, execute_plan
+from tailkit.execution import (
+    PLANNERS,
+    ClosedLoopSettings,
+    ExecutionInterrupted,
+    RobotReportError,
+    RobotTimeout,
+    execute_plan,
+)
 from tailkit.motion_models import Primitive
 from tailkit.paper import GOAL, ROBOT_START, START
 from tailkit.planning.rrt import PlannerConfig, grow_tree
@@ -256,3 +266,99 @@ def test_start_at_the_goal_is_an_empty_plan(plan):
     robot = Faulty(_scripted())
     result = _run(robot, empty)
     assert robot.executed == 0 and len(result.steps) == 0
+
+
+# --------------------------------------------------------------------------------------------------
+# Robots that hang, and poses that are not real numbers
+# --------------------------------------------------------------------------------------------------
+
+
+class Hanging:
+    """Wraps a Robot; from the k-th call of each method named in ``hang`` ({"observe": k, ...}) on, that
+    call blocks until released (a tracker that dropped out, a stalled socket)."""
+
+    def __init__(self, robot, hang: dict[str, int]) -> None:
+        self.robot, self.hang = robot, hang
+        self.calls = {"observe": 0, "execute": 0, "stop": 0}
+        self.release = threading.Event()
+
+    def _call(self, name, *args):
+        k, self.calls[name] = self.calls[name], self.calls[name] + 1
+        if name in self.hang and k >= self.hang[name]:
+            self.release.wait()
+        return getattr(self.robot, name)(*args)
+
+    def observe(self):
+        return self._call("observe")
+
+    def execute(self, command):
+        return self._call("execute", command)
+
+    def stop(self):
+        return self._call("stop")
+
+
+QUICK_TIMEOUTS = replace(SETTINGS, observe_timeout=0.2, execute_timeout=0.2, stop_timeout=0.2)
+
+
+def _bounded_run(robot, plan):
+    """execute_plan in a thread, waited for at most 60 s (a hang fails the test instead of hanging it)."""
+    out = {}
+
+    def work():
+        try:
+            out["result"] = execute_plan(robot, plan, PRIMS, "adjustable", WORLD, None, QUICK_TIMEOUTS)
+        except BaseException as exc:
+            out["error"] = exc
+
+    worker = threading.Thread(target=work, daemon=True)
+    worker.start()
+    worker.join(60)
+    robot.release.set()  # no thread stays blocked after the test
+    assert not worker.is_alive(), "execute_plan hung"
+    return out
+
+
+@pytest.mark.parametrize(
+    ("hang", "steps"),
+    [({"observe": 0}, 0), ({"observe": 2}, 2), ({"execute": 1}, 1)],
+    ids=["first-observe", "later-observe", "execute"],
+)
+def test_a_hanging_robot_is_stopped_and_the_partial_result_kept(plan, hang, steps):
+    robot = Hanging(_scripted(), hang)
+    out = _bounded_run(robot, plan)
+    exc = out.get("error")
+    assert isinstance(exc, ExecutionInterrupted), out
+    assert isinstance(exc.__cause__, RobotTimeout) and "did not return within 0.2 s" in str(exc)
+    assert len(exc.result.steps) == steps and robot.calls["stop"] == 1
+
+
+def test_a_hanging_stop_is_bounded_too(plan):
+    robot = Hanging(_scripted(), {"observe": 1, "stop": 0})
+    exc = _bounded_run(robot, plan).get("error")
+    assert isinstance(exc, ExecutionInterrupted)
+    assert isinstance(exc.stop_error, RobotTimeout) and "stop()" in str(exc)
+    assert len(exc.result.steps) == 1
+
+
+@pytest.mark.parametrize("name", ["observe_timeout", "execute_timeout", "stop_timeout"])
+@pytest.mark.parametrize("value", [0.0, -1.0, math.nan, math.inf, "5"])
+def test_timeouts_must_be_positive_seconds(name, value):
+    with pytest.raises(TailkitError, match=name):
+        ClosedLoopSettings(**{name: value})
+
+
+@pytest.mark.parametrize(
+    "bad",
+    [np.array([-0.5, 0.5, 0.0]) + 0j, ["-0.5", "0.5", "0.0"], [-0.5, 0.5, "0.0"]],
+    ids=["complex", "strings", "a-string"],
+)
+def test_an_observed_pose_that_is_not_real_numbers_is_refused(plan, bad):
+    def swap(i, obs):
+        return obs if i < 1 else Observation(bad, obs.robot_pose, obs.time)
+
+    robot = Faulty(_scripted(), observation=swap)
+    with pytest.raises(ExecutionInterrupted, match=r"observed object pose") as info:
+        _run(robot, plan)
+    assert isinstance(info.value.__cause__, RobotReportError)
+    assert len(info.value.result.steps) == 1 and robot.stops == 1
