@@ -50,17 +50,14 @@ from tailkit.shapes import OBJECT_SHAPES
 from tailkit.storage import check_output_file, check_writable_folder, write_json
 from tailkit.world import SCENARIOS, World, scenario
 
-#: The largest count an option takes (vertices, particles, seeds, ...): the arrays index with 32-bit integers.
-MAX_COUNT = 2**31 - 1
-
 
 def _positive_int(text: str) -> int:
     try:
         value = int(text)
     except ValueError:
         raise argparse.ArgumentTypeError(f"expected a positive integer, got {text!r}") from None
-    if not 1 <= value <= MAX_COUNT:
-        raise argparse.ArgumentTypeError(f"expected a positive integer of at most {MAX_COUNT}, got {text!r}")
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"expected a positive integer, got {text!r}")
     return value
 
 

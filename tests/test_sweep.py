@@ -74,3 +74,18 @@ def test_bad_sweep_input_is_a_clear_error(capsys):
         SweepTask("fig8", 0, nearest="closest")
     assert main(["sweep", "--nodes", "1"]) == 2  # before any cluster starts
     assert "n_nodes must be an integer >= 2" in capsys.readouterr().err
+
+
+def test_a_cluster_starts_when_the_dashboard_port_is_taken():
+    """Another Dask on the machine holds 8787: the sweep's cluster uses any free port and does not warn
+    (warnings are errors in this suite)."""
+    import socket
+
+    with socket.socket() as held:
+        try:
+            held.bind(("", 8787))
+            held.listen()
+        except OSError:
+            pass  # taken already: the case under test
+        with dask_executor(n_workers=1) as ex:
+            assert ex.submit(sum, [1, 2]).result() == 3

@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+import math
 import os
 import zipfile
 from collections.abc import Iterator
@@ -204,7 +205,7 @@ def tree_nbytes(n_nodes: int, n_particles: int) -> int:
     per_vertex = 0
     for name, dtype in _DTYPES.items():
         shape = _SHAPES.get(name, ("n",))
-        size = int(np.prod([n_particles if s == "P" else s for s in shape[1:]], dtype=np.int64))
+        size = math.prod(int(n_particles) if s == "P" else s for s in shape[1:])  # exact for any count
         per_vertex += size * np.dtype(dtype).itemsize
     return int(n_nodes) * per_vertex
 
