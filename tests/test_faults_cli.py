@@ -339,7 +339,11 @@ def test_ctrl_c_exits_130_with_one_line(tmp_path, monkeypatch, capsys):
         raise KeyboardInterrupt
 
     monkeypatch.setattr(cli, "grow_tree", interrupted)
-    assert cli.main(["plan", *SMALL, "--out", str(tmp_path)]) == 130
+    try:
+        code = cli.main(["plan", *SMALL, "--out", str(tmp_path)])
+    except KeyboardInterrupt:
+        pytest.fail("KeyboardInterrupt passed through main (a traceback on the command line)")
+    assert code == 130
     err = capsys.readouterr().err
     assert err.strip().splitlines() == ["tailkit: interrupted"]
 

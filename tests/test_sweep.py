@@ -76,6 +76,7 @@ def test_bad_sweep_input_is_a_clear_error(capsys):
     assert "n_nodes must be an integer >= 2" in capsys.readouterr().err
 
 
+@pytest.mark.filterwarnings("error")
 def test_a_cluster_starts_when_the_dashboard_port_is_taken():
     """Another Dask on the machine holds 8787: the sweep's cluster uses any free port and does not warn
     (warnings are errors in this suite)."""
