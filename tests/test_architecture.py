@@ -100,7 +100,8 @@ def test_import_tailkit_needs_no_simulator_or_viewer():
         "else:\n"
         "    raise AssertionError('tailkit.sim loaded without pymunk')\n"
     )
-    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    # A hang guard, not a speed test: a clean clone compiles the numba kernels first, maybe on a busy machine.
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=900)
     assert out.returncode == 0, out.stderr
 
 

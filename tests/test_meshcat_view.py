@@ -139,10 +139,12 @@ def test_server_exits_when_its_parent_is_killed(tmp_path: Path) -> None:
             """
         )
     )
-    run = subprocess.run([sys.executable, str(script)], capture_output=True, text=True, timeout=30)
+    # Hang guards, not speed tests: on a loaded machine starting the script or noticing the parent's death
+    # can take far longer than usual; the loop ends as soon as the server has gone.
+    run = subprocess.run([sys.executable, str(script)], capture_output=True, text=True, timeout=600)
     pid = int(run.stdout.split()[0])
     try:
-        deadline = time.monotonic() + 5.0
+        deadline = time.monotonic() + 120.0
         while time.monotonic() < deadline and psutil.pid_exists(pid):
             try:
                 if psutil.Process(pid).status() == psutil.STATUS_ZOMBIE:

@@ -41,8 +41,14 @@ CHROMIUM_ARGS = [
     "--disable-component-update",
     "--disable-sync",
 ]
-SERVER_START = 60.0  # s for JupyterLab to answer /api/status
-KERNEL_STOP = 20.0  # s for the server to stop its kernels when asked to exit
+# Hang guards, not speed tests (each wait ends as soon as the server answers): a loaded machine may take
+# minutes where an idle one takes seconds.
+SERVER_START = 300.0  # s for JupyterLab to answer /api/status
+KERNEL_STOP = 60.0  # s for the server to stop its kernels when asked to exit
+#: Free ports found are only free when asked; another process may take one before JupyterLab binds it.
+PORT_ATTEMPTS = 5
+PAGE_WAIT = 300_000  # ms for a notebook's kernel to be ready (a hang guard, like SERVER_START)
+RUN_WAIT = 900.0  # s for cells to finish running (a hang guard: the fast mode takes seconds to a minute idle)
 # JupyterLab's own notices are not the notebooks' errors: none is expected, but these name the known
 # harmless ones of a headless browser with no network.
 IGNORED_CONSOLE = (re.compile(r"Failed to load resource: net::ERR_(INTERNET_DISCONNECTED|NAME_NOT_RESOLVED)"),)
@@ -136,10 +142,18 @@ class JupyterLab:
             "--LabApp.extension_manager=readonly", f"--ServerApp.root_dir={folder}", "--LabApp.news_url=None",
             "--LabApp.check_for_updates_class=jupyterlab.NeverCheckForUpdate", "--LabApp.expose_app_in_browser=True",
         ]  # fmt: skip
-        with self.log.open("wb") as log:
-            # Its own session, so that stopping it reaches every process it started.
-            self.proc = subprocess.Popen(args, env=env, stdout=log, stderr=subprocess.STDOUT, start_new_session=True)
-        self._wait_ready()
+        for attempt in range(PORT_ATTEMPTS):
+            with self.log.open("wb") as log:
+                # Its own session, so that stopping it reaches every process it started.
+                self.proc = subprocess.Popen(
+                    args, env=env, stdout=log, stderr=subprocess.STDOUT, start_new_session=True
+                )
+            if self._wait_ready(last=attempt == PORT_ATTEMPTS - 1):
+                return
+            # The port was taken between finding it free and binding it: try another.
+            self.port = _free_port()
+            self.url = f"http://127.0.0.1:{self.port}"
+            args = [f"--port={self.port}" if a.startswith("--port=") else a for a in args]
 
     def api(self, method: str, path: str) -> Any:
         req = urllib.request.Request(f"{self.url}/api/{path}", method=method)
@@ -148,14 +162,18 @@ class JupyterLab:
             body = resp.read()
         return json.loads(body) if body else None
 
-    def _wait_ready(self) -> None:
+    def _wait_ready(self, last: bool = True) -> bool:
+        """True once the server answers; False if it exited because its port was taken (unless ``last``)."""
         deadline = time.monotonic() + SERVER_START
         while time.monotonic() < deadline:
             if self.proc.poll() is not None:
-                raise RuntimeError(f"JupyterLab exited with code {self.proc.returncode}:\n{self.log.read_text()}")
+                log = self.log.read_text()
+                if not last and "is not available" in log:
+                    return False
+                raise RuntimeError(f"JupyterLab exited with code {self.proc.returncode}:\n{log}")
             try:
                 self.api("GET", "status")
-                return
+                return True
             except (urllib.error.URLError, ConnectionError, TimeoutError):
                 time.sleep(0.25)
         self.stop()
@@ -303,8 +321,8 @@ class Notebook:
         self.page.on("console", self._on_console)
         self.page.on("pageerror", lambda exc: self.console_errors.append(f"page error: {exc}"))
         self.page.goto(f"{lab.url}/lab/workspaces/{workspace}/tree/{path}?token={lab.token}")
-        self.page.wait_for_selector(".jp-Notebook-ExecutionIndicator[data-status='idle']", timeout=60_000)
-        self.page.wait_for_function(_KERNEL_READY_JS, timeout=60_000)  # cells run before this are lost
+        self.page.wait_for_selector(".jp-Notebook-ExecutionIndicator[data-status='idle']", timeout=PAGE_WAIT)
+        self.page.wait_for_function(_KERNEL_READY_JS, timeout=PAGE_WAIT)  # cells run before this are lost
         self.page.evaluate(_WATCH_IMAGES_JS)
 
     def _only_jupyterlab(self, route: Any) -> None:
@@ -336,7 +354,7 @@ class Notebook:
             )
         )
 
-    def wait_idle(self, timeout: float = 120.0) -> None:
+    def wait_idle(self, timeout: float = RUN_WAIT) -> None:
         """Wait until no cell is queued or running and the kernel stayed idle for three polls."""
         deadline = time.monotonic() + timeout
         quiet = 0
@@ -346,12 +364,12 @@ class Notebook:
             quiet = 0 if self.busy() else quiet + 1
             time.sleep(0.2)
 
-    def run_all(self, timeout: float = 120.0) -> None:
+    def run_all(self, timeout: float = RUN_WAIT) -> None:
         self.command("notebook:run-all-cells")
         time.sleep(0.5)
         self.wait_idle(timeout)
 
-    def run_cell_by_cell(self, timeout: float = 120.0, pause: float = 0.5) -> int:
+    def run_cell_by_cell(self, timeout: float = RUN_WAIT, pause: float = 0.5) -> int:
         """Run the cells one at a time with Shift+Enter, as a student does; returns how many ran.
 
         Each cell's output (a widget, say) is in the browser before the next cell is run.
@@ -370,7 +388,7 @@ class Notebook:
         assert not unrun, f"{self.path}: cells {unrun} did not run"
         return n
 
-    def run_cells(self, last: int, timeout: float = 240.0) -> None:
+    def run_cells(self, last: int, timeout: float = RUN_WAIT) -> None:
         """Run cells 0 to ``last`` in order (Shift+Enter from the first), waiting for the kernel at the end."""
         self.page.locator(".jp-Notebook .jp-Cell .jp-InputPrompt").first.click()
         self.page.keyboard.press("Escape")

@@ -77,7 +77,7 @@ def test_notebook_04_cell_by_cell_and_slider(open_notebook):
 def test_notebook_06_alpha_sliders(open_notebook):
     """Notebook 06 in the fast mode: alpha1 trades time for accuracy, alpha3 safety for time."""
     nb = open_notebook("notebooks/06_preferences.ipynb")
-    nb.run_all(timeout=240)
+    nb.run_all()
     nb.assert_clean()
     start = _kernel_json(nb, "[w.kwargs['alpha1'], w.result.counts, w.result.time]")
     handle = nb.slider("alpha1")
