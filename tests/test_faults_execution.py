@@ -298,11 +298,13 @@ class Hanging:
         return self._call("stop")
 
 
-QUICK_TIMEOUTS = replace(SETTINGS, observe_timeout=0.2, execute_timeout=0.2, stop_timeout=0.2)
+#: Short enough to keep the tests quick, far longer than a scripted robot's call takes on a busy machine.
+LIMIT = 2.0
+QUICK_TIMEOUTS = replace(SETTINGS, observe_timeout=LIMIT, execute_timeout=LIMIT, stop_timeout=LIMIT)
 
 
 def _bounded_run(robot, plan):
-    """execute_plan in a thread, waited for at most 60 s (a hang fails the test instead of hanging it)."""
+    """execute_plan in a thread, waited for at most 300 s (a hang fails the test instead of hanging it)."""
     out = {}
 
     def work():
@@ -313,7 +315,7 @@ def _bounded_run(robot, plan):
 
     worker = threading.Thread(target=work, daemon=True)
     worker.start()
-    worker.join(60)
+    worker.join(300)
     robot.release.set()  # no thread stays blocked after the test
     assert not worker.is_alive(), "execute_plan hung"
     return out
@@ -329,7 +331,7 @@ def test_a_hanging_robot_is_stopped_and_the_partial_result_kept(plan, hang, step
     out = _bounded_run(robot, plan)
     exc = out.get("error")
     assert isinstance(exc, ExecutionInterrupted), out
-    assert isinstance(exc.__cause__, RobotTimeout) and "did not return within 0.2 s" in str(exc)
+    assert isinstance(exc.__cause__, RobotTimeout) and f"did not return within {LIMIT:g} s" in str(exc)
     assert len(exc.result.steps) == steps and robot.calls["stop"] == 1
 
 

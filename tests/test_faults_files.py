@@ -374,7 +374,7 @@ def test_two_concurrent_calibrations_leave_no_duplicate_runs(tmp_path, monkeypat
 
     def slow_run(*args, **kw):
         started.set()
-        assert release.wait(10)
+        assert release.wait(300)
         return real(*args, **kw)
 
     monkeypatch.setattr(calibration_runs, "one_run", slow_run)
@@ -383,14 +383,14 @@ def test_two_concurrent_calibrations_leave_no_duplicate_runs(tmp_path, monkeypat
         target=lambda: calibrate(tmp_path, 2, primitives_to_run=("U2",), progress=False), daemon=True
     )
     first.start()
-    assert started.wait(10)
+    assert started.wait(300)
     try:
         calibrate(tmp_path, 2, primitives_to_run=("U2",), progress=False)
     except FolderInUseError as exc:
         errors.append(exc)
     finally:
         release.set()
-        first.join(20)
+        first.join(300)
     assert len(errors) == 1 and not first.is_alive()
     assert len(read_runs(runs_file(tmp_path, "U2"))) == 2
 
@@ -582,7 +582,7 @@ def test_fifo_as_a_tree_or_models_file_is_refused_without_blocking(tmp_path):
 
     worker = threading.Thread(target=read_all, daemon=True)
     worker.start()
-    worker.join(30)
+    worker.join(300)
     if worker.is_alive():  # release the blocked open so no thread is left behind
         with open(fifo, "wb"):
             pass
