@@ -1,10 +1,32 @@
-"""Test configuration: the notebooks run in tailkit's fast test mode (smaller workloads)."""
+"""Test configuration: the notebooks run in tailkit's fast test mode (smaller workloads), and each session
+keeps its temporary folders to itself."""
 
 import os
+import shutil
+import tempfile
 
 import matplotlib
+import pytest
 
 # Set before any kernel starts, so nbval's notebook kernels inherit it.
 os.environ.setdefault("TAILKIT_FAST", "1")
 os.environ.setdefault("MPLBACKEND", "Agg")
 matplotlib.use("Agg")
+
+
+@pytest.hookimpl(tryfirst=True)
+def pytest_configure(config: pytest.Config) -> None:
+    """Each session's temporary folders in a folder of its own, removed when the session ends.
+
+    With ``tmp_path_retention_policy = "none"`` pytest neither locks its numbered ``pytest-N`` folders nor
+    spares them: a session ending beside another (CI next to someone's test run) deletes the other's
+    ``tmp_path`` folders while its tests use them.
+    """
+    if config.option.basetemp is None:
+        config.option.basetemp = config._tailkit_basetemp = tempfile.mkdtemp(prefix="tailkit-pytest-")
+
+
+def pytest_unconfigure(config: pytest.Config) -> None:
+    folder = getattr(config, "_tailkit_basetemp", None)
+    if folder is not None:
+        shutil.rmtree(folder, ignore_errors=True)
