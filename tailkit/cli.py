@@ -29,6 +29,7 @@ ignored: the command still writes its files.
 from __future__ import annotations
 
 import argparse
+import json
 import os
 import sys
 import warnings
@@ -174,7 +175,8 @@ def _tree_request(args: argparse.Namespace, world: World, primitive_set: Primiti
             raise TailkitError(f"{exc} (pass --overwrite-tree to replace the file)") from None
         print(f"{exc}; growing a new tree to replace it (--overwrite-tree)")
         return request
-    differ = [k for k, v in want.items() if meta.get(k) != v]
+    # Compared as JSON text: True is not 1 and 3000.0 is not 3000 here, as they are not in the file.
+    differ = [k for k, v in want.items() if json.dumps(meta.get(k), sort_keys=True) != json.dumps(v, sort_keys=True)]
     if not differ:
         request.update(load=True, save=False)
         return request

@@ -153,16 +153,9 @@ def write_json(path: str | os.PathLike, doc: object, indent: int | None = 1) -> 
 
 
 def read_regular(path: str | os.PathLike, what: str, max_bytes: int = JSON_MAX_BYTES) -> bytes:
-    """The bytes of ``path`` if it is a regular file of at most ``max_bytes``; TailkitError naming it if not.
-
-    The file is opened without blocking and checked before it is read, so a FIFO, a socket or a device is
-    refused at once instead of waiting forever for a writer.
-    """
-    try:
-        fd = os.open(path, os.O_RDONLY | getattr(os, "O_NONBLOCK", 0))
-    except OSError as exc:
-        raise TailkitError(f"cannot read {what} {path}: {exc.strerror or exc}") from None
-    with os.fdopen(fd, "rb") as fh:
+    """The bytes of ``path`` if it is a regular file of at most ``max_bytes``; TailkitError naming it if not
+    (see `open_regular`)."""
+    with open_regular(path, what) as fh:
         check_regular(fh, path, what, max_bytes)
         try:
             return fh.read(max_bytes + 1)
@@ -181,7 +174,11 @@ def check_regular(fh: IO[bytes], path: str | os.PathLike, what: str, max_bytes: 
 
 
 def open_regular(path: str | os.PathLike, what: str) -> IO[bytes]:
-    """``path`` opened for binary reading if it is a regular file (see `read_regular`)."""
+    """``path`` opened for binary reading if it is a regular file; TailkitError naming it if not.
+
+    The file is opened without blocking and checked before it is read, so a FIFO, a socket or a device is
+    refused at once instead of waiting forever for a writer.
+    """
     try:
         fd = os.open(path, os.O_RDONLY | getattr(os, "O_NONBLOCK", 0))
     except OSError as exc:

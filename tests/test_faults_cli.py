@@ -367,3 +367,14 @@ def test_a_closed_stdout_pipe_still_writes_the_files(tmp_path):
     assert run.returncode == 0, run.stderr
     assert "Traceback" not in run.stderr and "BrokenPipe" not in run.stderr
     assert json.loads((tmp_path / "plan.json").read_text())["commands"]
+
+
+def test_tree_settings_are_matched_with_their_json_types(tmp_path, grown_tree):
+    """A float 3000.0 where the vertex count 3000 belongs equals it in Python, not in the file's JSON."""
+    path = _small_tree(tmp_path, grown_tree)
+    meta = dict(Tree.read_meta(path), format="tailkit.tree/2")
+    meta["config"] = {**meta["config"], "n_nodes": float(meta["config"]["n_nodes"])}
+    _rewrite(path, meta=meta)
+    out = tailkit("plan", *SMALL, "--tree", str(path), "--out", str(tmp_path / "o"))
+    assert out.returncode == 0, out.stderr
+    assert "loaded tree" not in out.stdout and "other settings (config differ)" in out.stdout
