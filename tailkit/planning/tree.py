@@ -304,7 +304,8 @@ def _read_meta(zf: zipfile.ZipFile, headers: dict, path: str | os.PathLike) -> d
     return meta
 
 
-#: The JSON type of the metadata fields a tree's use depends on (start and config values are numbers).
+#: The JSON type of the metadata fields a tree is matched by (the start's values are numbers; the settings
+#: are compared with the wanted ones as JSON text, so a string or a bool there never matches a number).
 _META_TYPES = {"seed": int, "scenario": str, "inputs": str, "start": list, "config": dict}
 
 
@@ -318,12 +319,6 @@ def _check_meta_types(meta: dict, path: str | os.PathLike) -> None:
             raise TailkitError(f"{path}: tree metadata 'start' must be a pose (x, y, theta), got {meta['start']!r:.60}")
         for v in meta["start"]:
             json_number(v, f"{path}: tree metadata 'start'")
-    for key, v in meta.get("config", {}).items():
-        if isinstance(v, bool) or v is None or isinstance(v, str):
-            continue
-        for x in v if isinstance(v, list) else [v]:
-            if not isinstance(x, (int, float, str)) or isinstance(x, bool):
-                raise TailkitError(f"{path}: tree metadata config {key!r} holds {x!r:.60}, not a JSON number or name")
 
 
 def _cast(arrays: dict, path: str | os.PathLike) -> dict:
@@ -342,6 +337,10 @@ def _cast(arrays: dict, path: str | os.PathLike) -> dict:
                 )
         out[name] = a.astype(want, copy=False)
     return out
+
+
+#: How far (m, rad) an edge's step may differ from its models' mean step (a float32 drag distance's rounding).
+FIT_TOLERANCE = 1e-4
 
 
 def check_tree_fits(
@@ -378,10 +377,6 @@ def check_tree_fits(
             f"{(tree.states[k] - tree.states[tree.parents[k]]).round(4).tolist()}, the models predict another "
             f"step ({int(off.sum())} edges in all)"
         )
-
-
-#: How far (m, rad) an edge's step may differ from its models' mean step (a float32 drag distance's rounding).
-FIT_TOLERANCE = 1e-4
 
 
 def _check_headers(headers: dict, path: str | os.PathLike) -> None:
