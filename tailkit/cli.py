@@ -609,7 +609,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     stdout = sys.stdout
     with warnings.catch_warnings():
         warnings.showwarning = _one_line_warning
-        sys.stdout = _PipeSafe(stdout)
+        sys.stdout = _PipeSafe(stdout) if stdout is not None else None  # None: stdout closed (``>&-``)
         try:
             return args.func(args)
         except TailkitError as exc:
@@ -622,7 +622,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             print("tailkit: interrupted", file=sys.stderr)
             return 130
         finally:
-            sys.stdout.flush()  # a closed pipe is found here at the latest, not in the interpreter's exit
+            if sys.stdout is not None:
+                sys.stdout.flush()  # a closed pipe is found here at the latest, not in the interpreter's exit
             sys.stdout = stdout
 
 
