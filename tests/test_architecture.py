@@ -21,7 +21,7 @@ LAYERS: list[set[str]] = [
     {"robot", "execution", "testing"},  # execution
     {  # simulation, viewers, experiments
         "sim", "sim.scene", "sim.physical_primitives", "sim.free_body", "sim.robot", "sim.calibration_runs",
-        "viz", "viz.plots", "viz.meshcat_view", "experiments", "sweep",
+        "viz", "viz.plots", "viz.live", "viz.meshcat_view", "experiments", "sweep",
     },
     {"cli", "__main__", "__init__"},  # the command line and the public face
 ]  # fmt: skip

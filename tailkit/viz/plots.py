@@ -73,46 +73,63 @@ def plot_object(pose: ArrayLike, radius: float, ax: Axes | None = None, color: s
     return ax
 
 
+def _robot_arrow(ax: Axes, color: str) -> FancyArrowPatch:
+    return ax.add_patch(FancyArrowPatch((0, 0), (0, 0), arrowstyle="-|>", mutation_scale=12, color=color))
+
+
+def _aim(arrow: FancyArrowPatch, pose: ArrayLike, size: float) -> None:
+    x, y, th = np.asarray(pose, dtype=float)
+    arrow.set_positions((x, y), (x + size * np.cos(th), y + size * np.sin(th)))
+
+
 def plot_robot(pose: ArrayLike, ax: Axes | None = None, size: float = 0.12, color: str = "k") -> Axes:
     """The robot as an arrow of length ``size`` (m) at pose (x, y, theta)."""
     ax = _axes(ax)
-    x, y, th = np.asarray(pose, dtype=float)
-    ax.add_patch(
-        FancyArrowPatch(
-            (x, y),
-            (x + size * np.cos(th), y + size * np.sin(th)),
-            arrowstyle="-|>",
-            mutation_scale=12,
-            color=color,
-        )
-    )
+    _aim(_robot_arrow(ax, color), pose, size)
     return ax
+
+
+class MotionsArtists:
+    """The artists of `plot_motions`, made once on ``ax`` and changed in place by `update` (live sliders).
+
+    One line each for u- (green), u (purple) and u+ (orange), and the robot's start and end arrows;
+    ``animated=True`` marks them for `tailkit.viz.live.LivePlot`'s blitting.
+    """
+
+    NAMES = {"init": "u- (init)", "move": "u (move)", "term": "u+ (term)"}
+
+    def __init__(self, ax: Axes, label: bool = True, animated: bool = False) -> None:
+        self.ax, self.label = ax, label
+        self.lines = {
+            key: ax.plot([], [], color=MOTION_COLOURS[key], lw=2.5 if key == "move" else 1.5)[0] for key in self.NAMES
+        }
+        self.start, self.end = _robot_arrow(ax, "0.3"), _robot_arrow(ax, "k")
+        for artist in (*self.lines.values(), self.start, self.end):
+            artist.set_animated(animated)
+        ax.set_aspect("equal")
+
+    def update(self, motions: PrimitiveMotions, step: float = 0.02) -> None:
+        """Show ``motions``: a motion that is absent (U1's u+) is emptied and left out of the legend."""
+        for key, line in self.lines.items():
+            path = getattr(motions, key)
+            xy = np.empty((0, 2)) if path is None else path.sample(step)
+            reverse = path is not None and bool(np.all(path.lengths <= 0))
+            line.set_data(xy[:, 0], xy[:, 1])
+            # u is drawn over u- and a forward u+ (which often retraces U2's strike circle); a reverse u+
+            # runs back along u, so it is drawn dashed on top.
+            line.set_linestyle("--" if reverse else "-")
+            line.set_zorder(4 if reverse else 3 if key == "move" else 2)
+            line.set_label(self.NAMES[key] if self.label and path is not None else f"_{key}")
+        _aim(self.start, motions.init.start, 0.12)
+        _aim(self.end, motions.robot_end, 0.12)
 
 
 def plot_motions(motions: PrimitiveMotions, ax: Axes | None = None, step: float = 0.02, label: bool = True) -> Axes:
     """A primitive's robot paths u- (green), u (purple) and u+ (orange); reverse motion dashed."""
     ax = _axes(ax)
-    names = {"init": "u- (init)", "move": "u (move)", "term": "u+ (term)"}
-    for key in ("init", "move", "term"):
-        path = getattr(motions, key)
-        if path is None:
-            continue
-        xy = path.sample(step)
-        reverse = bool(np.all(path.lengths <= 0))
-        # u is drawn over u- and a forward u+ (which often retraces U2's strike circle); a reverse u+
-        # runs back along u, so it is drawn dashed on top.
-        ax.plot(
-            xy[:, 0],
-            xy[:, 1],
-            "--" if reverse else "-",
-            color=MOTION_COLOURS[key],
-            lw=2.5 if key == "move" else 1.5,
-            zorder=4 if reverse else 3 if key == "move" else 2,
-            label=names[key] if label else None,
-        )
-    plot_robot(motions.init.start, ax, color="0.3")
-    plot_robot(motions.robot_end, ax, color="k")
-    ax.set_aspect("equal")
+    MotionsArtists(ax, label).update(motions, step)
+    ax.relim()
+    ax.autoscale_view()
     return ax
 
 
@@ -154,26 +171,52 @@ def plot_covariance(
     return ax
 
 
+class DragProfileArtists:
+    """The artists of `plot_drag_profile`, made once on two axes and changed in place by `update`.
+
+    ``animated=True`` marks the artists that change for `tailkit.viz.live.LivePlot`'s blitting.
+    """
+
+    def __init__(self, axes: Sequence[Axes], animated: bool = False) -> None:
+        a, b = self.axes = tuple(axes)
+        self.lines = {
+            "object_travel": a.plot([], [], lw=4, alpha=0.5, label="object travel")[0],
+            "right_length": a.plot([], [], label="right side length $L_R$")[0],
+            "left_length": a.plot([], [], label="left side length $L_L$")[0],
+            "T_L": b.plot([], [], label="$T_L$")[0],
+            "T_R": b.plot([], [], label="$T_R$")[0],
+            "F_r": b.plot([], [], label="$F_r$ (robot)")[0],
+        }
+        self.slip_length = a.axhline(0.0, color="0.5", ls=":", label="$L_{min}$ (computed)")
+        self.phase1 = [ax.axvspan(0, 0, color="tab:green", alpha=0.08, label="phase 1 (pulley)") for ax in axes]
+        self.limit = [ax.axvline(0, color="tab:red", ls="--", label="U0 limit $L - L_{min}$") for ax in axes]
+        for ax in axes:
+            ax.set_xlabel("robot travel (m)")
+            ax.legend(fontsize=8)
+        a.set_ylabel("m")
+        b.set_ylabel("N")
+        for artist in (*self.lines.values(), self.slip_length, *self.phase1, *self.limit):
+            artist.set_animated(animated)
+
+    def update(self, profile: DragProfile, system: TailSystem) -> None:
+        """Show ``profile`` of ``system``; the U0 limit L - L_min uses the computed L_min of the profile."""
+        s = profile.robot_travel
+        for key, line in self.lines.items():
+            line.set_data(s, getattr(profile, key))
+        self.slip_length.set_ydata([profile.slip_length] * 2)
+        for span, line in zip(self.phase1, self.limit, strict=True):
+            span.set_width(profile.slip_travel)
+            line.set_xdata([system.L - profile.slip_length] * 2)
+
+
 def plot_drag_profile(profile: DragProfile, system: TailSystem, axes: tuple[Axes, Axes] | None = None):
     """The two frictional phases: travel and tail lengths (left), tensions and robot force (right)."""
     if axes is None:
         _, axes = plt.subplots(1, 2, figsize=(11, 4))
-    a, b = axes
-    s = profile.robot_travel
-    a.plot(s, profile.object_travel, lw=4, alpha=0.5, label="object travel")
-    a.plot(s, profile.right_length, label="right side length $L_R$")
-    a.plot(s, profile.left_length, label="left side length $L_L$")
-    a.axhline(profile.slip_length, color="0.5", ls=":", label=f"$L_{{min}}$ = {profile.slip_length:.3f} m")
-    b.plot(s, profile.T_L, label="$T_L$")
-    b.plot(s, profile.T_R, label="$T_R$")
-    b.plot(s, profile.F_r, label="$F_r$ (robot)")
+    DragProfileArtists(axes).update(profile, system)
     for ax in axes:
-        ax.axvspan(0, profile.slip_travel, color="tab:green", alpha=0.08, label="phase 1 (pulley)")
-        ax.axvline(system.max_drag_travel, color="tab:red", ls="--", label="U0 limit $L - L_{min}$")
-        ax.set_xlabel("robot travel (m)")
-        ax.legend(fontsize=8)
-    a.set_ylabel("m")
-    b.set_ylabel("N")
+        ax.relim()
+        ax.autoscale_view()
     return axes
 
 

@@ -277,13 +277,25 @@ _EXECUTE_JS = """async (code) => {
     return text;
 }"""
 
-# The newest <img> drawn inside each interactive widget's output, counted by a MutationObserver.
+# Redraws: an <img> added to the page (an inline plot redrawn by ipywidgets.interactive), or an image
+# painted onto a canvas (an ipympl figure updated in place, as tailkit.viz.live does), each with its time;
+# and the time of the last key press, so a test can measure key press to redrawn plot.
 _WATCH_IMAGES_JS = """() => {
     window.__redraws = 0;
+    window.__redrawAt = 0;
+    window.__keyAt = 0;
+    const drawn = () => { window.__redraws++; window.__redrawAt = performance.now(); };
+    document.addEventListener('keydown', () => { window.__keyAt = performance.now(); }, true);
     new MutationObserver((records) => {
         for (const r of records) for (const n of r.addedNodes)
-            if (n.nodeType === 1 && (n.tagName === 'IMG' || n.querySelector('img'))) window.__redraws++;
+            if (n.nodeType === 1 && (n.tagName === 'IMG' || n.querySelector('img'))) drawn();
     }).observe(document.body, {childList: true, subtree: true});
+    const drawImage = CanvasRenderingContext2D.prototype.drawImage;
+    CanvasRenderingContext2D.prototype.drawImage = function (image, ...rest) {
+        const out = drawImage.call(this, image, ...rest);
+        if (image instanceof HTMLImageElement && this.canvas.closest('.jupyter-matplotlib')) drawn();
+        return out;
+    };
 }"""
 
 
@@ -426,8 +438,12 @@ class Notebook:
         return box.first.locator(".noUi-handle").first
 
     def redraws(self) -> int:
-        """Images added to the page since it was opened (a redrawn interactive plot adds one)."""
+        """Plots redrawn since the page was opened (a new inline image, or an image painted on a canvas)."""
         return int(self.page.evaluate("() => window.__redraws"))
+
+    def key_to_redraw(self) -> float:
+        """Seconds from the last key press to the last redraw (negative if none followed it)."""
+        return float(self.page.evaluate("() => (window.__redrawAt - window.__keyAt) / 1000"))
 
     def close(self) -> None:
         self.page.close()

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import io
 import json
+import os
 import time
 
 import numpy as np
@@ -20,14 +21,47 @@ from tailkit.viz.meshcat_view import Frame, MeshcatView
 from tailkit.world import World
 
 REDRAW_TIMEOUT = 30.0  # s for a slider move to come back as a new plot
+# Key press to redrawn plot of a tailkit.viz.live figure, median over the steps. The goal is 100 ms on an
+# idle machine; on a shared, loaded one the measured value is printed and the bound is LIVE_LIMIT_LOADED.
+LIVE_LIMIT = 0.100
+LIVE_LIMIT_LOADED = 0.5
+LIVE_STEPS = 8
 
 
 def _wait_redraw(nb, before: int) -> None:
     deadline = time.monotonic() + REDRAW_TIMEOUT
     while nb.redraws() <= before:
         assert time.monotonic() < deadline, "moving the slider did not redraw the plot"
-        time.sleep(0.1)
+        time.sleep(0.01)
     nb.wait_idle()
+
+
+def _step_latencies(nb, label: str, key: str, steps: int = LIVE_STEPS) -> list[float]:
+    """Press ``key`` on slider ``label`` ``steps`` times; each time, seconds from key press to redrawn plot."""
+    handle = nb.slider(label)
+    handle.focus()
+    out = []
+    for _ in range(steps):
+        before = nb.redraws()
+        handle.press(key)
+        _wait_redraw(nb, before)
+        out.append(nb.key_to_redraw())
+    return out
+
+
+def _check_live(nb, label: str, key: str) -> None:
+    """The slider's redraws are live: key press to redrawn plot, with the kernel's compute and draw times."""
+    latencies = _step_latencies(nb, label, key)
+    timings = _kernel_json(nb, "live.timings")
+    load = os.getloadavg()[0] / (os.cpu_count() or 1)
+    median = float(np.median(latencies))
+    print(
+        f"{nb.path} {label!r}: key press to redrawn plot median {1e3 * median:.0f} ms "
+        f"({', '.join(f'{1e3 * t:.0f}' for t in latencies)} ms); kernel compute {1e3 * timings['compute']:.1f} ms, "
+        f"draw {1e3 * timings['draw']:.0f} ms; load {load:.2f} a core"
+    )
+    assert all(t > 0 for t in latencies), latencies
+    assert median <= (LIVE_LIMIT if load < 0.5 else LIVE_LIMIT_LOADED), (median, load)
 
 
 def _kernel_json(nb, expression: str):
@@ -43,7 +77,7 @@ def test_notebook_01_cell_by_cell_and_slider(open_notebook):
     nb.assert_clean()
     # The widget's values are the paper's, not values the browser snapped to its grid.
     names = ("M_o", "mu_o", "M_t", "mu_t", "L", "mu_ot")
-    kwargs = _kernel_json(nb, f"{{k: w.kwargs[k] for k in {names}}}")
+    kwargs = _kernel_json(nb, f"{{k: live.kwargs[k] for k in {names}}}")
     system = _kernel_json(nb, f"{{k: getattr(system, k) for k in {names}}}")
     assert kwargs.keys() == system.keys() and all(abs(kwargs[k] - system[k]) < 1e-12 for k in names), kwargs
     before = nb.redraws()
@@ -51,9 +85,13 @@ def test_notebook_01_cell_by_cell_and_slider(open_notebook):
     handle.focus()
     handle.press("ArrowRight")
     _wait_redraw(nb, before)
-    moved = _kernel_json(nb, "[w.kwargs['mu_o'], w.result.slip_length, float(pulley.l_min(system))]")
+    moved = _kernel_json(nb, "[live.kwargs['mu_o'], live.result[1].slip_length, float(pulley.l_min(system))]")
     assert moved[0] > system["mu_o"]
     assert moved[1] > moved[2]  # a grippier object needs more tail on the right side
+    # The U0 limit follows the computed L_min: L - slip_length of the drawn profile.
+    limit = _kernel_json(nb, "[float(artists.limit[0].get_xdata()[0]), live.result[0].L - live.result[1].slip_length]")
+    assert abs(limit[0] - limit[1]) < 1e-12, limit
+    _check_live(nb, "L (m)", "ArrowRight")
     nb.assert_clean()
 
 
@@ -63,14 +101,15 @@ def test_notebook_04_cell_by_cell_and_slider(open_notebook):
     nb.run_cell_by_cell()
     nb.assert_clean()
     # Float steps from -3.15 give 0.3 up to rounding (3e-16), not a snapped 0.3084.
-    assert abs(_kernel_json(nb, "w.kwargs['robot_heading']") - 0.3) < 1e-12
+    assert abs(_kernel_json(nb, "live.kwargs['robot_heading']") - 0.3) < 1e-12
     before = nb.redraws()
     handle = nb.slider("robot theta")
     handle.focus()
     handle.press("ArrowLeft")
     _wait_redraw(nb, before)
-    heading, start = _kernel_json(nb, "[w.kwargs['robot_heading'], w.result.init.start.tolist()]")
+    heading, start = _kernel_json(nb, "[live.kwargs['robot_heading'], live.result.init.start.tolist()]")
     assert abs(heading - 0.25) < 1e-9 and abs(start[2] - heading) < 1e-12
+    _check_live(nb, "phi (rad)", "ArrowRight")
     nb.assert_clean()
 
 

@@ -1,0 +1,178 @@
+"""Sliders that redraw a persistent figure in place, for the notebooks' "try it" cells.
+
+`ipywidgets.interactive` with the inline backend rebuilds the whole figure and encodes a new PNG on
+every slider step: 0.3 s idle and over a second on a loaded machine, where the work behind the plot
+(a plan search, a drag profile) takes under a millisecond. `LivePlot` keeps one figure on an ipympl
+canvas instead. On each change it calls ``compute(**values)`` (the model: a search, a profile) and then
+``update(result)``, which changes the existing artists (``set_data``, ``set_text``); the canvas then sends
+only the changed pixels. Changes that come faster than ``interval`` (a drag) are coalesced: the first is
+drawn at once, the rest wait for the interval and only the newest is drawn. A line under the plot gives
+the compute time and the draw time separately.
+
+Usage (the widgets are any ipywidgets value widgets; their keys are ``compute``'s keyword arguments)::
+
+    live = LivePlot(profile_for, draw_profile, {"L": FloatSlider(...)}, figsize=(11, 4), ncols=2)
+    ...  # make the artists on live.axes once; draw_profile(result) updates them
+    live.show()  # draws the defaults and displays sliders, figure and timings
+    live.result, live.kwargs, live.timings  # the last result, the values it was computed for, times (s)
+"""
+
+from __future__ import annotations
+
+import asyncio
+import time
+from collections.abc import Callable, Mapping
+from typing import Any
+
+import numpy as np
+from ipympl.backend_nbagg import Canvas, FigureManager
+from ipywidgets import HTML, ValueWidget, VBox
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.figure import Figure
+
+from tailkit.errors import ParameterError
+
+#: Slider steps closer together than this (s) are coalesced into one redraw of the newest values.
+INTERVAL = 0.05
+
+
+class LivePlot:
+    """Widgets, a figure drawn once, and the in-place redraw that links them.
+
+    Args:
+        compute: called with every widget's value by name; its return value is passed to ``update``.
+        update: changes the artists on ``axes`` to show a result; must not clear or rebuild the figure.
+        widgets: name -> value widget; the names are ``compute``'s keyword arguments.
+        figsize: figure size (inches); nrows, ncols: the grid of axes (``axes`` is one Axes for 1 x 1).
+        interval: slider steps closer together than this (s) are coalesced (see `INTERVAL`).
+        title: the figure's suptitle (optional).
+    Attributes:
+        figure, axes, canvas: the matplotlib figure, its axes and its ipympl canvas (a widget).
+        result, kwargs: the last result drawn and the values it was computed for.
+        timings: {"compute": s, "draw": s} of the last redraw; draws: how many redraws so far.
+    """
+
+    def __init__(
+        self,
+        compute: Callable[..., Any],
+        update: Callable[[Any], None],
+        widgets: Mapping[str, ValueWidget],
+        figsize: tuple[float, float] = (6.0, 4.0),
+        nrows: int = 1,
+        ncols: int = 1,
+        interval: float = INTERVAL,
+        title: str | None = None,
+    ) -> None:
+        if not widgets:
+            raise ParameterError("LivePlot needs at least one widget (name -> ipywidgets value widget); got none")
+        if not interval >= 0.0:
+            raise ParameterError(f"interval must be a number of seconds >= 0; got {interval!r}")
+        self.compute, self.update, self.widgets, self.interval = compute, update, dict(widgets), float(interval)
+        # A Figure made without pyplot: the inline backend never shows it a second time.
+        self.figure = Figure(figsize=figsize)
+        if title:
+            self.figure.suptitle(title)
+        axes = self.figure.subplots(nrows, ncols, squeeze=False)
+        self.axes = axes[0, 0] if axes.size == 1 else (axes.ravel() if 1 in (nrows, ncols) else axes)
+        self.canvas = Canvas(self.figure)
+        self.canvas.manager = FigureManager(self.canvas, 0)
+        self.canvas.header_visible = False
+        self.canvas.toolbar_position = "right"
+        self.status = HTML()
+        self.result: Any = None
+        self.kwargs: dict[str, Any] = {}
+        self.timings = {"compute": float("nan"), "draw": float("nan")}
+        self.draws = 0
+        self._last = -np.inf  # monotonic time of the last redraw
+        self._pending: asyncio.TimerHandle | None = None
+        self._background: Any = None  # the rendered figure without its animated artists
+        self._scaled: list[tuple[Any, str, Callable[..., Any]]] = []  # (axes, interval, setter) rescaled here
+        for w in self.widgets.values():
+            w.observe(self._changed, names="value")
+
+    @property
+    def values(self) -> dict[str, Any]:
+        """The widgets' current values by name."""
+        return {k: w.value for k, w in self.widgets.items()}
+
+    def redraw(self) -> None:
+        """Compute for the widgets' current values, update the artists and send the changed pixels."""
+        self._pending = None
+        kwargs = self.values
+        t0 = time.perf_counter()
+        result = self.compute(**kwargs)
+        t1 = time.perf_counter()
+        self.update(result)
+        first = self._background is None
+        if self._rescale(first) or first:
+            if first:
+                # Lay the figure out once, for the first result; later draws keep that layout.
+                self.figure.tight_layout()
+            FigureCanvasAgg.draw(self.canvas)  # renders without sending (the blit below sends)
+            self._background = self.canvas.copy_from_bbox(self.figure.bbox)
+        else:
+            self.canvas.restore_region(self._background)
+        # In z-order, as a full draw would stack them.
+        for artist in sorted(self.figure.findobj(lambda a: a.get_animated()), key=lambda a: a.get_zorder()):
+            self.figure.draw_artist(artist)
+        self.canvas.blit(self.figure.bbox)  # sends the pixels that changed (webagg's diff image)
+        t2 = time.perf_counter()
+        self.result, self.kwargs, self.draws, self._last = result, kwargs, self.draws + 1, time.monotonic()
+        self.timings = {"compute": t1 - t0, "draw": t2 - t1}
+        self.status.value = f"<small>compute {1e3 * (t1 - t0):.1f} ms, draw {1e3 * (t2 - t1):.0f} ms</small>"
+
+    def _rescale(self, first: bool = False) -> bool:
+        """Rescale the axes whose data left their view or fills less than half of it; True if any did.
+
+        On the ``first`` draw every axis that autoscales is taken over (matplotlib's own autoscaling is
+        switched off for it) and rescaled. The new view leaves a quarter of the data's span free above it
+        (and 5 % below), so that the next steps of a slider that grows the data still fit and are blitted.
+        """
+        if first:
+            self._scaled = [
+                (ax, interval, set_lim)
+                for ax in self.figure.axes
+                for on, interval, set_lim in (
+                    (ax.get_autoscalex_on(), "intervalx", ax.set_xlim),
+                    (ax.get_autoscaley_on(), "intervaly", ax.set_ylim),
+                )
+                if on
+            ]
+        changed = False
+        for ax, interval, set_lim in self._scaled:
+            ax.relim()
+            d0, d1 = getattr(ax.dataLim, interval)
+            v0, v1 = sorted(getattr(ax.viewLim, interval))
+            span = d1 - d0
+            fits = v0 <= d0 and d1 <= v1 and span >= 0.5 * (v1 - v0)
+            if np.isfinite(span) and span > 0 and (first or not fits):
+                set_lim(d0 - 0.05 * span, d1 + 0.25 * span, auto=False)
+                changed = True
+        return changed
+
+    def _changed(self, _change: Any) -> None:
+        wait = self._last + self.interval - time.monotonic()
+        if wait <= 0.0:
+            if self._pending is not None:
+                self._pending.cancel()
+            self.redraw()
+            return
+        if self._pending is not None:
+            return  # a redraw is already due; it reads the newest values when it runs
+        try:
+            loop = asyncio.get_running_loop()
+        except RuntimeError:  # no event loop (a plain script): draw now
+            self.redraw()
+            return
+        self._pending = loop.call_later(wait, self.redraw)
+
+    def widget(self) -> VBox:
+        """The sliders, the figure and the timing line as one widget."""
+        return VBox([*self.widgets.values(), self.canvas, self.status])
+
+    def show(self) -> None:
+        """Draw the widgets' defaults and display everything."""
+        from IPython.display import display
+
+        self.redraw()
+        display(self.widget())
