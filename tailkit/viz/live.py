@@ -89,6 +89,9 @@ class LivePlot:
         self._scaled: list[tuple[Any, str, Callable[..., Any]]] = []  # (axes, interval, setter) rescaled here
         for w in self.widgets.values():
             w.observe(self._changed, names="value")
+        # Every full draw, ours or the canvas's own (the browser connecting, a resize, the toolbar's zoom),
+        # caches the background and adds the animated artists, which a full draw leaves out.
+        self.canvas.mpl_connect("draw_event", self._drawn)
 
     @property
     def values(self) -> dict[str, Any]:
@@ -108,18 +111,25 @@ class LivePlot:
             if first:
                 # Lay the figure out once, for the first result; later draws keep that layout.
                 self.figure.tight_layout()
-            FigureCanvasAgg.draw(self.canvas)  # renders without sending (the blit below sends)
-            self._background = self.canvas.copy_from_bbox(self.figure.bbox)
+            FigureCanvasAgg.draw(self.canvas)  # renders; _drawn adds the animated artists
         else:
             self.canvas.restore_region(self._background)
-        # In z-order, as a full draw would stack them.
-        for artist in sorted(self.figure.findobj(lambda a: a.get_animated()), key=lambda a: a.get_zorder()):
-            self.figure.draw_artist(artist)
-        self.canvas.blit(self.figure.bbox)  # sends the pixels that changed (webagg's diff image)
+            self._draw_animated()
+        if not self.canvas.syncing_data_url:  # a browser shows the canvas: send it the changed pixels
+            self.canvas.blit(self.figure.bbox)
         t2 = time.perf_counter()
         self.result, self.kwargs, self.draws, self._last = result, kwargs, self.draws + 1, time.monotonic()
         self.timings = {"compute": t1 - t0, "draw": t2 - t1}
         self.status.value = f"<small>compute {1e3 * (t1 - t0):.1f} ms, draw {1e3 * (t2 - t1):.0f} ms</small>"
+
+    def _draw_animated(self) -> None:
+        # In z-order, as a full draw would stack them.
+        for artist in sorted(self.figure.findobj(lambda a: a.get_animated()), key=lambda a: a.get_zorder()):
+            self.figure.draw_artist(artist)
+
+    def _drawn(self, _event: Any) -> None:
+        self._background = self.canvas.copy_from_bbox(self.figure.bbox)
+        self._draw_animated()
 
     def _rescale(self, first: bool = False) -> bool:
         """Rescale the axes whose data left their view or fills less than half of it; True if any did.

@@ -278,7 +278,8 @@ _EXECUTE_JS = """async (code) => {
 }"""
 
 # Redraws: an <img> added to the page (an inline plot redrawn by ipywidgets.interactive), or an image
-# painted onto a canvas (an ipympl figure updated in place, as tailkit.viz.live does), each with its time;
+# painted onto a visible canvas (an ipympl figure updated in place, as tailkit.viz.live does; ipympl
+# decodes into an offscreen canvas and copies that onto the page), each with its time;
 # and the time of the last key press, so a test can measure key press to redrawn plot.
 _WATCH_IMAGES_JS = """() => {
     window.__redraws = 0;
@@ -293,7 +294,7 @@ _WATCH_IMAGES_JS = """() => {
     const drawImage = CanvasRenderingContext2D.prototype.drawImage;
     CanvasRenderingContext2D.prototype.drawImage = function (image, ...rest) {
         const out = drawImage.call(this, image, ...rest);
-        if (image instanceof HTMLImageElement && this.canvas.closest('.jupyter-matplotlib')) drawn();
+        if (this.canvas.isConnected && this.canvas.closest('.jupyter-matplotlib')) drawn();
         return out;
     };
 }"""
