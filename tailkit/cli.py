@@ -27,7 +27,9 @@ atomically. An error of the machine itself (a full disk, no memory) exits with c
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import sys
+import time
 import warnings
 from collections.abc import Sequence
 from pathlib import Path
@@ -195,13 +197,28 @@ def _tree(
         tree = Tree.load(path)
         print(f"loaded tree {path} ({len(tree)} vertices)")
         return tree
+    _compile_planner(world, primitive_set, start, request["config"])
     tree = grow_tree(start, world, primitive_set, request["config"], np.random.default_rng(args.seed))
     tree.meta.update({k: request["want"][k] for k in ("seed", "scenario")})
     tree.meta.update(robot=getattr(args, "robot", "paper"), models=getattr(args, "models", None))
     if request["save"]:
         tree.save(path)
-        print(f"tree saved to {path}")
+        print(f"tree saved to {path} ({path.stat().st_size / 1e6:.0f} MB)")
     return tree
+
+
+#: Vertices of the throw-away tree that compiles the planner's kernels before the real tree's progress bar.
+COMPILE_NODES = 64
+
+
+def _compile_planner(world: World, primitive_set: PrimitiveSet, start: np.ndarray, config: PlannerConfig) -> None:
+    """Grow a tiny tree first, so numba compiles (or loads from its cache) every planner kernel before the
+    progress bar starts: compiling inside the bar's first step made it estimate hours."""
+    t0 = time.perf_counter()
+    print("compiling the planner's numba kernels (loaded from numba's cache after the first run) ...", flush=True)
+    small = dataclasses.replace(config, n_nodes=min(config.n_nodes, COMPILE_NODES))
+    grow_tree(start, world, primitive_set, small, np.random.default_rng(0), progress=False)
+    print(f"kernels ready in {time.perf_counter() - t0:.1f} s", flush=True)
 
 
 def _check_tree_args(args: argparse.Namespace) -> Path:
@@ -229,6 +246,12 @@ def _figure_plans(plans, titles, primitive_set, world, goal, path: Path) -> None
 
 
 def _demo(args: argparse.Namespace) -> int:
+    # Said before the imports and checks below, which take seconds on a loaded machine.
+    print(
+        f"tailkit demo: the primitives, Fig. 8's plans in a {args.nodes}-vertex tree and one simulated run; "
+        f"output in {args.out}",
+        flush=True,
+    )
     import matplotlib
 
     matplotlib.use("Agg")
