@@ -4,11 +4,16 @@
   notebooks under nbval run in seconds; a student's JupyterLab runs them in full).
 * `ScriptedRobot`: a `tailkit.robot.Robot` that moves the object by the model's mean for each command
   (the deterministic prediction of Eqs. 8-10), so execution logic can be tested without pymunk.
+* `references`: binds names of a namespace to tailkit's reference functions for the length of a block,
+  so that a graded check of one function does not also grade the functions it calls.
 """
 
 from __future__ import annotations
 
 import os
+from collections.abc import Callable, Iterator, MutableMapping
+from contextlib import contextmanager
+from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -25,6 +30,28 @@ FAST_ENV = "TAILKIT_FAST"
 def fast_mode() -> bool:
     """True when ``TAILKIT_FAST=1``: notebooks and demos use their small test workloads."""
     return os.environ.get(FAST_ENV) == "1"
+
+
+@contextmanager
+def references(namespace: MutableMapping[str, Any], **functions: Callable[..., Any]) -> Iterator[None]:
+    """Within the block, ``namespace[name]`` is ``functions[name]``; afterwards every name is as before.
+
+    An exercise's graded cell checks, say, ``minimum_length`` with ``with references(globals(),
+    capstan_split=reference):``: the student's ``minimum_length`` then calls tailkit's capstan split, not
+    the student's own, so one mistake costs the points of one cell. The student's functions are put back
+    even when a check fails.
+    """
+    missing = object()
+    saved = {name: namespace.get(name, missing) for name in functions}
+    namespace.update(functions)
+    try:
+        yield
+    finally:
+        for name, value in saved.items():
+            if value is missing:
+                namespace.pop(name, None)
+            else:
+                namespace[name] = value
 
 
 class ScriptedRobot:

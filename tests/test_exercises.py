@@ -29,7 +29,23 @@ from nbgrader.nbgraderformat import MetadataValidator  # noqa: E402
 ROOT = Path(__file__).resolve().parents[1]
 COURSE = ROOT / "notebooks" / "exercises"
 SOURCE = COURSE / "source"
-INSTRUCTOR, STUDENT = "instructor", "student"
+INSTRUCTOR, STUDENT, MISTAKE = "instructor", "student", "one_mistake"
+# One student's single mistake: the function every notebook's later tasks call raises. The graded cells of the
+# functions that call it substitute tailkit's reference (tailkit.testing.references), so only the cells listed
+# here lose points: the function's own, and ex3's U1 model, which its solution computes with fit_primitive
+# outside any graded cell (there is no function to grade on its own).
+MISTAKES = {
+    "lab1/ex1_free_body": ("capstan_split", {"ex1-test_capstan_split"}),
+    "lab1/ex2_u0_and_frames": ("u0_change", {"ex2-test_u0_change"}),
+    "lab2/ex3_fit_gaussian": ("circular_mean", {"ex3-test_circular_mean", "ex3-test_u1_model"}),
+    "lab2/ex4_dubins_word": ("outer_word_segments", {"ex4-test_outer_word_segments"}),
+    "lab3/ex5_search_phase": ("path_sum", {"ex5-test_path_sum"}),
+    "lab3/ex6_adjustable_closed_loop": ("aim_phi", {"ex6-test_aim_phi"}),
+}
+# nbgrader stores a grade cell's checksum before it removes the hidden tests, so autograding any student copy
+# reports one changed checksum a grade cell with hidden tests, and puts the hidden tests back
+# (jupyter/nbgrader#1961, open). Those are the only warnings expected.
+CHECKSUM_WARNING = re.compile(r"^\[AutogradeApp \| WARNING\] Attribute 'checksum' for cell (\S+) has changed", re.M)
 
 SOLUTION = re.compile(r"### BEGIN SOLUTION\n(.*?)### END SOLUTION", re.S)
 HIDDEN = re.compile(r"### BEGIN HIDDEN TESTS\n(.*?)### END HIDDEN TESTS", re.S)
@@ -80,9 +96,22 @@ class Course:
     release: dict[str, nbformat.NotebookNode]
     autograded: dict[str, dict[str, nbformat.NotebookNode]]  # student -> 'lab/name' -> notebook
     scores: dict[str, dict[str, tuple[float, float]]]  # student -> 'lab/name' -> (score, max_score)
+    cell_scores: dict[str, dict[str, float]]  # student -> grade_id -> score
+    warnings: str  # autograde's log
 
 
-def _run_nbgrader(course: Path, *args: str) -> None:
+def _with_mistake(nb: nbformat.NotebookNode, function: str) -> nbformat.NotebookNode:
+    """The notebook with ``function``'s solution replaced by a raise (a wrong answer that no check passes)."""
+    nb = nbformat.from_dict(nb)
+    cell = next(c for c in nb.cells if _nbgrader(c).get("solution") and f"def {function}(" in c.source)
+    cell.source = cell.source.replace(
+        "    ### BEGIN SOLUTION\n", '    ### BEGIN SOLUTION\n    raise ArithmeticError("a mistake")\n', 1
+    )
+    assert "a mistake" in cell.source, function
+    return nb
+
+
+def _run_nbgrader(course: Path, *args: str) -> str:
     env = dict(os.environ)
     # nbgrader's database migration runs the `alembic` script of this environment.
     env["PATH"] = os.pathsep.join([str(Path(sys.executable).parent), env.get("PATH", "")])
@@ -101,6 +130,7 @@ def _run_nbgrader(course: Path, *args: str) -> None:
     # callback", ZMQError ENOTSOCK, cf. ipython/ipykernel#1518) to the same stream.
     errors = re.findall(r"^\[\w+ \| (?:ERROR|CRITICAL)\].*$", proc.stderr, re.MULTILINE)
     assert proc.returncode == 0 and not errors, f"nbgrader {' '.join(args)} failed:\n{proc.stderr}"
+    return proc.stderr
 
 
 @pytest.fixture(scope="module")
@@ -113,19 +143,25 @@ def course() -> Iterator[Course]:
         for lab in LABS:
             shutil.copytree(root / "source" / lab, root / "submitted" / INSTRUCTOR / lab)
             shutil.copytree(root / "release" / lab, root / "submitted" / STUDENT / lab)
-        _run_nbgrader(root, "autograde", "*")
+        for key, (function, _) in MISTAKES.items():
+            path = root / "submitted" / MISTAKE / f"{key}.ipynb"
+            path.parent.mkdir(parents=True, exist_ok=True)
+            nbformat.write(_with_mistake(INSTRUCTOR_NBS[key], function), path)
+        log = _run_nbgrader(root, "autograde", "*")
         scores: dict[str, dict[str, tuple[float, float]]] = {}
+        cell_scores: dict[str, dict[str, float]] = {}
+        students = (INSTRUCTOR, STUDENT, MISTAKE)
         with nbgrader_api.Gradebook(f"sqlite:///{root / 'gradebook.db'}") as gb:
-            for student in (INSTRUCTOR, STUDENT):
-                scores[student] = {
-                    f"{lab}/{nb.name}": (nb.score, nb.max_score)
-                    for lab in LABS
-                    for nb in gb.find_submission(lab, student).notebooks
-                }
+            for student in students:
+                notebooks = [nb for lab in LABS for nb in gb.find_submission(lab, student).notebooks]
+                scores[student] = {f"{nb.assignment.name}/{nb.name}": (nb.score, nb.max_score) for nb in notebooks}
+                cell_scores[student] = {g.name: g.score for nb in notebooks for g in nb.grades}
         yield Course(
             release=_notebooks(root / "release"),
-            autograded={s: _notebooks(root / "autograded" / s) for s in (INSTRUCTOR, STUDENT)},
+            autograded={s: _notebooks(root / "autograded" / s) for s in students},
             scores=scores,
+            cell_scores=cell_scores,
+            warnings=log,
         )
 
 
@@ -232,3 +268,31 @@ def test_no_committed_notebook_holds_solutions() -> None:
         lines = {line.strip() for line in text.splitlines()}
         for block in blocks:
             assert len(block & lines) < max(2, len(block) / 2), f"{path} holds the lines {sorted(block & lines)[:3]}"
+
+
+def test_one_mistake_costs_the_points_of_one_cell(course: Course) -> None:
+    """A function that every later task calls is wrong; the later tasks, right, keep their points."""
+    got = course.cell_scores[MISTAKE]
+    full = {
+        _nbgrader(c)["grade_id"]: _nbgrader(c)["points"]
+        for nb in INSTRUCTOR_NBS.values()
+        for c in nb.cells
+        if _nbgrader(c).get("grade")
+    }
+    lost = {gid for gid in full if got[gid] < full[gid]}
+    assert lost == set().union(*(cells for _, cells in MISTAKES.values())), sorted(lost)
+    assert all(got[gid] == 0 for gid in lost)
+
+
+def test_autograde_warns_only_of_the_hidden_tests_it_restores(course: Course) -> None:
+    hidden = {
+        _nbgrader(c)["grade_id"]
+        for nb in INSTRUCTOR_NBS.values()
+        for c in nb.cells
+        if _nbgrader(c).get("grade") and "### BEGIN HIDDEN TESTS" in c.source
+    }
+    warned = CHECKSUM_WARNING.findall(course.warnings)
+    # The unmodified student copies: one warning a grade cell with hidden tests, nothing else.
+    assert sorted(warned) == sorted(hidden), sorted(set(warned) ^ hidden)
+    others = [line for line in course.warnings.splitlines() if "| WARNING]" in line and "checksum" not in line]
+    assert not [line for line in others if "has changed" in line], others
