@@ -4,9 +4,12 @@
 every slider step: 0.3 s idle and over a second on a loaded machine, where the work behind the plot
 (a plan search, a drag profile) takes under a millisecond. `LivePlot` keeps one figure on an ipympl
 canvas instead. On each change it calls ``compute(**values)`` (the model: a search, a profile) and then
-``update(result)``, which changes the existing artists (``set_data``, ``set_text``); the canvas then sends
-only the changed pixels. Changes that come faster than ``interval`` (a drag) are coalesced: the first is
-drawn at once, the rest wait for the interval and only the newest is drawn. A line under the plot gives
+``update(result)``, which changes the existing artists (``set_data``, ``set_text``). Artists marked
+``animated`` are drawn over a cached background of everything else (matplotlib's blitting), so a step
+re-renders only them; the axes rescale, with a full redraw, only when the data leave the view or fill
+less than half of it. The canvas then sends only the pixels that changed. Changes that come faster
+than ``interval`` (a drag) are coalesced: the first is drawn at once, the rest wait for the interval and
+only the newest is drawn. A line under the plot gives
 the compute time and the draw time separately.
 
 Usage (the widgets are any ipywidgets value widgets; their keys are ``compute``'s keyword arguments)::
