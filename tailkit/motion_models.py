@@ -28,7 +28,7 @@ from numpy.typing import ArrayLike, NDArray
 from scipy.special import ndtr
 
 from tailkit.angles import TWO_PI, wrap_to_pi
-from tailkit.datafiles import data_dir
+from tailkit.datafiles import data_file
 from tailkit.dubins import advance
 from tailkit.errors import ModelDataError, TailkitError
 from tailkit.pulley import check_drag_distance, u0_displacement
@@ -484,7 +484,7 @@ class MotionModels:
     @classmethod
     def paper(cls, system: TailSystem | None = None) -> MotionModels:
         """The paper's models (``data/paper_models.json``) for ``system`` (default: the paper's setup)."""
-        return load_models(data_dir() / "paper_models.json", system)
+        return load_models(data_file("paper_models.json"), system)
 
     def model(self, primitive: Primitive | int | str, d: float | None = None) -> GaussianMotionModel:
         """The Gaussian transition of a primitive (U0 needs its drag distance d, default the largest)."""

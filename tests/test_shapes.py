@@ -6,7 +6,7 @@ import shutil
 import numpy as np
 import pytest
 
-from tailkit import ModelDataError, TailkitError, paper
+from tailkit import ModelDataError, TailkitError, datafiles, paper
 from tailkit import experiments as ex
 from tailkit.calibration import append_run, read_runs
 from tailkit.cli import main
@@ -159,7 +159,9 @@ def test_cli_refuses_an_unknown_shape(command, capsys):
 
 
 def test_cli_exits_2_when_a_shapes_models_are_missing(tmp_path, monkeypatch, capsys):
+    # Neither $TAILKIT_DATA nor the shipped reference data hold the cylinder's fitted models.
     monkeypatch.setenv("TAILKIT_DATA", str(tmp_path))
+    monkeypatch.setattr(datafiles, "shipped_dir", lambda: tmp_path)
     shutil.copy(DATA / "paper_models.json", tmp_path)
     assert main(["experiments", "--figures", "shapes", "--nodes", "10", "--out", str(tmp_path / "o")]) == 2
     assert "no fitted models of the cylinder" in capsys.readouterr().err

@@ -22,7 +22,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from tailkit.command import Command
-from tailkit.datafiles import data_dir
+from tailkit.datafiles import data_file
 from tailkit.errors import ModelDataError, TailkitError
 from tailkit.motion_models import MotionModels, load_models
 from tailkit.primitives import PrimitiveSet
@@ -75,7 +75,7 @@ def load_sim_models(path: str | os.PathLike | None = None, shape: str | None = N
     """
     if path is None:
         own = check_shape(shape or "cylinder")
-        path = models_file(data_dir(), own)
+        path = data_file(models_file(".", own).name)
         if not path.exists():
             raise ModelDataError(
                 f"no fitted models of the {own} in {path.parent} ({path.name}); record them with "
