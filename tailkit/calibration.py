@@ -247,7 +247,11 @@ def append_run(
         raise ModelDataError(f"only U0 runs have a drag distance d; got d={d!r} for a {p.name} run")
     row = _row(object_delta, robot_relative, d)
     if system is not None:
-        _check_scale(RecordedRuns(p, object_delta, robot_relative), system, f"a {p.name} run for {path}")
+        _check_scale(
+            RecordedRuns(p, np.asarray(object_delta, float), np.asarray(robot_relative, float)),
+            system,
+            f"a {p.name} run for {path}",
+        )
     if path.exists() and path.stat().st_size > 0:
         drop_torn_row(path)
         existing = read_runs(path, system)

@@ -426,7 +426,7 @@ class DubinsPath:
         pose = tuple(self.start)
         for i in range(3):  # three segments, not one iteration per sample
             starts[i] = pose
-            pose = advance(*pose, turns[i], self.segments[i], self.radius)
+            pose = advance(pose[0], pose[1], pose[2], turns[i], self.segments[i], self.radius)
         cum = np.concatenate(([0.0], np.cumsum(self.segments)[:2]))
         return starts, cum, turns
 

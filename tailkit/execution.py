@@ -160,8 +160,7 @@ def _observe(robot: Robot, world: World) -> Observation:
 
 def _duration(value: object, primitive: Primitive, step: int) -> float:
     """A primitive's reported execution time, checked: a finite real number of seconds >= 0."""
-    ok = not isinstance(value, bool) and isinstance(value, numbers.Real) and math.isfinite(value) and value >= 0
-    if not ok:
+    if isinstance(value, bool) or not isinstance(value, numbers.Real) or not math.isfinite(value) or value < 0:
         raise RobotReportError(
             f"the robot reported duration {value!r} for step {step + 1} ({primitive.name}); a duration is a finite "
             "number of seconds >= 0"
@@ -246,7 +245,8 @@ def execute_plan(
     goal = plan.states[-1].copy() if goal is None else np.asarray(goal, dtype=float).reshape(3).copy()
     if not np.all(np.isfinite(goal)):
         raise TailkitError(f"goal must be a finite pose (x, y, theta), got {goal!r}")
-    plans, steps, attempts, planning_time = [plan], [], 0, 0.0
+    plans, attempts, planning_time = [plan], 0, 0.0
+    steps: list[Step] = []
     obs: Observation | None = None  # the latest valid observation
     i = 0
 
@@ -278,7 +278,7 @@ def execute_plan(
             moved = settings.replan_rule == "every_motion" and i > 0 and not arrived
             if planner == "replanning" and (moved or off_plan or unfinished) and attempts < settings.max_replans:
                 t0 = _time.perf_counter()
-                new = _replan(obs, goal, plan, world, primitive_set, rng, settings, goal_region, replan_config)
+                new = _replan(obs, goal, plan, world, primitive_set, rng, settings, goal_region, replan_config)  # type: ignore[arg-type]
                 planning_time += _time.perf_counter() - t0
                 attempts += 1
                 if new is not None:

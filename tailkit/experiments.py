@@ -239,7 +239,7 @@ def make_search(
 
 def make_plan(
     primitive_set: PrimitiveSet,
-    alpha: tuple[float, float, float],
+    alpha: ArrayLike,
     world: World,
     config: PlannerConfig,
     seed: int,
@@ -542,8 +542,8 @@ def shape_record(trials: Sequence[Trial], results: Sequence[TrialResult], direct
         runs = read_runs(runs_file(folder, "U0", s), system)
         record["models"][s] = model_summary(models)
         record["u0"][s] = {
-            "gain": models.u0.gain.tolist(),
-            "offset": models.u0.offset.tolist(),
+            "gain": models.u0.gain.tolist(),  # type: ignore[union-attr]
+            "offset": models.u0.offset.tolist(),  # type: ignore[union-attr]
             "eq8_gain": [1.0, 0.0, 2.0 / system.r],
             "stalled": float(np.mean(np.hypot(*runs.object_delta[:, :2].T) < STALL_DISTANCE)),
             "runs": len(runs),

@@ -19,9 +19,10 @@ from __future__ import annotations
 import json
 import os
 from collections.abc import Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from enum import IntEnum
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -274,6 +275,7 @@ class GaussianMotionModel:
         robot_cov: (3, 3) its covariance, positive semi-definite (the paper's has zero heading variance).
         name: label, e.g. "U1".
         source: where the numbers come from.
+        cov_sqrt, robot_cov_sqrt: square roots S of cov and robot_cov (S @ S.T equals each), for sampling.
     """
 
     mean: FloatArray
@@ -282,6 +284,8 @@ class GaussianMotionModel:
     robot_cov: FloatArray
     name: str = ""
     source: str = ""
+    cov_sqrt: FloatArray = field(init=False, repr=False)
+    robot_cov_sqrt: FloatArray = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
         label = self.name or "model"
@@ -289,8 +293,8 @@ class GaussianMotionModel:
         object.__setattr__(self, "cov", _check_cov(self.cov, f"{label}.cov", definite=True))
         object.__setattr__(self, "robot_mean", _check_vec(self.robot_mean, f"{label}.robot_mean"))
         object.__setattr__(self, "robot_cov", _check_cov(self.robot_cov, f"{label}.robot_cov", definite=False))
-        object.__setattr__(self, "_sqrt", _matrix_sqrt(self.cov))
-        object.__setattr__(self, "_robot_sqrt", _matrix_sqrt(self.robot_cov))
+        object.__setattr__(self, "cov_sqrt", _matrix_sqrt(self.cov))
+        object.__setattr__(self, "robot_cov_sqrt", _matrix_sqrt(self.robot_cov))
 
     def displacement_mean(self, phi: ArrayLike = 0.0, direction: ArrayLike = 1) -> FloatArray:
         """World-frame mean pose change for drag direction(s) phi: shape phi.shape + (3,)."""
@@ -315,10 +319,10 @@ class GaussianMotionModel:
         n = _check_count(n)
         z = _normal(rng, (3, n))
         centre = self.mean if mean is None else np.asarray(mean, dtype=float)
-        S = self._sqrt
+        S = self.cov_sqrt
         # Component by component on contiguous (n,) arrays: several times faster than an (n, 3) @ (3, 3).
         local = [centre[..., i] + S[i, 0] * z[0] + S[i, 1] * z[1] + S[i, 2] * z[2] for i in range(3)]
-        return _to_world(*local, _as_phi(phi), check_direction(direction))
+        return _to_world(local[0], local[1], local[2], _as_phi(phi), check_direction(direction))
 
     def sample(
         self, state: ArrayLike, phi: ArrayLike, n: int, rng: np.random.Generator, direction: ArrayLike = 1
@@ -344,7 +348,7 @@ class GaussianMotionModel:
         obj = np.atleast_2d(_as_pose(object_states, "object_states"))
         rel = np.broadcast_to(self.robot_mean, obj.shape).copy()
         if rng is not None:
-            rel += np.dot(_normal(rng, (len(obj), 3)), self._robot_sqrt.T)
+            rel += np.dot(_normal(rng, (len(obj), 3)), self.robot_cov_sqrt.T)
         phi_arr = np.broadcast_to(_as_phi(phi), obj.shape[:1])
         world = frame_to_world(rel, phi_arr, direction)
         out = np.empty_like(obj)
@@ -503,7 +507,7 @@ class MotionModels:
         kind = PulleyDragModel if p is Primitive.U0 else GaussianMotionModel
         if not isinstance(model, kind):
             raise TailkitError(f"{p.name}'s model must be a {kind.__name__}, got {type(model).__name__}")
-        kwargs = {"u0": self.u0, "u1": self.u1, "u2": self.u2, "source": self.source, "shape": self.shape}
+        kwargs: dict[str, Any] = dict(u0=self.u0, u1=self.u1, u2=self.u2, source=self.source, shape=self.shape)
         kwargs[p.name.lower()] = model
         return MotionModels(**kwargs)
 

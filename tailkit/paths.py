@@ -10,7 +10,7 @@ Poses are (x, y, theta) in m, m, rad; returned headings are wrapped to [-pi, pi)
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numba
 import numpy as np
@@ -53,12 +53,16 @@ class PathBatch:
         turns: (N, S) segment turns, -1, 0 or +1.
         lengths: (N, S) signed segment lengths (m); zero-length segments pad shorter paths.
         radii: (N, S) arc radii (m), > 0.
+        segment_poses: (N, S+1, 3) the pose where each segment starts, then the end pose (headings unwrapped).
+        cumulative_lengths: (N, S+1) distance driven (m) up to each of those poses; reverse counts positive.
     """
 
     starts: FloatArray
     turns: FloatArray
     lengths: FloatArray
     radii: FloatArray
+    segment_poses: FloatArray = field(init=False, repr=False)
+    cumulative_lengths: FloatArray = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
         starts = np.array(self.starts, dtype=float)
@@ -94,8 +98,8 @@ class PathBatch:
             arr.setflags(write=False)
             object.__setattr__(self, name, arr)
         poses, cum = _segment_table(starts, turns, lengths, radii)
-        object.__setattr__(self, "_poses", poses)
-        object.__setattr__(self, "_cum", cum)
+        object.__setattr__(self, "segment_poses", poses)
+        object.__setattr__(self, "cumulative_lengths", cum)
 
     def __len__(self) -> int:
         return len(self.starts)
@@ -103,12 +107,12 @@ class PathBatch:
     @property
     def total_lengths(self) -> FloatArray:
         """Distance driven along each path (m), shape (N,); reverse segments count positive."""
-        return self._cum[:, -1].copy()
+        return self.cumulative_lengths[:, -1].copy()
 
     @property
     def ends(self) -> FloatArray:
         """End poses (N, 3), headings in [-pi, pi)."""
-        e = self._poses[:, -1].copy()
+        e = self.segment_poses[:, -1].copy()
         e[:, 2] = wrap_to_pi(e[:, 2])
         return e
 
@@ -117,15 +121,15 @@ class PathBatch:
         sa = np.asarray(s, dtype=float)
         if sa.ndim != 2 or sa.shape[0] != len(self):
             raise GeometryError(f"s must have shape (N, k) with N = {len(self)}, got shape {sa.shape}")
-        sa = np.clip(sa, 0.0, self._cum[:, -1:])
+        sa = np.clip(sa, 0.0, self.cumulative_lengths[:, -1:])
         k = self.turns.shape[1]
         rows = np.arange(len(self))[:, None]
         if k == 0:
             return np.repeat(self.ends[:, None], sa.shape[1], axis=1)
-        i = np.minimum((sa[:, :, None] >= self._cum[:, None, 1:]).sum(axis=2), k - 1)
+        i = np.minimum((sa[:, :, None] >= self.cumulative_lengths[:, None, 1:]).sum(axis=2), k - 1)
         # Zero-length padding segments share a cumulative distance; the count above skips past them.
-        u = (sa - self._cum[rows, i]) * np.sign(self.lengths[rows, i])
-        p = self._poses[rows, i]
+        u = (sa - self.cumulative_lengths[rows, i]) * np.sign(self.lengths[rows, i])
+        p = self.segment_poses[rows, i]
         x, y, th = advance(p[..., 0], p[..., 1], p[..., 2], self.turns[rows, i], u, self.radii[rows, i])
         return np.stack([x, y, wrap_to_pi(th)], axis=-1)
 
@@ -133,7 +137,7 @@ class PathBatch:
         """k >= 2 poses along each path, evenly spaced in distance from start to end: shape (N, k, 3)."""
         if isinstance(k, bool) or not isinstance(k, (int, np.integer)) or k < 2:
             raise GeometryError(f"k (poses a path) must be an integer >= 2, got {k!r}")
-        return self.poses_at(self._cum[:, -1:] * np.linspace(0.0, 1.0, int(k))[None, :])
+        return self.poses_at(self.cumulative_lengths[:, -1:] * np.linspace(0.0, 1.0, int(k))[None, :])
 
     def path(self, i: int) -> RobotPath:
         """Path i as a `RobotPath`, without its zero-length padding."""
@@ -149,6 +153,7 @@ class RobotPath:
     turns: FloatArray
     lengths: FloatArray
     radii: FloatArray
+    _batch: PathBatch = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
         start = pose(self.start, "start", wrap=True)
@@ -170,19 +175,24 @@ class RobotPath:
     @classmethod
     def straight(cls, start: ArrayLike, length: float) -> RobotPath:
         """A straight segment of signed length (m) from ``start``; negative drives in reverse."""
-        return cls(start, [0.0], [length], [1.0])
+        return cls(np.asarray(start, dtype=float), np.zeros(1), np.array([length], dtype=float), np.ones(1))
 
     @classmethod
     def arc(cls, start: ArrayLike, turn: int, angle: float, radius: float) -> RobotPath:
         """A forward arc turning ``angle`` rad (>= 0) to the left (turn=+1) or right (turn=-1)."""
         if not np.isfinite(angle) or angle < 0:
             raise GeometryError(f"angle must be a finite turn >= 0 rad (reverse with a negative length), got {angle!r}")
-        return cls(start, [turn], [angle * radius], [radius])
+        return cls(
+            np.asarray(start, dtype=float),
+            np.array([turn], dtype=float),
+            np.array([angle * radius]),
+            np.array([radius]),
+        )
 
     @classmethod
     def from_dubins(cls, path: DubinsPath) -> RobotPath:
         """The robot path of a `tailkit.dubins.DubinsPath` (three forward segments)."""
-        return cls(path.start, path.turns, path.segments, [path.radius] * 3)
+        return cls(path.start, np.asarray(path.turns, dtype=float), path.segments, np.full(3, path.radius))
 
     @property
     def length(self) -> float:

@@ -36,6 +36,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numba
 import numpy as np
@@ -106,6 +107,31 @@ class PrimitiveMotions:
     def sample(self, step: float = 0.05) -> FloatArray:
         """Robot poses (k, 3) along u-, u and u+ in order, about ``step`` m apart."""
         return np.concatenate([p.sample(step) for p in self.parts])
+
+
+class PathGeometry(NamedTuple):
+    """The compiled path kernels' inputs (`_path_segments`, `_wall_bound`) for n executions of a primitive.
+
+    Attributes:
+        objects, after: (n, 3) object poses before and after; phi (n,) drag directions (rad); sign (n,)
+            rotation directions, +1 or -1; d (n,) U0's drag distances (m; zeros for U1 and U2).
+        robot_mean: (3,) the robot's pose relative to the object's new pose (U0: zeros).
+        rho: the turning radius (m).
+        strike: U2's strike bearing (rad), reach (m) and strike-circle length (m).
+        wrap: the wrap-circle length (m), the lead-in (m), U0's take-up (m) and release turn (rad).
+        grasp: (3,) the robot's pose where the drag begins, relative to the object (`u0_grasp`).
+    """
+
+    objects: FloatArray
+    phi: FloatArray
+    sign: FloatArray
+    d: FloatArray
+    after: FloatArray
+    robot_mean: FloatArray
+    rho: float
+    strike: FloatArray
+    wrap: FloatArray
+    grasp: FloatArray
 
 
 @dataclass(frozen=True, eq=False)
@@ -226,10 +252,10 @@ class PrimitiveSet:
         """
         p = Primitive.parse(primitive)
         args = self._geometry(p, objects, phi, direction, d, objects_after)
-        robots = np.ascontiguousarray(np.broadcast_to(np.asarray(robots, dtype=float), args[0].shape))
+        robots = np.ascontiguousarray(np.broadcast_to(np.asarray(robots, dtype=float), args.objects.shape))
         if not np.all(np.isfinite(robots)):
             raise TailkitError(f"robot poses must be finite, shape (3,) or (n, 3), got {robots!r}")
-        starts, turns, lengths = _path_segments(int(p), args[0], robots, *args[1:])
+        starts, turns, lengths = _path_segments(int(p), args.objects, robots, *args[1:])
         parts = {
             Primitive.U0: (slice(0, 5), slice(5, 6), slice(6, 7)),
             Primitive.U1: (slice(0, 5), slice(5, 8), None),
@@ -269,9 +295,8 @@ class PrimitiveSet:
         direction: ArrayLike,
         d: ArrayLike | None,
         objects_after: ArrayLike | None,
-    ) -> tuple:
-        """The compiled kernels' inputs, validated: obj, phi, sign, d, after, robot_mean, rho, strike, wrap,
-        grasp (`_path_segments`)."""
+    ) -> PathGeometry:
+        """The compiled kernels' inputs for n executions of ``p``, validated."""
         obj, ph, sign = self._inputs(objects, phi, direction)
         n = len(obj)
         after = (
@@ -286,7 +311,7 @@ class PrimitiveSet:
             dd = np.broadcast_to(self.system.max_drag_distance if d is None else np.asarray(d, dtype=float), (n,))
         robot_mean = np.zeros(3) if p is Primitive.U0 else self.model(p).robot_mean
         rho = self.system.turning_radius
-        return (
+        return PathGeometry(
             np.ascontiguousarray(obj),
             ph,
             sign,
@@ -314,15 +339,13 @@ class PrimitiveSet:
         c = command
         after = None if object_after is None else np.reshape(object_after, (1, 3))
         batch, parts = self.path_batch(c.primitive, object_pose, robot_pose, c.phi, c.direction, c.d, after)
-        poses = batch._poses[0]
+        poses = batch.segment_poses[0]
 
-        def part(sl: slice | None) -> RobotPath | None:
-            if sl is None:
-                return None
+        def part(sl: slice) -> RobotPath:
             return RobotPath(poses[sl.start], batch.turns[0, sl], batch.lengths[0, sl], batch.radii[0, sl])
 
-        init, move, term = (part(sl) for sl in parts)
-        return PrimitiveMotions(c, self.speed(c.primitive), init, move, term)
+        term = None if parts[2] is None else part(parts[2])
+        return PrimitiveMotions(c, self.speed(c.primitive), part(parts[0]), part(parts[1]), term)
 
     def execution_times(
         self,

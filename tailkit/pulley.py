@@ -156,7 +156,7 @@ def drag_profile(
 U0_MIN_DISTANCE = 0.05
 
 
-def check_drag_distance(system: TailSystem, d: ArrayLike) -> FloatArray:
+def check_drag_distance(system: TailSystem, d: ArrayLike | None) -> FloatArray:
     """Validate U0 drag distances d (m): 0 < d <= (L - L_min) / 2, so the robot travels at most L - L_min."""
     arr = np.asarray(d, dtype=float)
     d_max = system.max_drag_distance

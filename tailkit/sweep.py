@@ -112,7 +112,7 @@ def run_task(task: SweepTask) -> dict:
             "collision_likelihood": plan.collision_likelihood,
             "costs": plan.costs,
         }
-    record = {"key": task.key, "task": asdict(task), "plans": plans}
+    record: dict = {"key": task.key, "task": asdict(task), "plans": plans}
     if task.figure == "fig8":
         # Why a regime is missing: where each composition wins, and each composition's best plan.
         record["regimes"] = [[r.low, r.high, r.label] for r in regime_map(search)]
@@ -241,7 +241,7 @@ def fig12_frequencies(records: Sequence[dict]) -> dict[str, int]:
     return out
 
 
-def fig8_regimes(records: Sequence[dict]) -> dict[str, object]:
+def fig8_regimes(records: Sequence[dict]) -> dict:
     """Over the Fig. 8 records that hold regime maps: how often each composition wins somewhere, and why U1 fails.
 
     Returns {"seeds": n, "wins_somewhere": {label: seeds}, "u1_vs_u2": [(allowed_s, actual_s), ...]}: at

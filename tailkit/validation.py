@@ -36,7 +36,7 @@ def integer_at_least(value: object, name: str, low: int, error: type[TailkitErro
     return int(value)
 
 
-def pose(value: ArrayLike, name: str, wrap: bool = False, error: type[TailkitError] = GeometryError) -> FloatArray:
+def pose(value: object, name: str, wrap: bool = False, error: type[TailkitError] = GeometryError) -> FloatArray:
     """One finite pose (x, y, theta) as a new (3,) float array; ``wrap`` maps theta to [-pi, pi)."""
     try:
         a = np.array(value, dtype=float)

@@ -232,7 +232,7 @@ class Obstacle:
     def __eq__(self, other: object) -> bool:
         if type(other) is not type(self):
             return NotImplemented
-        return self._key() == other._key()  # type: ignore[attr-defined]
+        return self._key() == other._key()
 
     def __hash__(self) -> int:
         return hash((type(self).__name__, self._key()))
@@ -403,8 +403,8 @@ def _check_simple(v: NDArray[np.float64], w: NDArray[np.float64], tol: float, na
         raise GeometryError(f"{name} must describe a simple polygon (edges fold back at vertex {i})")
     if k > 3:
         dist = _segment_segment_distance(v, w, v, w)
-        i, j = np.meshgrid(np.arange(k), np.arange(k), indexing="ij")
-        gap = (j - i) % k
+        rows, cols = np.meshgrid(np.arange(k), np.arange(k), indexing="ij")
+        gap = (cols - rows) % k
         hit = (dist <= tol) & (gap >= 2) & (gap <= k - 2)
         if np.any(hit):
             ii, jj = np.argwhere(hit)[0]
@@ -554,7 +554,7 @@ class World:
         the origin (:data:`FIG12_OBSTACLE_SIZE`), which blocks the straight start-goal line while
         leaving ample room to drive around it.
         """
-        return cls().with_obstacles(Rectangle((0.0, 0.0), FIG12_OBSTACLE_SIZE))
+        return cls().with_obstacles(Rectangle(np.zeros(2), np.asarray(FIG12_OBSTACLE_SIZE, dtype=float)))
 
     def with_obstacles(self, *obstacles: Obstacle) -> World:
         """A new World with ``obstacles`` appended to this one's."""
@@ -608,7 +608,7 @@ class World:
     def _samples_free(self, poses: NDArray[np.float64], clearance: float) -> NDArray[np.bool_]:
         """(..., k, 3) sampled poses -> (...,) whether every sample's position is free."""
         free = self._clearance(poses[..., :2].reshape(-1, 2)) >= clearance
-        return free.reshape(poses.shape[:-1]).all(axis=-1)
+        return np.asarray(free.reshape(poses.shape[:-1]).all(axis=-1))
 
     def path_free(self, poses: ArrayLike, clearance: float = 0.0) -> bool:
         """Whether every sample of one robot path, poses (k, 3) ``(x, y, theta)``, is free.

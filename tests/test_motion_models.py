@@ -102,7 +102,7 @@ def test_per_particle_phi_is_vectorized():
     phi = np.array([0.0, np.pi / 2, np.pi])
     a = m.sample_displacements(phi, 3, np.random.default_rng(3))
     z = np.random.default_rng(3).standard_normal((3, 3))  # (component, draw)
-    local = m.mean + z.T @ m._sqrt.T
+    local = m.mean + z.T @ m.cov_sqrt.T
     np.testing.assert_allclose(a, frame_to_world(local, phi, 1))
 
 

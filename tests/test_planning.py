@@ -449,7 +449,9 @@ def test_compiled_path_samples_match_path_batch():
         batch, _ = PRIMS.path_batch(p, obj, obj - [0.5, 0.0, 0.0], rng.uniform(0, 2 * np.pi, n), -1.0, d)
         xy, c = np.empty((n, 40, 2)), np.empty((n, 40))
         hw, hh = 0.5 * OPEN.width, 0.5 * OPEN.height
-        kernels.path_clearances(batch._poses, batch._cum, batch.turns, batch.lengths, batch.radii, hw, hh, xy, c)
+        kernels.path_clearances(
+            batch.segment_poses, batch.cumulative_lengths, batch.turns, batch.lengths, batch.radii, hw, hh, xy, c
+        )
         ref = batch.sample(40)[..., :2]
         np.testing.assert_allclose(xy, ref, atol=1e-12)
         np.testing.assert_allclose(c, OPEN.clearance(ref.reshape(-1, 2)).reshape(n, 40), atol=1e-12)

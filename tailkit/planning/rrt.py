@@ -332,7 +332,7 @@ def grow_tree(
         index[key].add(np.zeros(1, np.intp), _embed(states[:1], cfg.theta_weight))
 
     workspaces = [_Workspace(cfg.max_batch, P, cfg.path_samples) for _ in range(cfg.chunks)]
-    sqrt = np.stack([primitive_set.model(p)._sqrt for p in Primitive])  # once: U0's model is built per call
+    sqrt = np.stack([primitive_set.model(p).cov_sqrt for p in Primitive])  # once: U0's model is built per call
 
     def candidates(size: int, chunk_rng: np.random.Generator, n: int, ws: _Workspace) -> _Batch:
         b = _extend(states[:n], robots[:n], index, world, primitive_set, cfg, chunk_rng, size, ws)
@@ -343,9 +343,9 @@ def grow_tree(
         sl = slice(start, start + len(idx))
         states[sl], robots[sl], parents[sl] = b.new[idx], b.robot[idx], b.near[idx]
         prims[sl], phis[sl], dirs[sl], dists[sl] = b.prim[idx], b.phi[idx], b.sign[idx], b.d[idx]
-        np.take(b.particles, idx, axis=0, out=particles[sl])  # no (k, P, 3) temporary
-        np.take(b.weights, idx, axis=0, out=weights[sl])
-        e_time[sl], e_coll[sl] = b.time[idx], b.collision[idx]
+        np.take(b.particles, idx, axis=0, out=particles[sl])  # type: ignore[arg-type]  # no (k, P, 3) temporary
+        np.take(b.weights, idx, axis=0, out=weights[sl])  # type: ignore[arg-type]
+        e_time[sl], e_coll[sl] = b.time[idx], b.collision[idx]  # type: ignore[index]
         up = lineage[b.near[idx]]  # parents are older than the batch, so the parts are independent
         lineage[sl] = np.where((up < 0) | (up == b.prim[idx]), b.prim[idx], _MIXED)
 
@@ -463,7 +463,7 @@ def _extend(
     new[:, 2] = wrap_to_pi(new[:, 2])
     ok = world.discs_free(new[:, :2], r) & world.segments_free(states[near, :2], new[:, :2], clearance=r)
     time, robot, clear, away = ws.time[:size], ws.robot[:size], ws.clear[:size], ws.away[:size]
-    time.fill(0.0), robot.fill(0.0), clear.fill(-np.inf), away.fill(0.0)
+    time.fill(0.0), robot.fill(0.0), clear.fill(-np.inf), away.fill(0.0)  # type: ignore[func-returns-value]
     for p in cfg.allowed:
         m = np.flatnonzero((prim == p) & ok)
         # Most rejected candidates' paths cross a wall at a point every such path passes through: skip
@@ -475,7 +475,9 @@ def _extend(
             continue
         batch, _ = primitive_set.path_batch(p, states[near[m]], robots[near[m]], phi[m], sign[m], d[m], new[m])
         xy, c = ws.path_xy[: len(m)], ws.path_clearance[: len(m)]
-        kernels.path_clearances(batch._poses, batch._cum, batch.turns, batch.lengths, batch.radii, hw, hh, xy, c)
+        kernels.path_clearances(
+            batch.segment_poses, batch.cumulative_lengths, batch.turns, batch.lengths, batch.radii, hw, hh, xy, c
+        )
         if world.obstacles:
             np.minimum(c, world.clearance(xy.reshape(-1, 2)).reshape(c.shape), out=c)
         # Clearance is 1-Lipschitz along the path, so the bound between samples holds for the continuous path.

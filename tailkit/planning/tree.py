@@ -194,7 +194,7 @@ def tree_nbytes(n_nodes: int, n_particles: int) -> int:
     per_vertex = 0
     for name, dtype in _DTYPES.items():
         shape = _SHAPES.get(name, ("n",))
-        size = int(np.prod([n_particles if s == "P" else s for s in shape[1:]], dtype=np.int64))
+        size = int(np.prod([n_particles if s == "P" else int(s) for s in shape[1:]], dtype=np.int64))
         per_vertex += size * np.dtype(dtype).itemsize
     return int(n_nodes) * per_vertex
 

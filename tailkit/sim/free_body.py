@@ -125,7 +125,7 @@ class PulleyRun:
     l_min: float
     object_rotation: FloatArray
 
-    def _phase_one(self, start: float, stop: float) -> FloatArray:
+    def _phase_one(self, start: float, stop: float) -> np.ndarray:
         sel = (self.robot_travel >= start) & (self.robot_travel <= stop)
         if sel.sum() < 2:
             raise TailkitError(f"no recorded steps with robot travel in [{start}, {stop}] m")

@@ -140,8 +140,8 @@ class PrimitiveDriver:
         cfg = self.config
         # The object's and the robot's discs, in one clearance query (this runs every control step).
         clear = scene.world.clearance(np.array([scene.object.position, scene.robot.position]))
-        self._hits[0] |= not clear[0] >= self.primitive_set.system.r * 0.999
-        self._hits[1] |= not clear[1] >= cfg.robot_radius
+        self._hits[0] |= not clear[0] >= self.primitive_set.system.r * 0.999  # type: ignore[index]
+        self._hits[1] |= not clear[1] >= cfg.robot_radius  # type: ignore[index]
         self._step += 1
         if self._step % cfg.record_every == 0:
             self.trajectory.add(scene)
@@ -239,7 +239,7 @@ class PrimitiveDriver:
             travel += self._drive(m.move, speed)  # the take-up and the drag of 2d (Eq. 8)
             scene.settle(self.config.max_wait, self._on_step, self._at_rest())
             # u+ from where the robot is (the planned path's own start is the same pose, to rounding).
-            travel += self._drive(RobotPath(scene.robot_pose, m.term.turns, m.term.lengths, m.term.radii), speed)
+            travel += self._drive(RobotPath(scene.robot_pose, m.term.turns, m.term.lengths, m.term.radii), speed)  # type: ignore[union-attr]
         elif p is Primitive.U1:
             drag = RobotPath.straight(scene.robot_pose, self.config.max_drag)
             travel += self._drive(drag, speed, self._drag_done(scene.object_pose))

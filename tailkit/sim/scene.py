@@ -324,7 +324,7 @@ class Scene:
         corners = _robot_corners(np.asarray(robots, dtype=float).reshape(-1, 3), self.config.robot_size)
         a, b = corners.reshape(-1, 2), np.roll(corners, -1, axis=1).reshape(-1, 2)
         free = self.world.points_free(a) & self.world.segments_free(a, b)
-        return free.reshape(-1, 4).all(axis=1)
+        return free.reshape(-1, 4).all(axis=1)  # type: ignore[return-value]
 
     def settle(
         self,

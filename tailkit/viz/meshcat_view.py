@@ -441,7 +441,7 @@ class _LocalWindow(ViewerWindow):
         self._guard(ViewerWindow.send, command)
 
     def get_scene(self) -> str:
-        return self._guard(ViewerWindow.get_scene)  # type: ignore[no-any-return]
+        return self._guard(ViewerWindow.get_scene)
 
 
 def _shutdown(window: _LocalWindow) -> None:
@@ -643,7 +643,7 @@ class MeshcatView:
         if self._object_shape == "cylinder":
             self._put("object/body", mg.Cylinder(zh, r), _COLOURS["object"], _translation(0, 0, 0.5 * zh) @ _Y_TO_Z)
         else:
-            self._put("object/body", _prism(object_outline(self._object_shape, r), 0.0, zh), _COLOURS["object"])
+            self._put("object/body", _prism(object_outline(self._object_shape, r), 0.0, zh), _COLOURS["object"])  # type: ignore[arg-type]
 
     def _draw_obstacle(self, path: str, obs: Obstacle) -> None:
         hz = OBSTACLE_HEIGHT
@@ -721,7 +721,7 @@ class MeshcatView:
         """
         fps = positive_number(fps, "fps", unit="frames per second")
         pace = None if speedup is None else positive_number(speedup, "speedup")
-        state = {"shown": -math.inf, "t0": None}
+        state: dict[str, Any] = {"shown": -math.inf, "t0": None}
 
         def listener(scene: SceneState) -> None:
             now = time.perf_counter()

@@ -235,7 +235,7 @@ def plot_tree(
         seg = np.stack([tree.states[tree.parents[m], :2], tree.states[m, :2]], axis=1)
         ax.add_collection(
             LineCollection(
-                seg,
+                seg,  # type: ignore[arg-type]
                 colors=PRIMITIVE_COLOURS[p.name],
                 linewidths=0.3,
                 alpha=0.35,
@@ -479,7 +479,7 @@ def plot_snapshots(
     times = np.atleast_1d(np.asarray(times, dtype=float))
     if axes is None:
         _, axes = plt.subplots(1, len(times), figsize=(3.2 * len(times), 3.4), sharex=True, sharey=True)
-    axes = list(np.atleast_1d(axes))
+    axes = list(np.atleast_1d(axes))  # type: ignore[arg-type]
     for ax, when in zip(axes, times, strict=True):
         k = int(np.argmin(np.abs(t - when)))
         ax.plot(links[k][:, 0], links[k][:, 1], ".-", color="tab:purple", lw=1.2, ms=3)
