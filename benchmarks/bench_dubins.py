@@ -10,10 +10,13 @@ from __future__ import annotations
 
 import argparse
 import time
+from pathlib import Path
 
 import numpy as np
 
 from tailkit.dubins import WORDS, path_lengths
+from tailkit.provenance import stamp
+from tailkit.storage import write_json
 
 ARENA = (5.18, 4.27)  # m
 RADIUS = 0.3  # m
@@ -66,6 +69,11 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--ompl-pairs", type=int, default=100_000, help="pairs for OMPL (default 1e5)")
     parser.add_argument("--seed", type=int, default=0, help="numpy Generator seed")
     parser.add_argument("--repeat", type=int, default=3, help="tailkit timing repeats (best is reported)")
+    parser.add_argument(
+        "--json",
+        default=str(Path(__file__).resolve().parents[1] / "data" / "bench_dubins.json"),
+        help="the JSON record, beside the printout (default %(default)s)",
+    )
     args = parser.parse_args(argv)
     if args.pairs < 1 or args.ompl_pairs < 0 or args.repeat < 1:
         parser.error("--pairs and --repeat must be >= 1, --ompl-pairs >= 0")
@@ -82,14 +90,18 @@ def main(argv: list[str] | None = None) -> int:
         f"tailkit path_lengths : {args.pairs:>9,d} pairs  {secs:8.3f} s  {tk_ns:9.1f} ns/pair (best of {args.repeat})"
     )
     print("  shortest word share : " + ", ".join(f"{w} {s:.1%}" for w, s in zip(WORDS, share, strict=True)))
+    record = {"benchmark": "bench_dubins", "recorded": stamp(), "settings": vars(args)}
+    record["rows"] = [
+        {"what": "tailkit path_lengths", "value": f"{tk_ns:.1f} ns a pair", "note": f"{args.pairs:,d} pairs"}
+    ]
 
     if args.ompl_pairs == 0:
-        return 0
+        return _record(args.json, record, 0)
     m = args.ompl_pairs
     result = time_ompl(q0[:m], q1[:m])
     if result is None:
         print("OMPL                 : not installed (pip install ompl); comparison skipped")
-        return 0
+        return _record(args.json, record, 0)
     secs_ompl, ref = result
     om_ns = secs_ompl / m * 1e9
     print(f"OMPL distance/pair   : {m:>9,d} pairs  {secs_ompl:8.3f} s  {om_ns:9.1f} ns/pair (Python loop)")
@@ -103,7 +115,17 @@ def main(argv: list[str] | None = None) -> int:
         f"agreement on OMPL set: max |diff| {err[worst]:.2e} m (pair {worst}), "
         f"{int(np.count_nonzero(err > 1e-9))} pairs above 1e-9 m -> {'OK' if ok else 'MISMATCH'}"
     )
-    return 0 if ok else 1
+    record["rows"] += [
+        {"what": "OMPL distance", "value": f"{om_ns:.1f} ns a pair", "note": f"{m:,d} pairs, a Python loop"},
+        {"what": "speed ratio", "value": f"{om_ns / tk_ns:.1f}x", "note": "OMPL's time a pair / tailkit's"},
+        {"what": "agreement", "value": f"{err[worst]:.2e} m", "note": "largest length difference"},
+    ]
+    return _record(args.json, record, 0 if ok else 1)
+
+
+def _record(path: str, record: dict, code: int) -> int:
+    print(f"record written to {write_json(path, record, indent=2)}")
+    return code
 
 
 if __name__ == "__main__":

@@ -51,6 +51,7 @@ import statistics
 import sys
 import time
 import tracemalloc
+from pathlib import Path
 
 import numpy as np
 
@@ -58,6 +59,8 @@ from tailkit.planning.rrt import PlannerConfig, grow_tree
 from tailkit.planning.search import PlanningError, Search
 from tailkit.planning.tree import Tree
 from tailkit.primitives import PrimitiveSet
+from tailkit.provenance import stamp
+from tailkit.storage import write_json
 from tailkit.world import World
 
 START = (-1.0, 1.0, 0.0)  # object start pose (m, m, rad)
@@ -317,6 +320,11 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument(
         "--no-ompl-check", action="store_true", help="skip OMPL's C++-only timed reference run (callback cost)"
     )
+    parser.add_argument(
+        "--json",
+        default=str(Path(__file__).resolve().parents[1] / "data" / "bench_planner.json"),
+        help="the JSON record, beside the printout (default %(default)s)",
+    )
     args = parser.parse_args(argv)
     if args.nodes < 2 or args.particles < 1 or args.repeat < 1 or args.warmup_nodes < 2:
         parser.error("--nodes and --warmup-nodes must be >= 2, --particles and --repeat >= 1")
@@ -468,6 +476,9 @@ def main(argv: list[str] | None = None) -> int:
     for name, value, note in rows:
         print(f"{name:<{w0}}  {value:>{w1}}  {note}")
     print("-" * (w0 + w1 + 40))
+    record = {"benchmark": "bench_planner", "recorded": stamp(), "settings": vars(args)}
+    record["rows"] = [{"what": name, "value": value, "note": note} for name, value, note in rows]
+    print(f"record written to {write_json(args.json, record, indent=2)}")
     return 0
 
 

@@ -339,6 +339,8 @@ def _calibrate(args: argparse.Namespace) -> int:
 def _experiments(args: argparse.Namespace) -> int:
     import matplotlib
 
+    from tailkit.provenance import stamp
+
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
@@ -368,6 +370,7 @@ def _experiments(args: argparse.Namespace) -> int:
         summaries = ex.summarize(trials, results)
         print(f"\n{name}:\n{ex.summary_table(summaries)}")
         record[name] = ex.shape_record(trials, results) if name == "shapes" else ex.results_to_dict(summaries, results)
+        record[name]["recorded"] = stamp()  # date, commit and machine of the run
         if name == "shapes":
             print(f"\n{ex.shape_table(record[name])}")
         for path in records:  # after each part, so a later failure keeps the finished one

@@ -29,6 +29,7 @@ from tailkit.planning.regimes import SAFER_BY, SAFETY_FROM, best_by_label, regim
 from tailkit.planning.rrt import NEAREST_RULES, PlannerConfig, grow_tree
 from tailkit.planning.search import GOAL_TERMS, Search
 from tailkit.primitives import PrimitiveSet
+from tailkit.provenance import stamp
 from tailkit.storage import cut_torn_line
 from tailkit.validation import integer_at_least
 from tailkit.world import World
@@ -112,7 +113,7 @@ def run_task(task: SweepTask) -> dict:
             "collision_likelihood": plan.collision_likelihood,
             "costs": plan.costs,
         }
-    record: dict = {"key": task.key, "task": asdict(task), "plans": plans}
+    record: dict = {"key": task.key, "task": asdict(task), "plans": plans, "recorded": stamp()}
     if task.figure == "fig8":
         # Why a regime is missing: where each composition wins, and each composition's best plan.
         record["regimes"] = [[r.low, r.high, r.label] for r in regime_map(search)]
