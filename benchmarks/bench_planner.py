@@ -459,7 +459,7 @@ def main(argv: list[str] | None = None) -> int:
         rows.append(
             ("rate ratio tailkit / OMPL", f"{g['rate'] / o['rate']:.3f}", f"OMPL {o['rate'] / g['rate']:.1f}x faster")
         )
-        # Time to the same number of vertices (issue 10's target: at most 0.5).
+        # Time to the same number of vertices (the planner's speed target: at most 0.5).
         t_ratio = (g["secs"] / g["vertices"]) / (o["secs"] / o["vertices"])
         rows.append(("time ratio tailkit / OMPL", f"{t_ratio:.3f}", "per vertex; target <= 0.5"))
         # CPU seconds (all threads) per vertex: tailkit's two threads against OMPL's one; less sensitive than

@@ -383,10 +383,10 @@ class GaussianMotionModel:
 #: the circle's tangent 16 cm to the right of the object, heading phi, circles once at steering lock (its
 #: body 1 mm clear of the object) and leaves the circle where it entered, heading phi (`u0_grasp`): the
 #: chain, laid straight by the lead-in, winds round the object the same way from any start, and the drag
-#: pulls along phi as Eq. 8's robot moves (2d A). Measured (30 calibration runs, the README (one robot,
-#: calibration)): the object moves d +- 25 % in every run with d <= 0.2 m and never loses the chain; the
-#: earlier circle round (0.08, 0.08), left heading across phi, without the lead-in, lost the chain in 12 of
-#: 30 runs and moved the object 0.15-0.20 m whatever d. Centres nearer 10 cm ahead put the body on the object.
+#: pulls along phi as Eq. 8's robot moves (2d A). Measured (30 calibration runs; the documentation's
+#: simulation guide): the object moves d +- 25 % in every run with d <= 0.2 m and never loses the chain; a
+#: circle round (0.08, 0.08), left heading across phi, without the lead-in, lost the chain in 12 of 30 runs
+#: and moved the object 0.15-0.20 m whatever d. Centres nearer 10 cm ahead put the body on the object.
 U0_WRAP_CENTRE = (0.05, 0.14)
 #: Robot travel (m) of U0's drag before Eq. 8's 2d: the take-up of the wound chain's slack. Measured in the
 #: physics: the object moves 7 mm over the first 0.20 m of drag, then about 0.4 of the robot's travel; with

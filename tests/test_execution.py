@@ -358,7 +358,7 @@ def test_replaced_plan_states_are_checked_too(plan):
 
 
 # --------------------------------------------------------------------------------------------------
-# One robot (issue 9): plans from the paper's models execute on the simulated robot as planned
+# One robot geometry for planner and physics: plans from the paper's models execute on the simulated robot as planned
 # --------------------------------------------------------------------------------------------------
 
 

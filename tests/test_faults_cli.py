@@ -1,4 +1,4 @@
-"""The command line under bad input and faults (issue 11), driven as a subprocess.
+"""The command line under bad input and faults (fault handling), driven as a subprocess.
 
 Every bad input exits with code 2 and one line on stderr before any planning work; a test that would
 hang (a tree with a parent cycle) or start long work (planning before checking --out) hits its timeout

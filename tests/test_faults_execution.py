@@ -1,4 +1,4 @@
-"""Execution under faults (issue 11): a fault-injecting wrapper round any Robot feeds execution NaN or
+"""Execution under faults (fault handling): a fault-injecting wrapper round any Robot feeds execution NaN or
 out-of-arena observations, bad durations and a failing stop(); impossible simulated states; and the
 minor input checks (directions, numpy scalars, start at the goal).
 

@@ -1,4 +1,4 @@
-"""Files under faults (issue 11): corrupt and hostile tree files, stale trees, saves cut short by a full
+"""Files under faults (fault handling): corrupt and hostile tree files, stale trees, saves cut short by a full
 disk, torn run rows, concurrent calibrations, implausible units and NaN runs.
 
 A full disk is simulated with RLIMIT_FSIZE: a write past the limit fails with EFBIG, as a full disk fails

@@ -1,4 +1,4 @@
-"""Other object shapes (Sec. VI-D, issue 12): calibrated, planned and executed per shape, never mixed."""
+"""Other object shapes (Sec. VI-D): calibrated, planned and executed per shape, never mixed."""
 
 import json
 import shutil

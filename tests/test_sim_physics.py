@@ -94,7 +94,7 @@ def test_more_tail_object_friction_slips_earlier(capstan_runs):
 
 
 def test_slip_point_agrees_with_the_capstan_analysis_across_the_sweep():
-    """Issue 9, point 4: the paper's parameters and two others (a longer tail, a lighter object) within 15 %."""
+    """The slip point's target: the paper's parameters and two others (a longer tail, a lighter object) within 15 %."""
     rows = slip_sweep(SWEEP[:3])  # measured ratios 0.96, 0.95, 0.92
     assert [(r["L"], r["M_o"]) for r in rows] == [(0.70, 0.030), (0.90, 0.030), (0.70, 0.020)]
     for row in rows:

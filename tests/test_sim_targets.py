@@ -1,7 +1,8 @@
-"""Issue 9, point 3: the committed calibration runs (data/sim_U*.csv, `tailkit calibrate --runs 30 --seed 0`)
-against the targets. Targets the physics reaches are asserted as targets; the one it does not reach (U0's
-d +- 25 % above d = 0.2 m) is asserted at the measured value documented in the README, with the reason, so
-that a change of the physics that moves it fails here."""
+"""The simulated robot's calibration targets: the committed calibration runs (data/sim_U*.csv,
+`tailkit calibrate --runs 30 --seed 0`) against the targets. Targets the physics reaches are asserted as
+targets; the one it does not reach (U0's d +- 25 % above d = 0.2 m) is asserted at its measured value (the
+documentation's simulation guide gives the reason), so that a change of the physics that moves it fails
+here."""
 
 import numpy as np
 

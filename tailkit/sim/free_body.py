@@ -10,12 +10,12 @@ phi and records what the pulley model predicts:
   (`PulleyRun.slip_onset`); `slip_sweep` compares that with the analysis over L, M_o, mu_ot and r.
 
 The right side is measured from the physics' own contacts: it starts at the outermost point where a link
-touches the object (pymunk's contact points). An earlier version counted a chain joint as touching when it
-lay within 1.5 cm of the surface; the free strand leaves the object tangentially, so up to
-sqrt(2 (r + link radius) 1.5 cm) ~ 5 cm of it counted as wrapped (a link and more), and the measured slip
-point came out at 0.70 of the capstan L_min (0.14 against 0.20 m). Measured tensions at the chain joints
-showed the floor holding the right side exactly to mu_t M_t g L_R / L, i.e. the analysis was right and the
-measurement short. With contacts the sweep agrees within 15 % (0.193 against 0.201 m for the paper).
+touches the object (pymunk's contact points), not from the joints within a distance of the surface: the
+free strand leaves the object tangentially, so a 1.5 cm threshold would count up to
+sqrt(2 (r + link radius) 1.5 cm) ~ 5 cm of it as wrapped and put the slip point at 0.70 of the capstan
+L_min; the measured tensions at the chain joints show the floor holding the right side to
+mu_t M_t g L_R / L, as the analysis says. With contacts the sweep agrees within 15 % (0.193 against
+0.201 m for the paper).
 
 The same experiment runs with the other object shapes (Sec. VI-D): the chain is laid round the rear of
 the object's convex hull (a star's over its points), so the wrap angle is pi for every shape, and the
