@@ -129,6 +129,7 @@ def course() -> Iterator[Course]:
         )
 
 
+@pytest.mark.slow
 def test_exercise_set() -> None:
     assert 5 <= len(INSTRUCTOR_NBS) <= 6 and len(LABS) >= 3
     # Committed as nbstripout leaves them, like the series (tests/test_repo.py).

@@ -61,6 +61,7 @@ def test_demo_writes_figures(tmp_path, capsys):
     assert "<html" in (tmp_path / "replay.html").read_text()[:2000].lower()
 
 
+@pytest.mark.slow
 def test_calibrate_command_records_runs_and_prints_the_table(tmp_path, capsys):
     assert main(["calibrate", "--runs", "10", "--out", str(tmp_path)]) == 0
     for p in ("U0", "U1", "U2"):
