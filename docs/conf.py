@@ -4,7 +4,8 @@ Build: ``sphinx-build -W -b html docs docs/_build/html`` (tests/test_docs.py bui
 build copies ``notebooks/*.ipynb`` into ``docs/notebooks/``, renders the result tables from the records
 (``docs/generate_tables.py``) into ``docs/_generated/`` and writes the API page from ``tailkit.__all__``,
 ``tailkit.sim.__all__`` and ``tailkit.viz``'s modules; those three are build products, not sources. The
-notebooks run in tailkit's fast test mode (``TAILKIT_FAST=1``), their outputs cached by jupyter-cache.
+notebooks run in tailkit's fast test mode (``TAILKIT_FAST=1``) at every build (myst-nb's ``force`` mode:
+its jupyter-cache mode hung waiting on the first kernel here), so the pages hold this code's outputs.
 ``$TAILKIT_ROOT`` names the checkout when the docs folder is built from a copy.
 """
 
@@ -61,7 +62,7 @@ copyright = "2026, the tailkit authors"
 release = tailkit.__version__ if hasattr(tailkit, "__version__") else "0.1.0"
 
 extensions = ["myst_nb", "sphinx.ext.autodoc", "sphinx.ext.autosummary", "sphinx.ext.napoleon", "sphinx.ext.mathjax"]
-exclude_patterns = ["_build", "generate_tables.py", "**.ipynb_checkpoints"]
+exclude_patterns = ["_build", "_generated", "generate_tables.py", "**.ipynb_checkpoints"]
 source_suffix = {".rst": "restructuredtext", ".md": "myst-nb", ".ipynb": "myst-nb"}
 
 autosummary_generate = True
@@ -74,7 +75,7 @@ napoleon_numpy_docstring = False
 myst_enable_extensions = ["dollarmath", "colon_fence"]
 myst_heading_anchors = 3
 
-nb_execution_mode = "cache"
+nb_execution_mode = "force"
 nb_execution_timeout = 1200
 nb_execution_raise_on_error = True
 nb_execution_show_tb = True
