@@ -390,7 +390,7 @@ class GaussianMotionModel:
 U0_WRAP_CENTRE = (0.05, 0.14)
 #: Robot travel (m) of U0's drag before Eq. 8's 2d: the take-up of the wound chain's slack. Measured in the
 #: physics: the object moves 7 mm over the first 0.20 m of drag, then about 0.4 of the robot's travel; with
-#: 0.24 m the calibration runs' forward / d is 0.80-1.22 for d <= 0.2 m (92 runs of 4 seeds; README).
+#: 0.24 m the calibration runs' forward / d is 0.80-1.22 for d <= 0.2 m (92 runs of 4 seeds; docs/results.md).
 U0_TAKE_UP = 0.24
 #: U0's release u+ reverses d on a steering-lock arc of this turn (times the rotation direction): it swings
 #: the robot, which drags on the object's right heading along phi for direction +1, away from it.
