@@ -22,7 +22,8 @@ direction s (+1 counterclockwise, -1 clockwise) and the robot's turning radius r
   sweeping outwards hits the object and, by its sliding friction, spins it in the direction s, as Appendix
   A's +4.51 rad in the model frame. ``strike_bearing`` turns the whole strike about the object, so that
   the object leaves along phi (the paper: "the robot approaches the object from an angle dependent on
-  phi"). Measured choices: docs/guide/simulation.md and docs/decisions.md. u+: a Dubins path to the stand-off X_any of Eq. 10.
+  phi"). Measured choices: docs/guide/simulation.md and docs/decisions.md. u+: a Dubins path to the
+  stand-off X_any of Eq. 10.
 
 Execution times are path lengths over the paper's speeds (Sec. VI-A): 0.4 m/s for every motion of U0 and
 U1, 1.5 m/s for every motion of U2. Lengths in m, times in s, angles in rad.
