@@ -54,7 +54,7 @@ def test_the_guide_decisions_results_and_api_are_built(site):
 @pytest.mark.slow
 def test_the_results_tables_come_from_the_records_with_their_stamps(site):
     page = (site / "results.html").read_text()
-    assert len(re.findall(r"<table", page)) >= 8  # calibration, Figs. 9 and 12, three shape tables, sweep
+    assert len(re.findall(r"<table", page)) >= 7  # calibration, Figs. 9 and 12, three shape tables, sweep
     stamps = re.findall(r"Recorded \d{4}-\d\d-\d\d|Record not stamped|no record yet", page)
     assert len(stamps) >= 7, stamps
 
