@@ -18,10 +18,15 @@ from tailkit.errors import ModelDataError
 _CHECKOUT = Path(__file__).resolve().parents[1]
 
 
+def checkout_root() -> Path | None:
+    """The source checkout tailkit runs from (the folder of its pyproject.toml), or None for an installed wheel."""
+    return _CHECKOUT if (_CHECKOUT / "pyproject.toml").is_file() else None
+
+
 def _checkout_data() -> Path | None:
     """The source checkout's ``data/`` folder, or None when tailkit runs from an installed wheel."""
-    path = _CHECKOUT / "data"
-    return path if (_CHECKOUT / "pyproject.toml").is_file() and path.is_dir() else None
+    root = checkout_root()
+    return root / "data" if root is not None and (root / "data").is_dir() else None
 
 
 def shipped_dir() -> Path:

@@ -6,15 +6,17 @@ import datetime as _dt
 import os
 import platform
 import subprocess
-from pathlib import Path
 
-_CHECKOUT = Path(__file__).resolve().parents[1]
+from tailkit.datafiles import checkout_root
 
 
 def commit() -> str:
     """The checkout's git commit (with ``+changes`` when the work tree differs from it), or ``"unknown"``
-    when tailkit does not run from a git checkout."""
-    git = ["git", "-C", str(_CHECKOUT)]
+    when tailkit does not run from a git checkout (an installed wheel reports no commit of a folder round it)."""
+    root = checkout_root()
+    if root is None:
+        return "unknown"
+    git = ["git", "-C", str(root)]
     try:
         head = subprocess.run([*git, "rev-parse", "HEAD"], capture_output=True, text=True, timeout=10)
         dirty = subprocess.run(
