@@ -4,8 +4,9 @@
 calibration (``sim*_models.json``), the Sec. VI-C experiments (``sim_experiments.json``), the other shapes
 (``shape_experiments.json``), the Fig. 8/12 seed sweep (``sweep_affinity_final.jsonl``) and the benchmarks
 (``bench_*.json``). Each table says the date, commit and machine its record was made on, from the record's
-``recorded`` stamp (`tailkit.provenance.stamp`), or "not stamped" for a record written before the stamp
-existed. The documentation build (docs/conf.py) runs it, so a re-recorded file changes the pages.
+``recorded`` stamp (`tailkit.provenance.stamp`), or "not stamped" for a record without one: the fitted
+models files carry none, so that a fit reproduces the committed file byte for byte. The documentation build
+(docs/conf.py) runs it, so a re-recorded file changes the pages.
 """
 
 from __future__ import annotations
@@ -29,7 +30,7 @@ def stamp_line(stamps: Iterable[dict | None]) -> str:
     """One line naming where and when the records were made: dates (their range), commits and machines."""
     given = [s for s in stamps]
     if not given or any(s is None for s in given):
-        return "*Record not stamped (written before records carried their date, commit and machine).*"
+        return "*Record not stamped (it carries no date, commit and machine of its own).*"
     dates = sorted(s["date"] for s in given)
     when = dates[0] if dates[0] == dates[-1] else f"{dates[0]} to {dates[-1]}"
     commits = ", ".join(sorted({s["commit"][:12] for s in given}))

@@ -32,7 +32,6 @@ from tailkit.angles import TWO_PI, wrap_to_pi
 from tailkit.datafiles import data_file
 from tailkit.dubins import advance
 from tailkit.errors import ModelDataError, TailkitError
-from tailkit.provenance import stamp
 from tailkit.pulley import check_drag_distance, u0_displacement
 from tailkit.shapes import check_shape
 from tailkit.storage import write_json
@@ -637,7 +636,6 @@ def save_models(path: str | os.PathLike, models: MotionModels, source: str) -> P
         "format": MODEL_FORMAT,
         "source": source,
         "shape": models.shape,
-        "recorded": stamp(),  # date, commit and machine of the fit
         "length_unit": "m",
         "angle_unit": "rad",
         "frame": "Object pose change for phi = 0 and direction +1; robot mean relative to the object's new "

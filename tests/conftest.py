@@ -21,7 +21,17 @@ SLOW_NOTEBOOKS = {
     "08_other_shapes.ipynb",
     "ex5_search_phase.ipynb",
 }
-SLOW_FIXTURES = {"course", "executed", "process_results", "primitive_runs", "lab", "browser"}
+SLOW_FIXTURES = {
+    "course",
+    "executed",
+    "process_results",
+    "primitive_runs",
+    "lab",
+    "browser",
+    "calibrated",
+    "fitted",
+    "grown_tree",
+}
 
 
 def pytest_collection_modifyitems(items):

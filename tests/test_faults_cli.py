@@ -162,6 +162,7 @@ def test_tree_files_that_would_hang_or_crash(tmp_path, grown_tree):
 # --------------------------------------------------------------------------------------------------
 
 
+@pytest.mark.slow
 def test_stale_tree_is_rebuilt_and_kept_unless_asked(tmp_path):
     models = tmp_path / "models.json"
     shutil.copy(DATA / "paper_models.json", models)
