@@ -90,7 +90,11 @@ def main(argv: list[str] | None = None) -> int:
         f"tailkit path_lengths : {args.pairs:>9,d} pairs  {secs:8.3f} s  {tk_ns:9.1f} ns/pair (best of {args.repeat})"
     )
     print("  shortest word share : " + ", ".join(f"{w} {s:.1%}" for w, s in zip(WORDS, share, strict=True)))
-    record = {"benchmark": "bench_dubins", "recorded": stamp(), "settings": vars(args)}
+    record = {
+        "benchmark": "bench_dubins",
+        "recorded": stamp(),
+        "settings": {k: v for k, v in vars(args).items() if k != "json"},
+    }
     record["rows"] = [
         {"what": "tailkit path_lengths", "value": f"{tk_ns:.1f} ns a pair", "note": f"{args.pairs:,d} pairs"}
     ]

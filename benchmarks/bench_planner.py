@@ -476,7 +476,11 @@ def main(argv: list[str] | None = None) -> int:
     for name, value, note in rows:
         print(f"{name:<{w0}}  {value:>{w1}}  {note}")
     print("-" * (w0 + w1 + 40))
-    record = {"benchmark": "bench_planner", "recorded": stamp(), "settings": vars(args)}
+    record = {
+        "benchmark": "bench_planner",
+        "recorded": stamp(),
+        "settings": {k: v for k, v in vars(args).items() if k != "json"},
+    }
     record["rows"] = [{"what": name, "value": value, "note": note} for name, value, note in rows]
     print(f"record written to {write_json(args.json, record, indent=2)}")
     return 0

@@ -58,7 +58,12 @@ def main() -> None:
     sim = run.robot_travel[-1] / 0.4
     print(f"{'free body':<10}{1:>5}{sim:>15.2f}{wall:>10.3f}{sim / wall:>13.1f}")
     rows.append({"what": "free body", "value": f"{sim / wall:.1f}x real time", "note": f"1 run, {wall:.2f} s"})
-    record = {"benchmark": "bench_sim", "recorded": stamp(), "settings": vars(args), "rows": rows}
+    record = {
+        "benchmark": "bench_sim",
+        "recorded": stamp(),
+        "settings": {k: v for k, v in vars(args).items() if k != "json"},
+        "rows": rows,
+    }
     print(f"record written to {write_json(args.json, record, indent=2)}")
 
 
