@@ -18,16 +18,17 @@ from __future__ import annotations
 
 import os
 from collections.abc import Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from enum import IntEnum
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy.special import ndtr
 
 from tailkit.angles import TWO_PI, wrap_to_pi
-from tailkit.datafiles import data_dir
+from tailkit.datafiles import data_file
 from tailkit.dubins import advance
 from tailkit.errors import ModelDataError, TailkitError
 from tailkit.pulley import check_drag_distance, u0_displacement
@@ -273,6 +274,7 @@ class GaussianMotionModel:
         robot_cov: (3, 3) its covariance, positive semi-definite (the paper's has zero heading variance).
         name: label, e.g. "U1".
         source: where the numbers come from.
+        cov_sqrt, robot_cov_sqrt: square roots S of cov and robot_cov (S @ S.T equals each), for sampling.
     """
 
     mean: FloatArray
@@ -281,6 +283,8 @@ class GaussianMotionModel:
     robot_cov: FloatArray
     name: str = ""
     source: str = ""
+    cov_sqrt: FloatArray = field(init=False, repr=False)
+    robot_cov_sqrt: FloatArray = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
         label = self.name or "model"
@@ -288,8 +292,8 @@ class GaussianMotionModel:
         object.__setattr__(self, "cov", _check_cov(self.cov, f"{label}.cov", definite=True))
         object.__setattr__(self, "robot_mean", _check_vec(self.robot_mean, f"{label}.robot_mean"))
         object.__setattr__(self, "robot_cov", _check_cov(self.robot_cov, f"{label}.robot_cov", definite=False))
-        object.__setattr__(self, "_sqrt", _matrix_sqrt(self.cov))
-        object.__setattr__(self, "_robot_sqrt", _matrix_sqrt(self.robot_cov))
+        object.__setattr__(self, "cov_sqrt", _matrix_sqrt(self.cov))
+        object.__setattr__(self, "robot_cov_sqrt", _matrix_sqrt(self.robot_cov))
 
     def displacement_mean(self, phi: ArrayLike = 0.0, direction: ArrayLike = 1) -> FloatArray:
         """World-frame mean pose change for drag direction(s) phi: shape phi.shape + (3,)."""
@@ -314,10 +318,10 @@ class GaussianMotionModel:
         n = _check_count(n)
         z = _normal(rng, (3, n))
         centre = self.mean if mean is None else np.asarray(mean, dtype=float)
-        S = self._sqrt
+        S = self.cov_sqrt
         # Component by component on contiguous (n,) arrays: several times faster than an (n, 3) @ (3, 3).
         local = [centre[..., i] + S[i, 0] * z[0] + S[i, 1] * z[1] + S[i, 2] * z[2] for i in range(3)]
-        return _to_world(*local, _as_phi(phi), check_direction(direction))
+        return _to_world(local[0], local[1], local[2], _as_phi(phi), check_direction(direction))
 
     def sample(
         self, state: ArrayLike, phi: ArrayLike, n: int, rng: np.random.Generator, direction: ArrayLike = 1
@@ -343,7 +347,7 @@ class GaussianMotionModel:
         obj = np.atleast_2d(_as_pose(object_states, "object_states"))
         rel = np.broadcast_to(self.robot_mean, obj.shape).copy()
         if rng is not None:
-            rel += np.dot(_normal(rng, (len(obj), 3)), self._robot_sqrt.T)
+            rel += np.dot(_normal(rng, (len(obj), 3)), self.robot_cov_sqrt.T)
         phi_arr = np.broadcast_to(_as_phi(phi), obj.shape[:1])
         world = frame_to_world(rel, phi_arr, direction)
         out = np.empty_like(obj)
@@ -377,14 +381,14 @@ class GaussianMotionModel:
 #: the circle's tangent 16 cm to the right of the object, heading phi, circles once at steering lock (its
 #: body 1 mm clear of the object) and leaves the circle where it entered, heading phi (`u0_grasp`): the
 #: chain, laid straight by the lead-in, winds round the object the same way from any start, and the drag
-#: pulls along phi as Eq. 8's robot moves (2d A). Measured (30 calibration runs, the README (one robot,
-#: calibration)): the object moves d +- 25 % in every run with d <= 0.2 m and never loses the chain; the
-#: earlier circle round (0.08, 0.08), left heading across phi, without the lead-in, lost the chain in 12 of
-#: 30 runs and moved the object 0.15-0.20 m whatever d. Centres nearer 10 cm ahead put the body on the object.
+#: pulls along phi as Eq. 8's robot moves (2d A). Measured (30 calibration runs; the documentation's
+#: simulation guide): the object moves d +- 25 % in every run with d <= 0.2 m and never loses the chain; a
+#: circle round (0.08, 0.08), left heading across phi, without the lead-in, lost the chain in 12 of 30 runs
+#: and moved the object 0.15-0.20 m whatever d. Centres nearer 10 cm ahead put the body on the object.
 U0_WRAP_CENTRE = (0.05, 0.14)
 #: Robot travel (m) of U0's drag before Eq. 8's 2d: the take-up of the wound chain's slack. Measured in the
 #: physics: the object moves 7 mm over the first 0.20 m of drag, then about 0.4 of the robot's travel; with
-#: 0.24 m the calibration runs' forward / d is 0.80-1.22 for d <= 0.2 m (92 runs of 4 seeds; README).
+#: 0.24 m the calibration runs' forward / d is 0.80-1.22 for d <= 0.2 m (92 runs of 4 seeds; docs/results.md).
 U0_TAKE_UP = 0.24
 #: U0's release u+ reverses d on a steering-lock arc of this turn (times the rotation direction): it swings
 #: the robot, which drags on the object's right heading along phi for direction +1, away from it.
@@ -483,7 +487,7 @@ class MotionModels:
     @classmethod
     def paper(cls, system: TailSystem | None = None) -> MotionModels:
         """The paper's models (``data/paper_models.json``) for ``system`` (default: the paper's setup)."""
-        return load_models(data_dir() / "paper_models.json", system)
+        return load_models(data_file("paper_models.json"), system)
 
     def model(self, primitive: Primitive | int | str, d: float | None = None) -> GaussianMotionModel:
         """The Gaussian transition of a primitive (U0 needs its drag distance d, default the largest)."""
@@ -502,7 +506,7 @@ class MotionModels:
         kind = PulleyDragModel if p is Primitive.U0 else GaussianMotionModel
         if not isinstance(model, kind):
             raise TailkitError(f"{p.name}'s model must be a {kind.__name__}, got {type(model).__name__}")
-        kwargs = {"u0": self.u0, "u1": self.u1, "u2": self.u2, "source": self.source, "shape": self.shape}
+        kwargs: dict[str, Any] = dict(u0=self.u0, u1=self.u1, u2=self.u2, source=self.source, shape=self.shape)
         kwargs[p.name.lower()] = model
         return MotionModels(**kwargs)
 

@@ -22,7 +22,8 @@ direction s (+1 counterclockwise, -1 clockwise) and the robot's turning radius r
   sweeping outwards hits the object and, by its sliding friction, spins it in the direction s, as Appendix
   A's +4.51 rad in the model frame. ``strike_bearing`` turns the whole strike about the object, so that
   the object leaves along phi (the paper: "the robot approaches the object from an angle dependent on
-  phi"). Measured choices: the README (one robot, calibration). u+: a Dubins path to the stand-off X_any of Eq. 10.
+  phi"). Measured choices: docs/guide/simulation.md and docs/decisions.md. u+: a Dubins path to the
+  stand-off X_any of Eq. 10.
 
 Execution times are path lengths over the paper's speeds (Sec. VI-A): 0.4 m/s for every motion of U0 and
 U1, 1.5 m/s for every motion of U2. Lengths in m, times in s, angles in rad.
@@ -36,6 +37,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numba
 import numpy as np
@@ -108,6 +110,31 @@ class PrimitiveMotions:
         return np.concatenate([p.sample(step) for p in self.parts])
 
 
+class PathGeometry(NamedTuple):
+    """The compiled path kernels' inputs (`_path_segments`, `_wall_bound`) for n executions of a primitive.
+
+    Attributes:
+        objects, after: (n, 3) object poses before and after; phi (n,) drag directions (rad); sign (n,)
+            rotation directions, +1 or -1; d (n,) U0's drag distances (m; zeros for U1 and U2).
+        robot_mean: (3,) the robot's pose relative to the object's new pose (U0: zeros).
+        rho: the turning radius (m).
+        strike: U2's strike bearing (rad), reach (m) and strike-circle length (m).
+        wrap: the wrap-circle length (m), the lead-in (m), U0's take-up (m) and release turn (rad).
+        grasp: (3,) the robot's pose where the drag begins, relative to the object (`u0_grasp`).
+    """
+
+    objects: FloatArray
+    phi: FloatArray
+    sign: FloatArray
+    d: FloatArray
+    after: FloatArray
+    robot_mean: FloatArray
+    rho: float
+    strike: FloatArray
+    wrap: FloatArray
+    grasp: FloatArray
+
+
 @dataclass(frozen=True, eq=False)
 class PrimitiveSet:
     """The primitives of a tail system: their motion models and their robot motions.
@@ -121,7 +148,7 @@ class PrimitiveSet:
         strike_reach: distance (m) from the strike entry to the object's centre, in (0, L].
         strike_bearing: angle (rad) by which the strike is turned about the object, times the direction.
         wrap_turns: rounds of the wrap circle in U0's and U1's u-.
-        lead_in: straight (m) before the wrap circle that lays the tail out behind the robot (README).
+        lead_in: straight (m) before the wrap circle that lays the tail out behind the robot (docs/decisions.md).
     """
 
     system: TailSystem
@@ -226,10 +253,10 @@ class PrimitiveSet:
         """
         p = Primitive.parse(primitive)
         args = self._geometry(p, objects, phi, direction, d, objects_after)
-        robots = np.ascontiguousarray(np.broadcast_to(np.asarray(robots, dtype=float), args[0].shape))
+        robots = np.ascontiguousarray(np.broadcast_to(np.asarray(robots, dtype=float), args.objects.shape))
         if not np.all(np.isfinite(robots)):
             raise TailkitError(f"robot poses must be finite, shape (3,) or (n, 3), got {robots!r}")
-        starts, turns, lengths = _path_segments(int(p), args[0], robots, *args[1:])
+        starts, turns, lengths = _path_segments(int(p), args.objects, robots, *args[1:])
         parts = {
             Primitive.U0: (slice(0, 5), slice(5, 6), slice(6, 7)),
             Primitive.U1: (slice(0, 5), slice(5, 8), None),
@@ -269,9 +296,8 @@ class PrimitiveSet:
         direction: ArrayLike,
         d: ArrayLike | None,
         objects_after: ArrayLike | None,
-    ) -> tuple:
-        """The compiled kernels' inputs, validated: obj, phi, sign, d, after, robot_mean, rho, strike, wrap,
-        grasp (`_path_segments`)."""
+    ) -> PathGeometry:
+        """The compiled kernels' inputs for n executions of ``p``, validated."""
         obj, ph, sign = self._inputs(objects, phi, direction)
         n = len(obj)
         after = (
@@ -286,7 +312,7 @@ class PrimitiveSet:
             dd = np.broadcast_to(self.system.max_drag_distance if d is None else np.asarray(d, dtype=float), (n,))
         robot_mean = np.zeros(3) if p is Primitive.U0 else self.model(p).robot_mean
         rho = self.system.turning_radius
-        return (
+        return PathGeometry(
             np.ascontiguousarray(obj),
             ph,
             sign,
@@ -314,15 +340,13 @@ class PrimitiveSet:
         c = command
         after = None if object_after is None else np.reshape(object_after, (1, 3))
         batch, parts = self.path_batch(c.primitive, object_pose, robot_pose, c.phi, c.direction, c.d, after)
-        poses = batch._poses[0]
+        poses = batch.segment_poses[0]
 
-        def part(sl: slice | None) -> RobotPath | None:
-            if sl is None:
-                return None
+        def part(sl: slice) -> RobotPath:
             return RobotPath(poses[sl.start], batch.turns[0, sl], batch.lengths[0, sl], batch.radii[0, sl])
 
-        init, move, term = (part(sl) for sl in parts)
-        return PrimitiveMotions(c, self.speed(c.primitive), init, move, term)
+        term = None if parts[2] is None else part(parts[2])
+        return PrimitiveMotions(c, self.speed(c.primitive), part(parts[0]), part(parts[1]), term)
 
     def execution_times(
         self,
