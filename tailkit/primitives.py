@@ -18,11 +18,14 @@ direction s (+1 counterclockwise, -1 clockwise) and the robot's turning radius r
   rest (X_L of Eq. 9), and u+ is empty.
 * U2 (Fig. 6). u-: a Dubins path to the strike entry, a point of the steering-lock circle (radius rho,
   Sec. V) ``strike_reach`` from the object on its -s side, heading phi + s*``strike_bearing``. u:
-  ``strike_turns`` rounds of that circle, turning against s (right for s = +1): the stiffened tail
-  sweeping outwards hits the object and, by its sliding friction, spins it in the direction s, as Appendix
-  A's +4.51 rad in the model frame. ``strike_bearing`` turns the whole strike about the object, so that
-  the object leaves along phi (the paper: "the robot approaches the object from an angle dependent on
-  phi"). Measured choices: the README (one robot, calibration). u+: a Dubins path to the stand-off X_any of Eq. 10.
+  ``strike_turns`` rounds of that circle, turning against s (right for s = +1). The car passes the
+  object a few cm clear; after about one round the tail, stiffened by its tension, stands out of the
+  circle like a spoke turning with the car (Fig. 6(c)'s semi-rigid body), and on the second pass it
+  sweeps through the object, pushing it along the circle's tangent and, by its friction as the object
+  slides out along it, spinning it in the direction s, as Appendix A's +4.51 rad in the model frame.
+  ``strike_bearing`` turns the whole strike about the object, so that the object leaves along phi (the
+  paper: "the robot approaches the object from an angle dependent on phi"). Measured choices: the README
+  (one robot, calibration). u+: a Dubins path to the stand-off X_any of Eq. 10.
 
 Execution times are path lengths over the paper's speeds (Sec. VI-A): 0.4 m/s for every motion of U0 and
 U1, 1.5 m/s for every motion of U2. Lengths in m, times in s, angles in rad.
@@ -128,8 +131,8 @@ class PrimitiveSet:
     models: MotionModels
     drag_speed: float = 0.4
     strike_speed: float = 1.5
-    strike_turns: float = 1.25
-    strike_reach: float = 0.02
+    strike_turns: float = 2.25
+    strike_reach: float = 0.2
     strike_bearing: float = 0.6
     wrap_turns: float = 1.0
     lead_in: float = 0.6

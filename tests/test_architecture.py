@@ -20,7 +20,8 @@ LAYERS: list[set[str]] = [
     {"planning", "planning.tree", "planning.kernels", "planning.rrt", "planning.search", "planning.regimes"},
     {"robot", "execution", "testing"},  # execution
     {  # simulation, viewers, experiments
-        "sim", "sim.scene", "sim.physical_primitives", "sim.free_body", "sim.robot", "sim.calibration_runs",
+        "sim", "sim.variability", "sim.scene", "sim.physical_primitives", "sim.free_body", "sim.robot",
+        "sim.calibration_runs", "sim.contacts",
         "viz", "viz.plots", "viz.meshcat_view", "experiments", "sweep",
     },
     {"cli", "__main__", "__init__"},  # the command line and the public face

@@ -225,11 +225,12 @@ def test_the_square_is_a_pulley_that_slips_early_and_turns_less_than_eq8():
     cylinder = pulley_experiment(simulated_system())
     square = pulley_experiment(simulated_system(), SimConfig(object_shape="square"))
     assert square.l_min == cylinder.l_min  # the analysis sees only the wrap angle (pi for both)
-    assert square.ratio() == pytest.approx(0.5, abs=0.05)  # measured 0.532 (cylinder 0.506)
-    assert square.slip_onset() < 0.75 * square.l_min  # measured 0.113 m against 0.201 m (cylinder 0.194)
-    # Eq. 8 turns the object 2d/r (26.7 rad/m): the square turns 10.6 rad/m, the cylinder not at all.
+    assert square.ratio() == pytest.approx(0.5, abs=0.05)  # measured 0.540 (cylinder 0.507)
+    assert square.slip_onset() < 0.75 * square.l_min  # measured 0.131 m against 0.201 m (cylinder 0.158)
+    # Eq. 8 turns the object 2d/r (26.7 rad/m): the square turns 10.6 rad/m and the cylinder 11.7 rad/m,
+    # since a sliding object's floor friction barely resists turning (the limit surface, tailkit.sim.scene).
     assert 0.2 < square.turn_rate() * simulated_system().r / 2 < 0.6
-    assert abs(cylinder.turn_rate()) < 0.5
+    assert 0.2 < cylinder.turn_rate() * simulated_system().r / 2 < 0.6
 
 
 def test_the_record_and_table_of_the_shape_experiment():

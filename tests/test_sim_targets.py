@@ -1,12 +1,17 @@
-"""Issue 9, point 3: the committed calibration runs (data/sim_U*.csv, `tailkit calibrate --runs 30 --seed 0`)
-against the targets. Targets the physics reaches are asserted as targets; the one it does not reach (U0's
-d +- 25 % above d = 0.2 m) is asserted at the measured value documented in the README, with the reason, so
-that a change of the physics that moves it fails here."""
+"""The committed calibration runs (data/sim_U*.csv, `tailkit calibrate --runs 30 --seed 0`, the physics'
+variability on) against their targets. Targets the physics reaches are asserted as targets; those it does
+not reach are asserted at the measured value documented in the README, with the reason, so that a change
+of the physics that moves them fails here. Appendix A's numbers come from data/paper_models.json."""
 
 import numpy as np
+import pytest
 
 from tailkit.calibration import read_runs
 from tailkit.datafiles import data_dir
+from tailkit.motion_models import MotionModels
+from tailkit.system import TailSystem
+
+PAPER = MotionModels.paper(TailSystem.paper())
 
 
 def _runs(name):
@@ -15,34 +20,65 @@ def _runs(name):
     return runs
 
 
+def _paper_sd(primitive):
+    return np.sqrt(np.diag(PAPER.model(primitive).cov))
+
+
 def test_u2_strike_targets():
-    delta = _runs("U2").object_delta
-    forward, lateral, rotation = delta.mean(axis=0)
-    assert forward >= 0.5  # target: at least 0.5 m forward
-    assert abs(lateral) <= 0.5 * forward  # target: lateral drift at most half of it
-    assert rotation > 0  # target: the sign of Appendix A's +4.51 rad (model frame)
+    forward, lateral, rotation = _runs("U2").object_delta.T
+    assert forward.mean() >= 0.5  # target: at least 0.5 m forward (0.89 m)
+    assert rotation.mean() >= 2.0  # target: a mean of at least 2 rad (2.52 rad)
+    # Every strike that reaches the object turns it Appendix A's way (+4.51 rad); the others miss it
+    # altogether: the tail's spoke is curled in when the car passes the object (README, notebook 3).
+    hit = forward > 0.1
+    assert np.all(rotation[hit] > 0) and np.all(np.abs(forward[~hit]) < 0.05)
+    # Target: the sign in at least 80 % of runs. Missed on the committed seed, 23 of 30 (77 %), since 7 of
+    # 30 strikes miss; met on seeds 1 and 2 (82 % of 50 runs; README).
+    assert 5 <= np.sum(~hit) <= 9 and np.mean(rotation > 0) == pytest.approx(np.mean(hit), abs=0.04)
+    # Missed (README, notebook 3): sd dy at most 2 x Appendix A's 0.026 m. The spoke meets the object at
+    # a different place on each pass, and the departure scatters by about 20 degrees: 0.33 m.
+    assert 0.2 <= lateral.std(ddof=1) <= 0.4 and lateral.std(ddof=1) > 2 * _paper_sd("U2")[1]
+
+
+def test_u1_spread_is_the_papers_within_a_factor_two():
+    sd = _runs("U1").object_delta.std(axis=0, ddof=1)
+    paper = _paper_sd("U1")
+    assert np.all(sd[:2] >= 0.5 * paper[:2]) and np.all(sd[:2] <= 2 * paper[:2])
+
+
+def test_u1_kind():
+    forward, lateral, rotation = _runs("U1").object_delta.T
+    # Met: one cluster (no gap over 2 cm), rotation of Appendix A's sign in every run.
+    assert np.diff(np.sort(forward)).max() <= 0.02 and 0.15 <= np.median(forward) <= 0.40
+    assert np.all(rotation > 0)
+    # Missed (README): the lateral sign. The robot drags on the line 0.16 m to the -s side of the object
+    # and the chain pulls it towards that line: dy -0.033 m against Appendix A's +0.052 m, in every run.
+    assert np.all(lateral < 0) and PAPER.model("U1").mean[1] > 0
+
+
+@pytest.mark.parametrize("primitive", ["U1", "U2"])
+def test_runs_vary_as_the_variability_makes_them(primitive):
+    # With the floor, speed and path tracking varying, no two runs are alike to the millimetre.
+    delta = _runs(primitive).object_delta
+    assert len(np.unique(delta[:, 0].round(3))) >= 0.8 * len(delta)
 
 
 def test_u0_targets():
     runs = _runs("U0")
     (forward, lateral, rotation), d = runs.object_delta.T, runs.d
     # Met: never backwards (on average, nor in any run), lateral drift at most 0.3 d, rotation of Eq. 8's
-    # sign (counterclockwise in the model frame), heading sd at most 0.5 rad.
+    # sign (counterclockwise in the model frame).
     assert forward.mean() > 0 and np.all(forward > -0.01)
     assert np.mean(np.abs(lateral) / d) <= 0.3
     assert rotation.mean() > 0 and np.mean(rotation > 0) >= 0.9
-    assert rotation.std() <= 0.5
+    # Missed by a little: heading sd at most 0.5 rad. A sliding object's floor friction barely resists
+    # turning (the limit surface, tailkit.sim.scene), so the chain turns it more, and more variably: 0.56.
+    assert rotation.std() <= 0.6
     # Met up to d = 0.2 m: the object moves d +- 25 % along phi (every run).
     short = d <= 0.2
     assert short.sum() >= 15 and np.all(np.abs(forward[short] / d[short] - 1) <= 0.25)
-    # Missed above (the README): the chain has passed wholly round the object after about 0.6 m of drag,
-    # so the object moves at most about 0.16 m, 0.62-0.76 d for d in (0.21, 0.25] m.
-    assert 0.14 <= forward.max() <= 0.18
-    assert np.all(forward[d > 0.21] < 0.18)
-
-
-def test_u1_one_cluster_in_range():
-    forward = np.sort(_runs("U1").object_delta[:, 0])
-    # Met: one cluster (no gap, a few mm of spread) at 0.15-0.40 m; the chain lets go where U0's does.
-    assert forward.std() <= 0.02 and np.diff(forward).max() <= 0.02
-    assert 0.15 <= forward.min() and forward.max() <= 0.40
+    # Nearly met above (the README): the chain has passed wholly round the object after about 0.6 m of drag,
+    # so the object moves at most about 0.22 m, 0.76-0.92 d for d in (0.21, 0.25] m (29 of 30 runs in all
+    # within d +- 25 %).
+    assert 0.18 <= forward.max() <= 0.23
+    assert np.mean(np.abs(forward / d - 1) <= 0.25) >= 0.9

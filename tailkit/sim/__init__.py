@@ -2,7 +2,9 @@
 
 ``tailkit.sim`` offers the simulated robot and its setup; the modules below hold the rest:
 `tailkit.sim.scene` (the pymunk scene), `tailkit.sim.physical_primitives` (U0-U2 driven physically),
-`tailkit.sim.free_body` (Fig. 3's experiment) and `tailkit.sim.calibration_runs` (Appendix A's protocol).
+`tailkit.sim.variability` (what varies from run to run), `tailkit.sim.free_body` (Fig. 3's experiment),
+`tailkit.sim.calibration_runs` (Appendix A's protocol) and `tailkit.sim.contacts` (what the tail does to
+the object).
 """
 
 from tailkit.sim.physical_primitives import DriveRules, PrimitiveDriver, PrimitiveRun
@@ -14,6 +16,7 @@ from tailkit.sim.robot import (
     simulated_system,
 )
 from tailkit.sim.scene import Scene, SimConfig
+from tailkit.sim.variability import Variability, Variation
 
 __all__ = [
     "DriveRules",
@@ -22,6 +25,8 @@ __all__ = [
     "Scene",
     "SimConfig",
     "SimulatedRobot",
+    "Variability",
+    "Variation",
     "load_sim_models",
     "robot_primitive_set",
     "simulated_primitive_set",

@@ -1,7 +1,9 @@
 """Calibration runs in the simulation, by the protocol of Appendix A.
 
 Each run places the object at a random spot of the arena's middle, the robot at a random pose about a
-metre away with its tail in a random (smooth, free) configuration, executes one primitive with a random
+metre away with its tail in a random (smooth, free) configuration (the paper's "The tail configuration was
+not tracked"), draws the physics' variability for the run (floor friction per run and per floor patch,
+the car's speed and path-tracking error: `tailkit.sim.variability`), executes one primitive with a random
 drag direction phi and rotation direction, and records the object's pose change and the robot's final
 pose relative to the object, both in the model frame (`tailkit.calibration`). Every run is appended to
 its CSV file as soon as it finishes (flushed to disk), so an interrupted or crashed calibration loses no
@@ -25,6 +27,7 @@ appended to, or fitted with, another's. Units: m, s, rad.
 from __future__ import annotations
 
 import os
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -41,6 +44,7 @@ from tailkit.shapes import check_shape
 from tailkit.sim.physical_primitives import DriveRules, PrimitiveDriver, PrimitiveRun
 from tailkit.sim.robot import file_stem, models_file, simulated_primitive_set
 from tailkit.sim.scene import Scene, SimConfig
+from tailkit.sim.variability import Variability
 from tailkit.storage import FolderLock
 from tailkit.validation import FloatArray, integer_at_least
 from tailkit.world import World
@@ -82,22 +86,29 @@ def random_tail(
 
 @dataclass(frozen=True)
 class CalibrationSetup:
-    """What a calibration runs on: the robot's geometry, world and settings."""
+    """What a calibration runs on: the robot's geometry, world, settings and physical variability."""
 
     primitive_set: PrimitiveSet
     world: World
     sim_config: SimConfig
     drive_rules: DriveRules
+    variability: Variability = Variability()
 
 
-def one_run(setup: CalibrationSetup, primitive: Primitive, rng: np.random.Generator) -> PrimitiveRun:
-    """One calibration run from a random start (see the module docstring)."""
+def one_run(
+    setup: CalibrationSetup,
+    primitive: Primitive,
+    rng: np.random.Generator,
+    listener: Callable[[Scene], None] | None = None,
+) -> PrimitiveRun:
+    """One calibration run from a random start (see the module docstring); ``listener(scene)`` is called at
+    every recorded sample (`PrimitiveDriver.subscribe`), e.g. to read contacts (`tailkit.sim.contacts`)."""
     obj = np.r_[rng.uniform(-0.5 * OBJECT_BOX, 0.5 * OBJECT_BOX, 2), rng.uniform(-np.pi, np.pi)]
     bearing = rng.uniform(-np.pi, np.pi)
     dist = rng.uniform(*START_DISTANCE)
     robot = np.r_[obj[:2] + dist * np.array([np.cos(bearing), np.sin(bearing)]), rng.uniform(-np.pi, np.pi)]
     tail = random_tail(robot, obj, setup.primitive_set, setup.sim_config, setup.world, rng)
-    scene = Scene(setup.primitive_set.system, setup.world, obj, robot, tail, setup.sim_config)
+    scene = Scene(setup.primitive_set.system, setup.world, obj, robot, tail, setup.sim_config, rng, setup.variability)
     phi = rng.uniform(-np.pi, np.pi)
     direction = int(rng.choice([-1, 1]))
     d = (
@@ -106,7 +117,10 @@ def one_run(setup: CalibrationSetup, primitive: Primitive, rng: np.random.Genera
         else None
     )
     command = Command(primitive, phi, direction, d)
-    return PrimitiveDriver(scene, setup.primitive_set, setup.drive_rules).execute(command)
+    driver = PrimitiveDriver(scene, setup.primitive_set, setup.drive_rules)
+    if listener is not None:
+        driver.subscribe(listener)
+    return driver.execute(command)
 
 
 def calibrate(
@@ -140,11 +154,18 @@ def calibrate(
         return _record(directory, n_runs, seed, primitives_to_run, setup, progress)
 
 
+def default_setup(shape: str = "cylinder") -> CalibrationSetup:
+    """What `calibrate` runs on by default: the simulated robot in the paper's arena moving ``shape``, with
+    the physics' variability (`tailkit.sim.variability.Variability`)."""
+    check_shape(shape)
+    return CalibrationSetup(simulated_primitive_set(), World.paper(), SimConfig(object_shape=shape), DriveRules())
+
+
 def _setup(setup: CalibrationSetup | None, shape: str) -> CalibrationSetup:
     """``setup``, or the default one for ``shape``; TailkitError if ``setup`` holds another shape."""
     check_shape(shape)
     if setup is None:
-        return CalibrationSetup(simulated_primitive_set(), World.paper(), SimConfig(object_shape=shape), DriveRules())
+        return default_setup(shape)
     if setup.sim_config.object_shape != shape:
         raise TailkitError(f"shape {shape!r} differs from the setup's object_shape {setup.sim_config.object_shape!r}")
     return setup

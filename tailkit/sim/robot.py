@@ -30,6 +30,7 @@ from tailkit.robot import TRACKER_ERROR, TRACKER_HEADING_ERROR, Observation
 from tailkit.shapes import check_shape
 from tailkit.sim.physical_primitives import DriveRules, PrimitiveDriver, PrimitiveRun
 from tailkit.sim.scene import Scene, SimConfig
+from tailkit.sim.variability import Variability
 from tailkit.system import TailSystem
 from tailkit.trajectory import Trajectory
 from tailkit.validation import generator
@@ -119,6 +120,9 @@ class SimulatedRobot:
         tracker_error: half-width of the uniform position error (m); 0 for a perfect tracker.
         heading_error: half-width of the uniform heading error (rad).
         tail: initial chain joints (n_links + 1, 2); default straight behind the robot.
+        variability: the physics' spreads (default `Variability()`: the floor, the car's speed and its path
+            tracking vary as on the paper's robot), drawn from a generator spawned from ``rng`` so that the
+            tracker's draws do not depend on them.
         sim_config, drive_rules: numerical settings and execution rules. The scene's object is the shape
             the models were calibrated with (``primitive_set.models.shape``); a ``sim_config`` with another
             ``object_shape`` is refused (ModelDataError), since those models would predict another object.
@@ -136,6 +140,7 @@ class SimulatedRobot:
         tail: ArrayLike | None = None,
         sim_config: SimConfig | None = None,
         drive_rules: DriveRules | None = None,
+        variability: Variability | None = None,
     ) -> None:
         generator(rng)
         for name, v in (("tracker_error", tracker_error), ("heading_error", heading_error)):
@@ -148,7 +153,10 @@ class SimulatedRobot:
         if sim_config is None:
             sim_config = SimConfig(object_shape=shape)
         check_models_shape(self.primitive_set.models, sim_config.object_shape, "the primitive set")
-        self.scene = Scene(self.primitive_set.system, world, object_pose, robot_pose, tail, sim_config)
+        physics = rng.spawn(1)[0]
+        self.scene = Scene(
+            self.primitive_set.system, world, object_pose, robot_pose, tail, sim_config, physics, variability
+        )
         self.driver = PrimitiveDriver(self.scene, self.primitive_set, drive_rules)
         self.runs: list[PrimitiveRun] = []
         self._last: Observation | None = None

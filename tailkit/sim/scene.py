@@ -7,17 +7,27 @@
 * The object is a dynamic body: the paper's cylinder, or a square, triangle or star of comparable
   perimeter (Sec. VI-D).
 * Floor friction, top-down: every dynamic body is tied to the static body by a PivotJoint whose force is
-  capped at mu m g and a GearJoint whose torque is capped at the body's friction torque, both with
-  ``max_bias = 0`` so they only resist motion (the idiom of pymunk's ``examples/tank.py``).
+  capped at mu m g and a GearJoint whose torque is capped at the body's friction torque tau, both with
+  ``max_bias = 0`` so they only resist motion (the idiom of pymunk's ``examples/tank.py``). The object,
+  when it slides and spins at once, shares its friction between the two, as a real contact patch does:
+  its caps follow the ellipsoidal limit surface of Howe & Cutkosky ("Practical force-motion models for
+  sliding manipulation", IJRR 1996), F = mu m g v / sqrt(v^2 + (c w)^2) and torque = tau c w /
+  sqrt(v^2 + (c w)^2) with c = tau / (mu m g) = 2r/3, set every control step from its velocity (both
+  whole at rest). With separate caps a struck object lost its spin at the full torque while it slid, and
+  the strike barely turned it (README). A link's c is a quarter of its 3.5 cm, so its caps stay whole.
 * Contact friction between chain and object is mu_ot (pymunk multiplies the two shapes' frictions, so
   links carry 1 and the object mu_ot).
+* Variability (`tailkit.sim.variability`): floor friction per run and per floor patch, the car's speed
+  and its path-tracking error, drawn from a seeded generator; `Variability.none()` gives the nominal
+  physics.
 
-The scene steps at a fixed ``dt`` split into ``substeps`` and involves no randomness: the same inputs give
-the same run. Units: m, kg, s, rad.
+The scene steps at a fixed ``dt`` split into ``substeps``; its only randomness is the `Variation` drawn
+from the generator it is given, so the same inputs and seed give the same run. Units: m, kg, s, rad.
 """
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 from dataclasses import dataclass
 
@@ -29,9 +39,13 @@ from tailkit.angles import rotation_matrices, wrap_angle
 from tailkit.errors import GeometryError, TailkitError
 from tailkit.paths import RobotPath
 from tailkit.shapes import check_shape, object_outline
+from tailkit.sim.variability import Variability, Variation
 from tailkit.system import G, TailSystem
-from tailkit.validation import FloatArray, integer_at_least, polygon_area, pose, positive_number
+from tailkit.validation import FloatArray, generator, integer_at_least, polygon_area, pose, positive_number
 from tailkit.world import Circle, Polygon, Rectangle, World
+
+#: Control steps between updates of the links' floor-friction caps (`Scene.step`).
+LINK_CAPS_EVERY = 6
 
 
 def _convex_pieces(outline: FloatArray) -> list[FloatArray]:
@@ -119,12 +133,13 @@ def _check_placement(system: TailSystem, world: World, cfg: SimConfig, obj: Floa
         )
 
 
-def _floor_friction(space: pymunk.Space, body: pymunk.Body, mu: float, mass: float, torque: float) -> None:
+def _floor_friction(space: pymunk.Space, body: pymunk.Body) -> tuple[pymunk.PivotJoint, pymunk.GearJoint]:
+    """The joints that carry a body's floor friction; their caps are set every step (`Scene._floor_caps`)."""
     pivot = pymunk.PivotJoint(space.static_body, body, (0, 0), (0, 0))
-    pivot.max_bias, pivot.max_force = 0.0, mu * mass * G
     gear = pymunk.GearJoint(space.static_body, body, 0.0, 1.0)
-    gear.max_bias, gear.max_force = 0.0, torque
+    pivot.max_bias = gear.max_bias = 0.0
     space.add(pivot, gear)
+    return pivot, gear
 
 
 class Scene:
@@ -138,6 +153,9 @@ class Scene:
         tail: (n_links + 1, 2) joint positions of the chain from the robot's rear outwards; default a
             straight chain behind the robot.
         config: numerical settings.
+        rng: generator of the scene's `Variation` (required when ``variability`` is not none).
+        variability: the spreads drawn; default `Variability()` with an ``rng``, the nominal physics
+            (`Variability.none()`) without one.
     """
 
     def __init__(
@@ -148,11 +166,20 @@ class Scene:
         robot_pose: ArrayLike,
         tail: ArrayLike | None = None,
         config: SimConfig | None = None,
+        rng: np.random.Generator | None = None,
+        variability: Variability | None = None,
     ) -> None:
         self.system, self.world, self.config = system, world, config or SimConfig()
         cfg = self.config
         obj, robot = pose(object_pose, "object_pose"), pose(robot_pose, "robot_pose")
         _check_placement(system, world, cfg, obj, robot)
+        spread = variability or (Variability.none() if rng is None else Variability())
+        if not isinstance(spread, Variability):
+            raise TailkitError(f"variability must be a tailkit.sim.Variability, got {type(spread).__name__}")
+        if rng is None and spread != Variability.none():
+            raise TailkitError("a scene with variability needs rng, a numpy Generator (same seed, same run)")
+        # Without variability the draw is all ones and no offsets, whatever the generator.
+        self.variation = Variation(spread, world.bounds, np.random.default_rng(0) if rng is None else generator(rng))
         space = pymunk.Space()
         space.gravity = (0.0, 0.0)
         space.iterations = cfg.iterations
@@ -173,6 +200,8 @@ class Scene:
         joints = self._tail_points(robot, tail)
         m_link = system.M_t / cfg.n_links
         self.links: list[pymunk.Body] = []
+        self._link_joints: list[tuple[pymunk.PivotJoint, pymunk.GearJoint]] = []
+        self._link_caps: list[tuple[float, float]] = []  # nominal (force, torque) of each link, times its run factor
         previous = self.robot
         for a, b in zip(joints[:-1], joints[1:], strict=True):
             mid, half = 0.5 * (a + b), 0.5 * (b - a)
@@ -184,8 +213,9 @@ class Scene:
             pin = pymunk.PivotJoint(previous, body, tuple(a))
             pin.collide_bodies = False
             space.add(pin)
-            link_len = float(np.linalg.norm(b - a))
-            _floor_friction(space, body, system.mu_t, m_link, system.mu_t * m_link * G * link_len / 4)
+            force = system.mu_t * m_link * G * self.variation.tail_friction
+            self._link_joints.append(_floor_friction(space, body))
+            self._link_caps.append((force, force * float(np.linalg.norm(b - a)) / 4))
             self.links.append(body)
             previous = body
 
@@ -207,7 +237,33 @@ class Scene:
         for shape in shapes:
             shape.friction = system.mu_ot
         space.add(self.object, *shapes)
-        _floor_friction(space, self.object, system.mu_o, system.M_o, 2 / 3 * system.mu_o * system.M_o * G * system.r)
+        force = system.mu_o * system.M_o * G * self.variation.object_friction
+        self._object_joints = _floor_friction(space, self.object)
+        self._object_caps = (force, 2 / 3 * force * system.r)
+        self._object_arm = 2 / 3 * system.r  # c = torque / force of the limit surface (m)
+        self._steps = 0
+        self._floor_caps()
+
+    def _floor_caps(self, links: bool = True) -> None:
+        """Set the floor-friction caps of the object, from its floor patch and its velocity, and (``links``)
+        of the chain's links, from their floor patches (module docstring). Plain loops: for 21 bodies they
+        are faster than numpy."""
+        patch = self.variation.patch_index
+        body, (pivot, gear) = self.object, self._object_joints
+        (x, y), (vx, vy) = body.position, body.velocity
+        mu = patch(x, y)
+        v, w = math.hypot(vx, vy), self._object_arm * abs(body.angular_velocity)
+        norm = math.hypot(v, w)
+        force, torque = mu * self._object_caps[0], mu * self._object_caps[1]
+        if norm > 1e-4:  # sliding or spinning; at rest (to 0.1 mm/s) static friction resists both wholly
+            force, torque = force * v / norm, torque * w / norm
+        pivot.max_force, gear.max_force = force, torque
+        if links:
+            for link, (pivot, gear), (force, torque) in zip(
+                self.links, self._link_joints, self._link_caps, strict=True
+            ):
+                mu = patch(*link.position)
+                pivot.max_force, gear.max_force = mu * force, mu * torque
 
     def _add_world(self, world: World) -> None:
         xmin, ymin, xmax, ymax = world.bounds
@@ -274,6 +330,10 @@ class Scene:
     def step(self) -> None:
         """Advance one control step ``dt`` (``substeps`` physics steps)."""
         h = self.config.dt / self.config.substeps
+        # The object's caps every step (its spin decides a strike); the links' every LINK_CAPS_EVERY steps,
+        # in which a link at 1.5 m/s moves 7.5 cm, under a third of a floor patch.
+        self._steps += 1
+        self._floor_caps(links=self._steps % LINK_CAPS_EVERY == 0)
         for _ in range(self.config.substeps):
             self.space.step(h)
         self.time += self.config.dt
@@ -287,8 +347,9 @@ class Scene:
     ) -> bool:
         """Drive the robot along ``path`` at ``speed`` (m/s), then stop; ``on_step(scene)`` after each step.
 
-        The kinematic robot's velocity is set every step to reach the path's next pose, so it tracks the
-        path exactly (reverse segments are driven backwards). ``until(scene)``, checked after each step,
+        The kinematic robot's velocity is set every step to reach the path's next pose, offset sideways by
+        the variation's path-tracking error, at the commanded speed times the variation's speed factor
+        (reverse segments are driven backwards). ``until(scene)``, checked after each step,
         stops the robot early when it returns True. Returns whether it did.
 
         A kinematic body would pass through walls, a car cannot: where the path's next pose would put the
@@ -301,8 +362,12 @@ class Scene:
         if self.bumped:
             return False
         dt = self.config.dt
+        speed *= self.variation.speed
         steps = max(int(np.ceil(path.length / (speed * dt))), 1)
-        targets = path.pose_at(np.linspace(0.0, path.length, steps + 1)[1:])
+        s = np.linspace(0.0, path.length, steps + 1)[1:]
+        targets = path.pose_at(s)
+        side = self.variation.path_offsets(s)  # the car tracks its path to within its error, sideways
+        targets[:, :2] += side[:, None] * np.column_stack([-np.sin(targets[:, 2]), np.cos(targets[:, 2])])
         free = self.bodies_free(targets)  # once for the whole path, not every control step
         stopped = False
         for target, ok in zip(targets, free, strict=True):

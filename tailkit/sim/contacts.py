@@ -1,0 +1,129 @@
+"""What the tail does to the object during a primitive: contacts, impulses and what they set.
+
+`contact_study` executes calibration runs (`tailkit.sim.calibration_runs.one_run`, the same random starts
+and variability) and, every control step, reads pymunk's arbiters between the object and the chain's
+links or the car's body. Per run it sums the chain's impulse on the object and its angular impulse about
+the object's centre, both in the model frame (phi = 0, direction +1), and notes where the contacts were:
+the bearing of each contact point on the object's surface and the speed of the touching link. Notebook 3
+uses it to show what sets the strike's rotation and U1's sideways motion.
+
+An arbiter holds the impulse of the last physics substep of a control step; the study counts it for all
+``substeps`` of the step, an estimate good to the change of the contact within one step (1/120 s).
+Units: N s, N m s, m/s, rad.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, replace
+
+import numpy as np
+
+from tailkit.command import Command
+from tailkit.motion_models import Primitive, to_model_frame
+from tailkit.sim.calibration_runs import CalibrationSetup, default_setup, one_run
+from tailkit.sim.scene import Scene
+from tailkit.validation import FloatArray, integer_at_least
+
+
+@dataclass(frozen=True, eq=False)
+class ContactRecord:
+    """The contacts of one run.
+
+    Attributes:
+        command: what was commanded.
+        object_delta: the object's pose change (3,), model frame.
+        impulse: the chain's total impulse on the object (2,), model frame (N s).
+        angular_impulse: the chain's angular impulse about the object's centre, times the direction (N m s):
+            positive turns the object Appendix A's way.
+        bearings: bearing (k,) of every contact point on the object's surface, seen from its centre, in the
+            model frame (rad; 0 ahead along phi, +pi/2 on the direction's side).
+        link_speeds: speed (k,) of the touching link at each contact point (m/s).
+        first_link: index of the first link to touch the object (0 at the car), -1 if none did.
+        body_touched: whether the car's body touched the object.
+    """
+
+    command: Command
+    object_delta: FloatArray
+    impulse: FloatArray
+    angular_impulse: float
+    bearings: FloatArray
+    link_speeds: FloatArray
+    first_link: int
+    body_touched: bool
+
+    @property
+    def hit(self) -> bool:
+        """Whether the chain touched the object at all."""
+        return self.first_link >= 0
+
+
+class _Recorder:
+    """A scene listener summing the chain's contacts with the object every control step."""
+
+    def __init__(self) -> None:
+        self.impulse, self.angular, self.points = np.zeros(2), 0.0, []
+        self.first_link, self.body_touched = -1, False
+
+    def __call__(self, scene: Scene) -> None:
+        obj = scene.object
+        links = {id(b): i for i, b in enumerate(scene.links)}
+        steps = scene.config.substeps
+        centre = np.array(obj.position)
+
+        def read(arb) -> None:
+            a, b = arb.shapes
+            sign = 1.0 if a.body is obj else -1.0  # total_impulse acts on the first shape's body
+            other = b.body if a.body is obj else a.body
+            if other is scene.robot:
+                self.body_touched = True
+                return
+            i = links.get(id(other))
+            if i is None:  # a wall or an obstacle
+                return
+            if self.first_link < 0:
+                self.first_link = i
+            j = sign * steps * np.array(arb.total_impulse)
+            self.impulse += j
+            for cp in arb.contact_point_set.points:
+                p = np.array(cp.point_a if a.body is obj else cp.point_b) - centre
+                self.angular += p[0] * j[1] - p[1] * j[0]
+                self.points.append((*p, float(np.hypot(*other.velocity_at_world_point(tuple(p + centre))))))
+
+        obj.each_arbiter(read)
+
+    def record(self, command: Command, delta: FloatArray) -> ContactRecord:
+        pts = np.array(self.points).reshape(-1, 3)
+        # Contact points and impulse into the model frame (rotation by -phi, mirrored for direction -1).
+        local = np.array([to_model_frame(np.r_[p[:2], 0.0], command.phi, command.direction)[:2] for p in pts])
+        local = local.reshape(-1, 2)
+        return ContactRecord(
+            command,
+            delta,
+            to_model_frame(np.r_[self.impulse, 0.0], command.phi, command.direction)[:2],
+            command.direction * self.angular,
+            np.arctan2(local[:, 1], local[:, 0]),
+            pts[:, 2],
+            self.first_link,
+            self.body_touched,
+        )
+
+
+def contact_study(
+    primitive: Primitive | int | str,
+    n_runs: int,
+    seed: int = 0,
+    setup: CalibrationSetup | None = None,
+) -> list[ContactRecord]:
+    """``n_runs`` calibration runs of ``primitive`` (run k from the k-th child of ``seed``, as `calibrate`
+    records them) with their contacts; ``setup`` defaults to the calibration's (`default_setup`)."""
+    p = Primitive.parse(primitive)
+    integer_at_least(n_runs, "n_runs", 1)
+    setup = setup or default_setup("cylinder")
+    setup = replace(setup, drive_rules=replace(setup.drive_rules, record_every=1))  # every step, same physics
+    children = np.random.SeedSequence([seed, int(p)]).spawn(n_runs)
+    out = []
+    for child in children:
+        recorder = _Recorder()
+        run = one_run(setup, p, np.random.default_rng(child), listener=recorder)
+        out.append(recorder.record(run.command, run.object_delta))
+    return out
