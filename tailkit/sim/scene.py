@@ -242,6 +242,7 @@ class Scene:
         self._object_caps = (force, 2 / 3 * force * system.r)
         self._object_arm = 2 / 3 * system.r  # c = torque / force of the limit surface (m)
         self._steps = 0
+        self._link_mu = [-1.0] * len(self.links)  # the patch factor each link's caps were last set for
         self._floor_caps()
 
     def _floor_caps(self, links: bool = True) -> None:
@@ -259,11 +260,13 @@ class Scene:
             force, torque = force * v / norm, torque * w / norm
         pivot.max_force, gear.max_force = force, torque
         if links:
-            for link, (pivot, gear), (force, torque) in zip(
-                self.links, self._link_joints, self._link_caps, strict=True
+            for k, (link, (pivot, gear), (force, torque)) in enumerate(
+                zip(self.links, self._link_joints, self._link_caps, strict=True)
             ):
                 mu = patch(*link.position)
-                pivot.max_force, gear.max_force = mu * force, mu * torque
+                if mu != self._link_mu[k]:  # a link changes patch rarely; setting a cap costs more than reading
+                    self._link_mu[k] = mu
+                    pivot.max_force, gear.max_force = mu * force, mu * torque
 
     def _add_world(self, world: World) -> None:
         xmin, ymin, xmax, ymax = world.bounds
