@@ -52,7 +52,7 @@ def test_u1_kind():
     assert np.diff(np.sort(forward)).max() <= 0.02 and 0.15 <= np.median(forward) <= 0.40
     assert np.all(rotation > 0)
     # Missed (README): the lateral sign. The robot drags on the line 0.16 m to the -s side of the object
-    # and the chain pulls it towards that line: dy -0.033 m against Appendix A's +0.052 m, in every run.
+    # and the object drifts towards it: dy -0.034 m against Appendix A's +0.052 m, in every run.
     assert np.all(lateral < 0) and PAPER.model("U1").mean[1] > 0
 
 
