@@ -51,8 +51,9 @@ def test_u1_kind():
     # Met: one cluster (no gap over 2 cm), rotation of Appendix A's sign in every run.
     assert np.diff(np.sort(forward)).max() <= 0.02 and 0.15 <= np.median(forward) <= 0.40
     assert np.all(rotation > 0)
-    # Missed (README): the lateral sign. The robot drags on the line 0.16 m to the -s side of the object
-    # and the object drifts towards it: dy -0.034 m against Appendix A's +0.052 m, in every run.
+    # Missed (README): the lateral sign. The car drags on the line 0.16 m to the -s side of the object,
+    # pulling from 16-22 degrees off phi, and the object follows the pull: dy -0.034 m against Appendix A's
+    # +0.052 m, in every run.
     assert np.all(lateral < 0) and PAPER.model("U1").mean[1] > 0
 
 
