@@ -46,7 +46,7 @@ from tailkit.errors import TailkitError
 from tailkit.execution import PLANNERS
 from tailkit.motion_models import Primitive
 from tailkit.planning.rrt import MODES, NEAREST_RULES, PlannerConfig, check_pose_free, grow_tree
-from tailkit.planning.search import GOAL_TERMS, Plan, Search, check_alpha
+from tailkit.planning.search import GOAL_TERMS, J1_READINGS, J2_READINGS, Plan, Search, check_alpha
 from tailkit.planning.tree import Tree, check_tree_memory, inputs_digest
 from tailkit.primitives import PrimitiveSet
 from tailkit.shapes import OBJECT_SHAPES
@@ -299,7 +299,7 @@ def _demo(args: argparse.Namespace) -> int:
     print(f"figure written to {out / 'primitives.png'}\n")
 
     tree = _tree(args, world, primitive_set, start, request)
-    search = Search(tree, goal, goal_term=args.goal_term)
+    search = Search(tree, goal, goal_term=args.goal_term, j1=args.j1, j2=args.j2)
     plans = [search.plan([a1, 1.0 - a1, 0.0]) for a1 in paper.FIG8_ALPHA1]
     print(f"\nFig. 8: plans from {paper.START} to (1, -1, pi) in a tree of {len(tree)} vertices")
     _print_plans(plans, paper.FIG8_PAPER)
@@ -432,7 +432,7 @@ def _plan(args: argparse.Namespace) -> int:
     start = check_pose_free(world, args.start, primitive_set.system.r, "start")
     goal = check_pose_free(world, args.goal, primitive_set.system.r, "goal")
     tree = _tree(args, world, primitive_set, start, _tree_request(args, world, primitive_set, start))
-    plan = Search(tree, goal, goal_term=args.goal_term).plan(alpha)
+    plan = Search(tree, goal, goal_term=args.goal_term, j1=args.j1, j2=args.j2).plan(alpha)
     _print_plans([plan])
     print(
         f"{'step':>4} {'primitive':>9} {'phi (rad)':>10} {'dir':>4} {'time (s)':>9} {'spread (m)':>11}  predicted state"
@@ -450,13 +450,19 @@ def _plan(args: argparse.Namespace) -> int:
     return 0
 
 
-def _search_options(p: argparse.ArgumentParser, nearest: str = "plain", goal_term: str = "every") -> None:
-    """NEAREST's rule and J2's goal term; the defaults are the paper's (Alg. 2, Eq. 3)."""
+def _search_options(p: argparse.ArgumentParser) -> None:
+    """NEAREST's rule and the search's readings of J1 and J2; the defaults are tailkit's (docs: decisions)."""
+    nearest = PlannerConfig.nearest
     p.add_argument("--nearest", choices=NEAREST_RULES, default=nearest, help=f"NEAREST rule (default {nearest})")
-    p.add_argument("--goal-term", choices=GOAL_TERMS, default=goal_term, help=f"J2's goal term (default {goal_term})")
+    for flag, choices, what in (
+        ("--goal-term", GOAL_TERMS, "where J2's goal term counts"),
+        ("--j1", J1_READINGS, "what J1 counts of each primitive's motions"),
+        ("--j2", J2_READINGS, "how J2 reads Pr(X_oi)"),
+    ):
+        p.add_argument(flag, choices=choices, default=choices[0], help=f"{what} (default {choices[0]})")
 
 
-def _tree_options(p: argparse.ArgumentParser, nodes: int, nearest: str = "plain", goal_term: str = "every") -> None:
+def _tree_options(p: argparse.ArgumentParser, nodes: int) -> None:
     p.add_argument("--scenario", choices=SCENARIOS, default="open", help="world: open arena or Fig. 12 obstacle")
     p.add_argument("--nodes", type=_positive_int, default=nodes, help=f"tree vertices (default {nodes})")
     p.add_argument("--particles", type=_positive_int, default=64, help="particles a vertex (default 64)")
@@ -475,7 +481,7 @@ def _tree_options(p: argparse.ArgumentParser, nodes: int, nearest: str = "plain"
         default=[-1],
         help="rotation directions: -1 clockwise (the paper's), 1 counterclockwise (default -1)",
     )
-    _search_options(p, nearest, goal_term)
+    _search_options(p)
     p.add_argument("--seed", type=_seed, default=0, help="seed of the random generator (default 0)")
     p.add_argument(
         "--tree",
@@ -521,7 +527,11 @@ def _sweep(args: argparse.Namespace) -> int:
     # Every task, the output file, the tree's memory and the scheduler's address are checked here, and the
     # results file is locked, before a cluster starts.
     tasks = sweep.sweep_tasks(
-        args.figures, range(args.seed, args.seed + args.seeds), args.nodes, args.particles, args.nearest, args.goal_term
+        args.figures,
+        range(args.seed, args.seed + args.seeds),
+        n_nodes=args.nodes,
+        n_particles=args.particles,
+        **{k: getattr(args, k) for k in ("nearest", "goal_term", "j1", "j2")},
     )
     check_tree_memory(args.nodes, args.particles)
     check_output_file(args.out, "--out")
@@ -542,8 +552,7 @@ def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(prog="tailkit", description=__doc__.splitlines()[0])
     sub = parser.add_subparsers(dest="command", required=True)
     demo = sub.add_parser("demo", help="primitives and the Fig. 8 plans for the paper's scenario")
-    # The demo reproduces Fig. 8 with the options that give its kinds of plan (README, 'Objectives').
-    _tree_options(demo, 250_000, nearest="affinity", goal_term="final")
+    _tree_options(demo, 250_000)
     _alpha_option(demo, "--execute-alpha", [0.0002, 0.9998], "preferences of the plan executed in the simulation")
     demo.add_argument(
         "--planner", choices=PLANNERS, default="replanning", help="closed-loop planner (default replanning)"
@@ -616,7 +625,12 @@ def build_parser() -> argparse.ArgumentParser:
     plan.set_defaults(func=_plan)
     sw = sub.add_parser("sweep", help="seed sweeps of Fig. 8 and Fig. 12 on Dask (resumable JSON lines)")
     sw.add_argument("--figures", nargs="+", choices=("fig8", "fig12"), default=["fig8", "fig12"], help="figures")
-    sw.add_argument("--seeds", type=_positive_int, default=10, help="seeds a figure (default 10)")
+    sw.add_argument(
+        "--seeds",
+        type=_positive_int,
+        default=20,
+        help="seeds a figure (default 20: 0-9, where the readings were chosen, and 10-19)",
+    )
     sw.add_argument("--seed", type=_seed, default=0, help="first seed (default 0)")
     sw.add_argument("--nodes", type=_positive_int, default=250_000, help="vertices a tree (default 250000)")
     sw.add_argument("--particles", type=_positive_int, default=64, help="particles a vertex (default 64)")

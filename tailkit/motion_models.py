@@ -215,52 +215,76 @@ class ToleranceRegion:
         return (inside * w).sum(axis=-1) / w.sum(axis=-1)
 
 
-# Gauss-Legendre nodes for `_gaussian_probability`; 64 nodes over +-8 sigma resolve a Gaussian to ~1e-10.
+# Gauss-Legendre nodes for `gaussian_region_probability`; 64 nodes over +-8 sigma resolve a Gaussian to ~1e-10.
 _GL_X, _GL_W = np.polynomial.legendre.leggauss(64)
 
 
-def _window_probability(mean: FloatArray, std: float, center: float, half: float) -> FloatArray:
-    """P(|wrap(theta - center)| <= half) for theta ~ N(mean, std^2), summed over the 2*pi copies."""
-    k = np.arange(-3, 4)[:, None] if std < 1.0 else np.arange(-12, 13)[:, None]
+def _window_probability(mean: FloatArray, std: FloatArray, center: FloatArray, half: float) -> FloatArray:
+    """P(|wrap(theta - center)| <= half) for theta ~ N(mean, std^2), elementwise, summed over the 2*pi copies."""
+    k = np.arange(-3, 4) if np.max(std) < 1.0 else np.arange(-12, 13)
+    k = k.reshape((-1,) + (1,) * np.ndim(mean))
     lo = (center - half + TWO_PI * k - mean) / std
     hi = (center + half + TWO_PI * k - mean) / std
     return np.clip((ndtr(hi) - ndtr(lo)).sum(axis=0), 0.0, 1.0)
 
 
-def _gaussian_probability(mean: FloatArray, cov: FloatArray, target: FloatArray, region: ToleranceRegion) -> float:
-    """P(X in region around target) for X ~ N(mean, cov) in (x, y, theta), by nested Gauss-Legendre.
+def gaussian_region_probability(
+    means: ArrayLike, covs: ArrayLike, targets: ArrayLike, region: ToleranceRegion
+) -> FloatArray:
+    """P(X in ``region`` around its target) for X ~ N(mean, cov) in (x, y, theta), by nested Gauss-Legendre.
 
-    x runs over the disc clipped to mean +- 8 sigma_x; y over the disc's chord clipped to the conditional
-    mean +- 8 sigma_{y|x}; the heading window is integrated in closed form given (x, y).
+    Args:
+        means: (m, 3) means (m, m, rad); covs: (m, 3, 3) or one (3, 3) covariance; targets: (m, 3) or (3,).
+        region: the tolerance region (radius m, heading half-width rad).
+    Returns:
+        (m,) probabilities. x runs over the disc clipped to mean +- 8 sigma_x, y over the disc's chord
+        clipped to the conditional mean +- 8 sigma_{y|x} (64 nodes each resolve a Gaussian to ~1e-10); the
+        heading window is integrated in closed form given (x, y).
     """
-    mx, my, mt = mean
-    sxx, sxy, syy = cov[0, 0], cov[0, 1], cov[1, 1]
+    mu = np.atleast_2d(np.asarray(means, dtype=float))
+    m = len(mu)
+    cov = np.broadcast_to(np.asarray(covs, dtype=float), (m, 3, 3))
+    tgt = np.broadcast_to(np.asarray(targets, dtype=float), (m, 3))
+    out = np.empty(m)
+    for i in range(0, m, 256):  # bounded temporaries: (256, 64, 64) a block
+        sl = slice(i, i + 256)
+        out[sl] = _region_block(mu[sl], cov[sl], tgt[sl], region)
+    return out
+
+
+def _region_block(mu: FloatArray, cov: FloatArray, tgt: FloatArray, region: ToleranceRegion) -> FloatArray:
+    mx, my, mt = mu.T
+    sxx, sxy, syy = cov[:, 0, 0], cov[:, 0, 1], cov[:, 1, 1]
     sx = np.sqrt(sxx)
-    R, (cx, cy, ct) = region.radius, target
-    a, b = max(cx - R, mx - 8 * sx), min(cx + R, mx + 8 * sx)
-    if a >= b:
-        return 0.0
-    x = 0.5 * (b - a) * _GL_X + 0.5 * (a + b)  # (n,)
-    wx = 0.5 * (b - a) * _GL_W * np.exp(-0.5 * ((x - mx) / sx) ** 2) / (sx * np.sqrt(TWO_PI))
-    my_x = my + sxy / sxx * (x - mx)
-    sy_x = np.sqrt(max(syy - sxy**2 / sxx, 1e-300))
-    h = np.sqrt(np.clip(R**2 - (x - cx) ** 2, 0.0, None))
-    lo = np.maximum(cy - h, my_x - 8 * sy_x)
-    hi = np.minimum(cy + h, my_x + 8 * sy_x)
-    span = np.clip(hi - lo, 0.0, None)
-    y = 0.5 * span[:, None] * _GL_X[None, :] + 0.5 * (lo + hi)[:, None]  # (n, m)
-    wy = 0.5 * span[:, None] * _GL_W[None, :] * np.exp(-0.5 * ((y - my_x[:, None]) / sy_x) ** 2)
-    wy /= sy_x * np.sqrt(TWO_PI)
+    R, (cx, cy, ct) = region.radius, tgt.T
+    a, b = np.maximum(cx - R, mx - 8 * sx), np.minimum(cx + R, mx + 8 * sx)
+    empty = a >= b
+    b = np.where(empty, a, b)
+    half, mid = (0.5 * (b - a))[:, None], (0.5 * (a + b))[:, None]
+    x = half * _GL_X + mid  # (m, n)
+    wx = half * _GL_W * np.exp(-0.5 * ((x - mx[:, None]) / sx[:, None]) ** 2) / (sx[:, None] * np.sqrt(TWO_PI))
+    my_x = my[:, None] + (sxy / sxx)[:, None] * (x - mx[:, None])
+    sy_x = np.sqrt(np.maximum(syy - sxy**2 / sxx, 1e-300))[:, None, None]
+    h = np.sqrt(np.clip(R**2 - (x - cx[:, None]) ** 2, 0.0, None))
+    lo = np.maximum(cy[:, None] - h, my_x - 8 * sy_x[..., 0])
+    hi = np.minimum(cy[:, None] + h, my_x + 8 * sy_x[..., 0])
+    span = np.clip(hi - lo, 0.0, None)[..., None]
+    y = 0.5 * span * _GL_X + 0.5 * (lo + hi)[..., None]  # (m, n, n)
+    wy = 0.5 * span * _GL_W * np.exp(-0.5 * ((y - my_x[..., None]) / sy_x) ** 2) / (sy_x * np.sqrt(TWO_PI))
     if region.angle >= np.pi:
-        pt = 1.0
+        pt: FloatArray | float = 1.0
     else:
         # theta | (x, y) is Gaussian with a mean linear in (x, y) and a constant variance.
-        Spp = cov[:2, :2]
-        gain = np.linalg.solve(Spp, cov[:2, 2])
-        var = max(cov[2, 2] - cov[2, :2] @ gain, 1e-300)
-        mt_xy = mt + gain[0] * (x[:, None] - mx) + gain[1] * (y - my)
-        pt = _window_probability(mt_xy.ravel(), np.sqrt(var), ct, region.angle).reshape(y.shape)
-    return float(np.clip(np.sum(wx[:, None] * wy * pt), 0.0, 1.0))
+        gain = np.linalg.solve(cov[:, :2, :2], cov[:, :2, 2:])[..., 0]  # (m, 2)
+        var = np.maximum(cov[:, 2, 2] - np.einsum("mi,mi->m", cov[:, 2, :2], gain), 1e-300)
+        mt_xy = (
+            mt[:, None, None]
+            + gain[:, 0, None, None] * (x[..., None] - mx[:, None, None])
+            + gain[:, 1, None, None] * (y - my[:, None, None])
+        )
+        pt = _window_probability(mt_xy, np.sqrt(var)[:, None, None], ct[:, None, None], region.angle)
+    p = np.sum(wx[..., None] * wy * pt, axis=(1, 2))
+    return np.where(empty, 0.0, np.clip(p, 0.0, 1.0))
 
 
 @dataclass(frozen=True, eq=False)
@@ -362,7 +386,7 @@ class GaussianMotionModel:
         s = _as_pose(state, "state")
         t = _as_pose(target, "target")
         mean = s + self.displacement_mean(phi, direction)
-        return _gaussian_probability(mean, self.displacement_cov(phi, direction), t, region)
+        return float(gaussian_region_probability(mean, self.displacement_cov(phi, direction), t, region)[0])
 
     def to_dict(self) -> dict:
         """JSON-ready dict in SI (use with a file whose length_unit is 'm')."""

@@ -29,9 +29,22 @@ from tqdm.auto import tqdm
 
 from tailkit.errors import TailkitError
 from tailkit.paper import DIRECTIONS, FIG8_ALPHA1, FIG12_PREFERENCES, GOAL, ROBOT_START, START
-from tailkit.planning.regimes import SAFER_BY, SAFETY_FROM, best_by_label, regime_map, safety_trade, time_allowance
+from tailkit.planning.regimes import (
+    PAPER_KINDS,
+    SAFER_BY,
+    SAFETY_FROM,
+    best_by_label,
+    composition,
+    goal_plan_census,
+    in_paper_order,
+    lower_hull,
+    paper_kind,
+    regime_map,
+    safety_trade,
+    time_allowance,
+)
 from tailkit.planning.rrt import NEAREST_RULES, PlannerConfig, grow_tree
-from tailkit.planning.search import GOAL_TERMS, Search
+from tailkit.planning.search import GOAL_TERMS, J1_READINGS, J2_READINGS, Search
 from tailkit.primitives import PrimitiveSet
 from tailkit.provenance import stamp
 from tailkit.storage import FolderLock, cut_torn_line, parse_json
@@ -41,8 +54,10 @@ from tailkit.world import World
 FIGURES = ("fig8", "fig12")
 #: The alpha1 values at which a Fig. 12 record measures what raising alpha3 does (`safety_trade`).
 TRADE_ALPHA1 = tuple(float(a) for a in np.logspace(-6, -2.5, 15))
-#: The paper's plan of each Fig. 8 preference: (the primitives it uses, its step count or None, the +- share).
-FIG8_TARGETS = {1e-5: ({"U0"}, 20, 0.3), 1e-4: ({"U1"}, 12, 0.3), 2e-4: ({"U1", "U2"}, None, 0.0), 3e-4: ({"U2"}, 4, 0)}
+#: The paper's kind of plan for each Fig. 8 preference (`tailkit.planning.regimes.PAPER_KINDS`).
+FIG8_KINDS = dict(zip(FIG8_ALPHA1, PAPER_KINDS, strict=True))
+#: The seed sets the frequency table reports apart: the readings were chosen on the first, the second is held out.
+SEED_SETS = ((0, 10), (10, 20))
 
 
 @dataclass(frozen=True)
@@ -53,41 +68,38 @@ class SweepTask:
         figure: "fig8" (open arena, the four alpha1 values) or "fig12" (obstacle, the three paths).
         seed: the tree's seed.
         n_nodes, n_particles: tree size.
-        nearest: NEAREST rule (`tailkit.planning.rrt.NEAREST_RULES`).
-        goal_term: J2's goal term (`tailkit.planning.search.GOAL_TERMS`).
+        nearest: NEAREST rule (`tailkit.planning.rrt.NEAREST_RULES`; default `PlannerConfig`'s).
+        goal_term, j1, j2: the search's readings (`tailkit.planning.search.Search`; default its own).
     """
 
     figure: str
     seed: int
     n_nodes: int = 250_000
     n_particles: int = 64
-    nearest: str = "plain"
-    goal_term: str = "every"
+    nearest: str = PlannerConfig.nearest
+    goal_term: str = GOAL_TERMS[0]
+    j1: str = J1_READINGS[0]
+    j2: str = J2_READINGS[0]
 
     def __post_init__(self) -> None:
         if self.figure not in FIGURES:
             raise TailkitError(f"figure must be one of {FIGURES}, got {self.figure!r}")
         integer_at_least(self.seed, "seed", 0)
         PlannerConfig(n_nodes=self.n_nodes, n_particles=self.n_particles, nearest=self.nearest)  # validates
-        if self.goal_term not in GOAL_TERMS:
-            raise TailkitError(f"goal_term must be one of {GOAL_TERMS}, got {self.goal_term!r}")
+        for name, allowed in (("goal_term", GOAL_TERMS), ("j1", J1_READINGS), ("j2", J2_READINGS)):
+            if getattr(self, name) not in allowed:
+                raise TailkitError(f"{name} must be one of {allowed}, got {getattr(self, name)!r}")
 
     @property
     def key(self) -> str:
         """Identifies the task in a results file."""
-        return f"{self.figure}/{self.nearest}/{self.goal_term}/{self.n_nodes}x{self.n_particles}/seed{self.seed}"
+        readings = f"{self.nearest}/{self.goal_term}/{self.j1}/{self.j2}"
+        return f"{self.figure}/{readings}/{self.n_nodes}x{self.n_particles}/seed{self.seed}"
 
 
-def sweep_tasks(
-    figures: Iterable[str],
-    seeds: Iterable[int],
-    n_nodes: int = 250_000,
-    n_particles: int = 64,
-    nearest: str = "plain",
-    goal_term: str = "every",
-) -> list[SweepTask]:
-    """Every figure x seed as a task."""
-    return [SweepTask(f, int(s), n_nodes, n_particles, nearest, goal_term) for f in figures for s in seeds]
+def sweep_tasks(figures: Iterable[str], seeds: Iterable[int], **options: object) -> list[SweepTask]:
+    """Every figure x seed as a task; ``options`` are `SweepTask`'s other fields."""
+    return [SweepTask(f, int(s), **options) for f in figures for s in seeds]  # type: ignore[arg-type]
 
 
 def _preferences(figure: str) -> dict[str, tuple[float, float, float]]:
@@ -105,23 +117,33 @@ def run_task(task: SweepTask) -> dict:
     tree = grow_tree(
         START, world, PrimitiveSet.paper(), config, np.random.default_rng(task.seed), ROBOT_START, progress=False
     )
-    search = Search(tree, GOAL, goal_term=task.goal_term)
+    search = Search(tree, GOAL, goal_term=task.goal_term, j1=task.j1, j2=task.j2)
     plans = {}
     for label, alpha in _preferences(task.figure).items():
         plan = search.plan(alpha)
         plans[label] = {
             "primitives": [p.name for p in plan.kinds],
             "counts": plan.counts,
+            "kind": paper_kind(plan.kinds),
             "nodes": plan.nodes.tolist(),
             "time_s": plan.time,
             "collision_likelihood": plan.collision_likelihood,
             "costs": plan.costs,
         }
     record: dict = {"key": task.key, "task": asdict(task), "plans": plans, "recorded": stamp()}
+    record["goal_plans"] = goal_plan_census(search)
     if task.figure == "fig8":
-        # Why a regime is missing: where each composition wins, and each composition's best plan.
-        record["regimes"] = [[r.low, r.high, r.label] for r in regime_map(search)]
+        # Why a regime is missing: where each composition wins, each composition's best plan, and the plans
+        # on the lower convex hull of (J1, J2), the only ones any alpha picks.
+        regimes = regime_map(search)
+        record["regimes"] = [[r.low, r.high, r.label] for r in regimes]
+        record["paper_order"] = in_paper_order(regimes)
         record["best"] = {label: best_by_label(search, alpha) for label, alpha in _preferences("fig8").items()}
+        J = search.objectives()
+        record["hull"] = [
+            [float(J[i, 0]), float(J[i, 1]), composition(tree.kinds[tree.path_to(int(search.candidates[i]))[1:]])]
+            for i in lower_hull(J[:, :2])
+        ]
     else:
         record["safety_trade"] = {
             take: {f"{a1:.3g}": safety_trade(search, a1, take) for a1 in TRADE_ALPHA1} for take in SAFETY_FROM
@@ -255,35 +277,34 @@ def dask_executor(scheduler: str | None = None, n_workers: int | None = None) ->
             yield client.get_executor()
 
 
-def _fig8_match(plan: dict, a1: float) -> bool:
-    kinds, steps, share = FIG8_TARGETS[a1]
-    used = {k for k, v in plan["counts"].items() if v > 0}
-    if used != kinds:
-        return False
-    n = sum(plan["counts"].values())
-    if a1 == 3e-4:
-        return 3 <= n <= 5
-    return steps is None or abs(n - steps) <= share * steps
-
-
 def fig8_frequencies(records: Sequence[dict]) -> dict[str, int]:
-    """Seeds (of the Fig. 8 records) whose plan is the paper's kind for each alpha1: {"1e-05": k, ...}."""
+    """Over the Fig. 8 records: seeds whose plan is the paper's kind (`FIG8_KINDS`) for each alpha1
+    ({"1e-05": k, ...}), and seeds whose regimes over alpha1 run in the paper's order ("order")."""
     recs = [r for r in records if r["task"]["figure"] == "fig8"]
-    return {f"{a1:g}": sum(_fig8_match(r["plans"][f"{a1:g}"], a1) for r in recs) for a1 in FIG8_ALPHA1}
+    out = {
+        f"{a1:g}": sum(paper_kind([int(p[1]) for p in r["plans"][f"{a1:g}"]["primitives"]]) == kind for r in recs)
+        for a1, kind in FIG8_KINDS.items()
+    }
+    out["order"] = sum(bool(r.get("paper_order")) for r in recs)
+    return out
 
 
 def fig12_frequencies(records: Sequence[dict]) -> dict[str, int]:
-    """Seeds where Path-2 differs from Path-1, is safer, and takes a time between Path-1's and Path-3's."""
+    """Over the Fig. 12 records: seeds where the three paths are distinct, Path-2 is less likely to collide
+    than Path-1, Path-2's time lies between Path-1's and Path-3's, Path-3 is U1-only, and all four."""
     recs = [r for r in records if r["task"]["figure"] == "fig12"]
-    out = {"differs": 0, "safer": 0, "time_between": 0, "all": 0}
+    out = dict.fromkeys(("distinct", "safer", "time_between", "path3_u1", "all"), 0)
     for r in recs:
         p1, p2, p3 = (r["plans"][k] for k in ("Path-1", "Path-2", "Path-3"))
-        differs = p1["nodes"] != p2["nodes"]
-        safer = p2["collision_likelihood"] < p1["collision_likelihood"]
-        between = p1["time_s"] <= p2["time_s"] <= p3["time_s"]
-        for k, v in (("differs", differs), ("safer", safer), ("time_between", between)):
+        checks = {
+            "distinct": len({tuple(p["nodes"]) for p in (p1, p2, p3)}) == 3,
+            "safer": p2["collision_likelihood"] < p1["collision_likelihood"],
+            "time_between": p1["time_s"] <= p2["time_s"] <= p3["time_s"],
+            "path3_u1": set(p3["primitives"]) == {"U1"},
+        }
+        for k, v in checks.items():
             out[k] += bool(v)
-        out["all"] += bool(differs and safer and between)
+        out["all"] += all(checks.values())
     return out
 
 
@@ -291,8 +312,8 @@ def fig8_regimes(records: Sequence[dict]) -> dict:
     """Over the Fig. 8 records that hold regime maps: how often each composition wins somewhere, and why U1 fails.
 
     Returns {"seeds": n, "wins_somewhere": {label: seeds}, "u1_vs_u2": [(allowed_s, actual_s), ...]}: at
-    alpha1 = 1e-4 the time (s) by which the best U1-only plan may be slower than the best U2-only plan and
-    still win (`tailkit.planning.regimes.time_allowance`), against how much slower it is (seeds holding both).
+    alpha1 = 1e-4 the time (s, as J1 counts it) by which the best U1-only plan may be slower than the best
+    U2-only plan and still win (`tailkit.planning.regimes.time_allowance`), against how much slower it is.
     """
     recs = [r for r in records if r["task"]["figure"] == "fig8" and "regimes" in r]
     wins: Counter[str] = Counter()
@@ -321,48 +342,81 @@ def fig12_safety_trades(records: Sequence[dict]) -> dict[str, tuple[int, int, in
     return out
 
 
+def goal_plan_medians(records: Sequence[dict], figure: str = "fig8") -> dict[str, float]:
+    """The median over a figure's records of how many goal plans a tree holds of each kind
+    (`tailkit.planning.regimes.goal_plan_census`)."""
+    rows = [r["goal_plans"] for r in records if r["task"]["figure"] == figure and "goal_plans" in r]
+    return {k: float(np.median([row[k] for row in rows])) for k in rows[0]} if rows else {}
+
+
+def _seed_sets(records: Sequence[dict]) -> list[tuple[str, list[dict]]]:
+    """The records split by `SEED_SETS` (and one set for any other seeds), the empty sets left out."""
+    out = []
+    for lo, hi in SEED_SETS:
+        sub = [r for r in records if lo <= r["task"]["seed"] < hi]
+        if sub:
+            out.append((f"seeds {lo}-{hi - 1}", sub))
+    rest = [r for r in records if not any(lo <= r["task"]["seed"] < hi for lo, hi in SEED_SETS)]
+    if rest:
+        out.append(("other seeds", rest))
+    return out
+
+
 def frequency_table(records: Sequence[dict]) -> str:
-    """A Markdown table of `fig8_frequencies` and `fig12_frequencies`."""
-    n8 = sum(r["task"]["figure"] == "fig8" for r in records)
-    n12 = sum(r["task"]["figure"] == "fig12" for r in records)
-    lines = ["| figure | preference | paper's plan | seeds matching |", "|---|---|---|---|"]
-    paper = {1e-5: "U0 only, 20 +- 30 %", 1e-4: "U1 only, 12 +- 30 %", 2e-4: "U1/U2 mix", 3e-4: "U2 only, 3-5"}
-    for a1, k in zip(FIG8_ALPHA1, fig8_frequencies(records).values(), strict=True):
-        lines.append(f"| Fig. 8 | alpha1 = {a1:g} | {paper[a1]} | {k} / {n8} |")
-    f12 = fig12_frequencies(records)
+    """A Markdown table of `fig8_frequencies`, `fig12_frequencies`, the goal plans a tree holds and the
+    safety trades, one column a seed set (`SEED_SETS`)."""
+    sets = _seed_sets(records)
+    header = "| figure | preference | paper's plan | " + " | ".join(name for name, _ in sets) + " |"
+    lines = [header, "|---|---|---|" + "---|" * len(sets)]
+
+    def row(figure: str, what: str, paper: str, cells: list[str]) -> None:
+        lines.append(f"| {figure} | {what} | {paper} | " + " | ".join(cells) + " |")
+
+    def count(figure: str, sub: list[dict]) -> int:
+        return sum(r["task"]["figure"] == figure for r in sub)
+
+    f8 = [(fig8_frequencies(sub), count("fig8", sub)) for _, sub in sets]
+    targets = ("U0 only, 14-26", "U1 only, 8-16", "mix, >= 2 U2 and >= 1 U1", "U2 only, 3-5")
+    paper = dict(zip(FIG8_ALPHA1, targets, strict=True))
+    for a1 in FIG8_ALPHA1:
+        row("Fig. 8", f"alpha1 = {a1:g}", paper[a1], [f"{f[f'{a1:g}']} / {n}" for f, n in f8])
+    row("Fig. 8", "alpha1 from 1e-6 to 1e-2", "U0, U1, mix, U2 in order", [f"{f['order']} / {n}" for f, n in f8])
+    f12 = [(fig12_frequencies(sub), count("fig12", sub)) for _, sub in sets]
     for name, what in (
-        ("differs", "Path-2 differs from Path-1"),
-        ("safer", "lower collision likelihood"),
-        ("time_between", "time between Path-1 and Path-3"),
-        ("all", "all three"),
+        ("distinct", "Path-1, Path-2, Path-3 distinct"),
+        ("safer", "Path-2 less likely to collide than Path-1"),
+        ("time_between", "Path-2's time between Path-1's and Path-3's"),
+        ("path3_u1", "Path-3 U1 only"),
+        ("all", "all four"),
     ):
-        lines.append(f"| Fig. 12 | Path-2 | {what} | {f12[name]} / {n12} |")
-    for take, (pairs, n_pairs, at, seeds) in fig12_safety_trades(records).items():
-        if n_pairs:
-            lines.append(
-                f"| Fig. 12 | raising alpha3 (weight from {take}) | a safer (-{SAFER_BY:.0%}), slower plan | "
-                f"{pairs} / {n_pairs} (seed, alpha1) pairs; at alpha1 = 1e-4 {at} / {seeds} seeds |"
-            )
-    reg = fig8_regimes(records)
-    if reg["seeds"]:
-        for label, k in reg["wins_somewhere"].items():
-            lines.append(f"| Fig. 8 | some alpha1 in [1e-6, 1e-2] | {label} is the optimum | {k} / {reg['seeds']} |")
-        if reg["u1_vs_u2"]:
-            allowed, actual = np.median(np.array(reg["u1_vs_u2"]), axis=0)
-            lines.append(
-                f"| Fig. 8 | alpha1 = 0.0001 | U1 only beats U2 only if <= {allowed:.0f} s slower (median) | "
-                f"it is {actual:.0f} s slower |"
+        row("Fig. 12", "Path-1/2/3", what, [f"{f[name]} / {n}" for f, n in f12])
+    medians = [goal_plan_medians(sub) for _, sub in sets]
+    if all(medians):
+        for kind in (*PAPER_KINDS, "other"):
+            cells = [f"{m[kind]:.0f} of {m['goal plans']:.0f}" for m in medians]
+            row("Fig. 8", "goal plans a tree holds (median)", kind, cells)
+    for take in SAFETY_FROM:
+        trades = [fig12_safety_trades(sub)[take] for _, sub in sets]
+        if any(t[1] for t in trades):
+            row(
+                "Fig. 12",
+                f"raising alpha3 (weight from {take})",
+                f"a safer (-{SAFER_BY:.0%}), slower plan",
+                [f"{p} / {n} (seed, alpha1) pairs" for p, n, _, _ in trades],
             )
     return "\n".join(lines)
 
 
 __all__ = [
+    "FIG8_KINDS",
     "FIGURES",
+    "SEED_SETS",
     "NEAREST_RULES",
     "SweepTask",
     "dask_executor",
     "fig8_frequencies",
     "fig8_regimes",
+    "goal_plan_medians",
     "fig12_frequencies",
     "fig12_safety_trades",
     "frequency_table",

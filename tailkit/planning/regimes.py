@@ -15,10 +15,11 @@ alone, so a higher alpha3 can also hand the choice to a faster, less accurate pl
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
-from numpy.typing import ArrayLike
+from numpy.typing import ArrayLike, NDArray
 
 from tailkit.errors import TailkitError
 from tailkit.motion_models import Primitive
@@ -32,6 +33,28 @@ ALPHA1_GRID = np.logspace(-6, -2, 161)
 SAFETY_FROM = ("accuracy", "both")
 #: `safety_trade` counts a plan as safer when its collision likelihood is lower by at least this much.
 SAFER_BY = 0.05
+
+
+#: The paper's kinds of plan (Fig. 8), each with the step counts it allows: U0-only with 14-26 steps,
+#: U1-only with 8-16, the U1/U2 mix with at least 2 U2 and at least 1 U1 (and no U0), U2-only with 3-5.
+PAPER_KINDS = ("U0-only", "U1-only", "mix", "U2-only")
+#: The regimes over alpha1 in the paper's order (Fig. 8: U0, U1, the mix, U2).
+PAPER_ORDER = ("U0", "U1", "U1+U2", "U2")
+
+
+def paper_kind(kinds: ArrayLike) -> str | None:
+    """Which of `PAPER_KINDS` a plan with these primitive kinds (indices 0-2 or `Primitive`) is, or None."""
+    k = np.asarray(kinds, dtype=int).ravel()
+    n0, n1, n2 = (int(np.count_nonzero(k == p)) for p in range(3))
+    if n1 == n2 == 0 and 14 <= n0 <= 26:
+        return "U0-only"
+    if n0 == n2 == 0 and 8 <= n1 <= 16:
+        return "U1-only"
+    if n0 == 0 and n1 >= 1 and n2 >= 2:
+        return "mix"
+    if n0 == n1 == 0 and 3 <= n2 <= 5:
+        return "U2-only"
+    return None
 
 
 def composition(kinds: ArrayLike) -> str:
@@ -118,6 +141,47 @@ def best_by_label(search: Search, alpha: ArrayLike) -> dict[str, dict[str, float
     return dict(sorted(out.items(), key=lambda kv: kv[1]["J"]))
 
 
+def lower_hull(points: ArrayLike) -> NDArray[np.intp]:
+    """The rows of ``points`` (m, 2), (J1, J2) of goal plans, that some alpha1 in (0, 1) picks with alpha3 = 0.
+
+    Minimizing alpha1 J1 + (1 - alpha1) J2 picks a vertex of the lower-left convex hull; the result lists
+    those rows from the least J1 (the largest alpha1) to the least J2 (the smallest). A plan above the hull
+    (a mix above the line joining a U1-only and a U2-only plan, say) is chosen by no alpha.
+    """
+    q = np.asarray(points, dtype=float)
+    if q.ndim != 2 or q.shape[1] != 2 or not np.all(np.isfinite(q)):
+        raise TailkitError(f"points must be a finite (m, 2) array of (J1, J2), got shape {q.shape}")
+    if len(q) == 0:
+        return np.zeros(0, np.intp)
+    order = np.lexsort((q[:, 1], q[:, 0]))
+    hull: list[int] = []
+    for i in order:
+        if hull and q[i, 1] >= q[hull[-1], 1]:
+            continue  # no better in J2 than a plan that is no worse in J1
+        while len(hull) >= 2:
+            (ax, ay), (bx, by) = q[hull[-2]], q[hull[-1]]
+            if (bx - ax) * (q[i, 1] - ay) - (by - ay) * (q[i, 0] - ax) <= 0:
+                hull.pop()  # the middle point lies on or above the chord
+            else:
+                break
+        hull.append(int(i))
+    return np.array(hull, np.intp)
+
+
+def goal_plan_census(search: Search) -> dict[str, int]:
+    """How many goal plans of ``search`` (its candidates) are of each of `PAPER_KINDS`, in all, and "other"."""
+    tree = search.tree
+    counts = dict.fromkeys((*PAPER_KINDS, "other"), 0)
+    for n in search.candidates:
+        counts[paper_kind(tree.kinds[tree.path_to(int(n))[1:]]) or "other"] += 1
+    return {"goal plans": len(search.candidates), **counts}
+
+
+def in_paper_order(regimes: Sequence[Regime]) -> bool:
+    """Whether the regimes over alpha1 are U0, U1, the U1/U2 mix and U2, in that order and no other."""
+    return tuple(r.label for r in regimes) == PAPER_ORDER
+
+
 def preference(alpha1: float, alpha3: float, take: str = "accuracy") -> FloatArray:
     """The preferences (3,) for a time weight alpha1 and a safety weight alpha3, alpha3's weight taken from ``take``.
 
@@ -173,6 +237,12 @@ def time_allowance(best: dict[str, dict[str, float]], label: str, rival: str, al
 
 __all__ = [
     "ALPHA1_GRID",
+    "PAPER_KINDS",
+    "PAPER_ORDER",
+    "goal_plan_census",
+    "in_paper_order",
+    "lower_hull",
+    "paper_kind",
     "SAFER_BY",
     "SAFETY_FROM",
     "Regime",

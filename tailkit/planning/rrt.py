@@ -72,10 +72,10 @@ from tailkit.validation import FloatArray, generator, integer_at_least
 from tailkit.world import World
 
 MODES = ("simple", "adjustable")
-NEAREST_RULES = ("plain", "affinity")
+NEAREST_RULES = ("composition", "affinity", "plain")
+PROPORTIONS = ("equal", "sampled")
 #: Smallest kernel bandwidth (m) of a particle in the collision likelihood: the root's particles coincide.
 MIN_BANDWIDTH = 1e-3
-_MIXED = 3
 _MAX_EMPTY_BATCHES = 50
 #: Points a cell of NEAREST's grid holds on average when laid out (measured: see _NearestIndex).
 _PER_CELL = 16.0
@@ -118,8 +118,10 @@ class PlannerConfig:
     batch_fraction: float = 0.125
     max_batch: int = 8192
     chunks: int = 2
-    nearest: str = "plain"
+    nearest: str = "composition"
     switch_probability: float = 0.3
+    class_power: float = 3.0
+    proportions: str = "equal"
 
     def __post_init__(self) -> None:
         for name, low in (("n_nodes", 2), ("n_particles", 1), ("path_samples", 2), ("max_batch", 1), ("chunks", 1)):
@@ -128,6 +130,8 @@ class PlannerConfig:
             raise TailkitError(f"mode must be one of {MODES}, got {self.mode!r}")
         if self.nearest not in NEAREST_RULES:
             raise TailkitError(f"nearest must be one of {NEAREST_RULES}, got {self.nearest!r}")
+        if self.proportions not in PROPORTIONS:
+            raise TailkitError(f"proportions must be one of {PROPORTIONS}, got {self.proportions!r}")
         prims = tuple(Primitive.parse(p) for p in self.allowed)
         if not prims or len(set(prims)) != len(prims):
             raise TailkitError(f"allowed must name at least one of U0, U1, U2, each once; got {self.allowed!r}")
@@ -142,6 +146,8 @@ class PlannerConfig:
             v = getattr(self, name)
             if not np.isfinite(v) or v < 0 or (name == "u0_min_distance" and v <= 0):
                 raise TailkitError(f"{name} must be finite and >= 0 (u0_min_distance > 0), got {v!r}")
+        if not (np.isfinite(self.class_power) and self.class_power >= 0):
+            raise TailkitError(f"class_power must be finite and >= 0, got {self.class_power!r}")
         if not 0.0 <= self.switch_probability <= 1.0:
             raise TailkitError(f"switch_probability must lie in [0, 1], got {self.switch_probability!r}")
         if not 0.0 < self.batch_fraction <= 1.0:
@@ -178,6 +184,8 @@ class _NearestIndex:
 
     def add(self, ids: NDArray[np.intp], points: FloatArray) -> None:
         k, begin = len(ids), self.count
+        if k == 0:
+            return
         self.ids[begin : begin + k] = ids
         self.points[begin : begin + k] = points
         self.count += k
@@ -245,7 +253,7 @@ class _Workspace:
         self.good = np.empty(size, np.bool_)
         self.path_xy = np.empty((size, path_samples, 2))
         self.path_clearance = np.empty((size, path_samples))
-        self.time, self.robot = np.empty(size), np.empty((size, 3))
+        self.time, self.move_time, self.robot = np.empty(size), np.empty(size), np.empty((size, 3))
         self.clear, self.away = np.empty(size), np.empty((size, 2))
 
 
@@ -264,6 +272,7 @@ class _Batch:
     new: FloatArray
     ok: NDArray[np.bool_]
     time: FloatArray
+    move_time: FloatArray  # the part of time spent in u
     robot: FloatArray
     clear: FloatArray  # the robot path's clearance beyond robot_radius (m)
     away: FloatArray  # (n, 2) unit direction away from the nearest wall or obstacle at the tightest point
@@ -316,26 +325,31 @@ def grow_tree(
     prims = np.full(N, -1, np.int8)
     phis, dirs, dists = np.zeros(N), np.zeros(N, np.int8), np.zeros(N, np.float32)
     particles, weights = np.empty((N, P, 3), np.float32), np.empty((N, P), np.float32)
-    e_time, e_coll = np.zeros(N), np.zeros(N)
-    lineage = np.full(N, -1, np.int8)  # the one primitive a vertex's path used, _MIXED, or -1 (root)
+    e_time, e_move, e_coll = np.zeros(N), np.zeros(N), np.zeros(N)
+    comp = np.zeros(N, np.int8)  # the set of primitives a vertex's path used, as bits 1 << p (root 0)
     states[0], robots[0] = q0, robot0
     particles[0], weights[0] = q0, 1.0 / P
     # The kernel maps the arrays' pages in the background (a fresh page costs several us to fault in).
     populating = threading.Thread(target=_populate, args=((particles, weights),), daemon=True)
     populating.start()
 
-    # NEAREST's indexes: the whole tree, and for each primitive the vertices of pure lineage (and the root).
-    index = {
-        key: _NearestIndex(N, world.bounds) for key in ("all", *(cfg.allowed if cfg.nearest == "affinity" else ()))
-    }
+    # NEAREST's indexes: the whole tree, and one a class of vertices (`_classes`); the root is in the pure ones.
+    index: dict = {key: _NearestIndex(N, world.bounds) for key in ("all", *_classes(cfg))}
     for key in index:
-        index[key].add(np.zeros(1, np.intp), _embed(states[:1], cfg.theta_weight))
+        if key == "all" or key in [1 << p for p in cfg.allowed]:
+            index[key].add(np.zeros(1, np.intp), _embed(states[:1], cfg.theta_weight))
 
     workspaces = [_Workspace(cfg.max_batch, P, cfg.path_samples) for _ in range(cfg.chunks)]
     sqrt = np.stack([primitive_set.model(p).cov_sqrt for p in Primitive])  # once: U0's model is built per call
 
+    # SAMPLE's odds of each allowed primitive. With proportions="equal": each primitive's shortfall against
+    # an equal share of the tree after the next batch, over its success rate in the last batch, so that the
+    # primitives hold equal shares of the vertices (Sec. VI-C: "equally distributed over 250,000 nodes").
+    rate, count = np.ones(len(cfg.allowed)), np.zeros(len(cfg.allowed))
+    odds: list[FloatArray | None] = [None]
+
     def candidates(size: int, chunk_rng: np.random.Generator, n: int, ws: _Workspace) -> _Batch:
-        b = _extend(states[:n], robots[:n], index, world, primitive_set, cfg, chunk_rng, size, ws)
+        b = _extend(states[:n], robots[:n], index, world, primitive_set, cfg, chunk_rng, size, ws, odds[0])
         b.ok &= _propagate(b, particles, weights, world, primitive_set, cfg, chunk_rng, ws, sqrt)
         return b
 
@@ -345,9 +359,9 @@ def grow_tree(
         prims[sl], phis[sl], dirs[sl], dists[sl] = b.prim[idx], b.phi[idx], b.sign[idx], b.d[idx]
         np.take(b.particles, idx, axis=0, out=particles[sl])  # type: ignore[arg-type]  # no (k, P, 3) temporary
         np.take(b.weights, idx, axis=0, out=weights[sl])  # type: ignore[arg-type]
-        e_time[sl], e_coll[sl] = b.time[idx], b.collision[idx]  # type: ignore[index]
-        up = lineage[b.near[idx]]  # parents are older than the batch, so the parts are independent
-        lineage[sl] = np.where((up < 0) | (up == b.prim[idx]), b.prim[idx], _MIXED)
+        e_time[sl], e_move[sl], e_coll[sl] = b.time[idx], b.move_time[idx], b.collision[idx]  # type: ignore[index]
+        # parents are older than the batch, so the parts are independent
+        comp[sl] = comp[b.near[idx]] | (np.int8(1) << b.prim[idx])
 
     n = 1
     # A batch is split into `chunks` parts, each with its own child generator, computed by threads (numpy
@@ -373,6 +387,17 @@ def grow_tree(
                 kept.append(np.flatnonzero(b.ok)[: N - n])
                 starts.append(n)
                 n += len(kept[-1])
+            if cfg.proportions == "equal":
+                tried = sum(np.bincount(b.prim, minlength=3)[list(cfg.allowed)] for b in batches)
+                added = sum(
+                    np.bincount(b.prim[k], minlength=3)[list(cfg.allowed)] for b, k in zip(batches, kept, strict=True)
+                )
+                rate = np.where(tried > 0, (added + 1.0) / (tried + 1.0), rate)
+                count += added
+                nxt = min(cfg.max_batch, max(16.0, np.ceil(cfg.batch_fraction * n)))
+                short = max((count.sum() + nxt * rate.mean()) / len(count), count.max()) - count
+                short = np.maximum(short, 1e-3 * nxt)
+                odds[0] = (short / rate) / (short / rate).sum()
             # The parts are stored in parallel too: the particle copies are most of the storing.
             list(pool.map(store, batches, kept, starts))
             bar.update(n - n_before)
@@ -381,7 +406,7 @@ def grow_tree(
                 index,
                 np.arange(len(index["all"]), n),
                 states[len(index["all"]) : n],
-                lineage[len(index["all"]) : n],
+                _labels(cfg, comp[len(index["all"]) : n]),
                 cfg.theta_weight,
             )
     populating.join()
@@ -391,8 +416,10 @@ def grow_tree(
         "robot_start": robot0.tolist(),
         "world": {"width": world.width, "height": world.height, "obstacles": len(world.obstacles)},
         "inputs": inputs_digest(primitive_set, world),
+        # Each primitive's one-step covariance (SI, model frame): J2's per-transition reading needs it.
+        "transition_covariances": {p.name: primitive_set.model(p).cov.tolist() for p in Primitive},
     }
-    return Tree(states, robots, parents, prims, phis, dirs, dists, particles, weights, e_time, e_coll, meta)
+    return Tree(states, robots, parents, prims, phis, dirs, dists, particles, weights, e_time, e_move, e_coll, meta)
 
 
 _MADV_POPULATE_WRITE = 23  # Linux 5.14+: fault pages in, writable, without changing their contents
@@ -416,12 +443,32 @@ def _populate(arrays: tuple[NDArray, ...]) -> None:
             madvise(start, end - start, _MADV_POPULATE_WRITE)
 
 
-def _index_add(index: dict, ids: NDArray[np.intp], states: FloatArray, lineage: NDArray[np.int8], w: float) -> None:
+def _classes(cfg: PlannerConfig) -> list[int]:
+    """The classes of vertices NEAREST may look among, as sets of primitives (bits 1 << p): none for "plain";
+    one a primitive for "affinity"; every composition of the allowed primitives for "composition"."""
+    if cfg.nearest == "plain":
+        return []
+    bits = [1 << p for p in cfg.allowed]
+    if cfg.nearest == "affinity":
+        return bits
+    full = sum(bits)
+    return [c for c in range(1, full + 1) if c & full == c]
+
+
+def _labels(cfg: PlannerConfig, comp: NDArray[np.int8]) -> NDArray[np.int8]:
+    """Each vertex's class (`_classes`): its path's primitive if pure ("affinity"; 0 when mixed) or its
+    path's composition ("composition")."""
+    if cfg.nearest == "affinity":
+        return np.where((comp & (comp - 1)) == 0, comp, 0).astype(np.int8)
+    return comp
+
+
+def _index_add(index: dict, ids: NDArray[np.intp], states: FloatArray, labels: NDArray[np.int8], w: float) -> None:
     points = _embed(states, w)
     index["all"].add(ids, points)
     for key, idx in index.items():
         if key != "all":
-            m = lineage == key
+            m = labels == key
             idx.add(ids[m], points[m])
 
 
@@ -435,13 +482,15 @@ def _extend(
     rng: np.random.Generator,
     size: int,
     ws: _Workspace | None = None,
+    odds: FloatArray | None = None,
 ) -> _Batch:
-    """SAMPLE, NEAREST and NEW_STATE for a batch of ``size`` candidates (``ws``: buffers to reuse)."""
+    """SAMPLE, NEAREST and NEW_STATE for a batch of ``size`` candidates (``ws``: buffers to reuse; ``odds``:
+    SAMPLE's probability of each allowed primitive, default uniform)."""
     ws = ws or _Workspace(size, 1, cfg.path_samples)
     r = primitive_set.system.r
     hw, hh = 0.5 * world.width, 0.5 * world.height
     target = np.column_stack([world.sample_free(size, rng, clearance=r), rng.uniform(-np.pi, np.pi, size)])
-    prim = rng.choice(np.array([int(p) for p in cfg.allowed], np.int8), size)
+    prim = rng.choice(np.array([int(p) for p in cfg.allowed], np.int8), size, p=odds)
     sign = rng.choice(np.array(cfg.directions, float), size)
     phi = rng.uniform(0.0, TWO_PI, size)
     d_max = primitive_set.system.max_drag_distance
@@ -452,18 +501,27 @@ def _extend(
     delta = frame_to_world(local, phi, sign)
     query = _embed(target - delta, cfg.theta_weight)
     near = index["all"].query(query)
-    if cfg.nearest == "affinity":
-        # Most samples extend a vertex reached by the same primitive only (or the root).
+    if cfg.nearest != "plain":
+        # Most samples extend a vertex of a class that the sampled primitive keeps (`_classes`).
         stay = rng.random(size) >= cfg.switch_probability
-        for p in cfg.allowed:
-            m = np.flatnonzero(stay & (prim == p))
-            if m.size:
-                near[m] = index[p].query(query[m])
+        cls = (np.int8(1) << prim).astype(np.int8)
+        if cfg.nearest == "composition":
+            for p in cfg.allowed:
+                m = np.flatnonzero(prim == p)
+                keep = np.array([c for c in _classes(cfg) if c >> p & 1], np.int8)
+                # A class of k primitives is kept by k of them; odds k**-class_power favour the pure ones.
+                odds_c = np.array([bin(c).count("1") for c in keep], float) ** -cfg.class_power
+                cls[m] = rng.choice(keep, m.size, p=odds_c / odds_c.sum())
+        for c in np.unique(cls[stay]):
+            m = np.flatnonzero(stay & (cls == c))
+            if len(index[int(c)]):
+                near[m] = index[int(c)].query(query[m])
     new = states[near] + delta
     new[:, 2] = wrap_to_pi(new[:, 2])
     ok = world.discs_free(new[:, :2], r) & world.segments_free(states[near, :2], new[:, :2], clearance=r)
-    time, robot, clear, away = ws.time[:size], ws.robot[:size], ws.clear[:size], ws.away[:size]
-    time.fill(0.0), robot.fill(0.0), clear.fill(-np.inf), away.fill(0.0)  # type: ignore[func-returns-value]
+    time, move_time, robot = ws.time[:size], ws.move_time[:size], ws.robot[:size]
+    clear, away = ws.clear[:size], ws.away[:size]
+    time.fill(0.0), move_time.fill(0.0), robot.fill(0.0), clear.fill(-np.inf), away.fill(0.0)  # type: ignore[func-returns-value]
     for p in cfg.allowed:
         m = np.flatnonzero((prim == p) & ok)
         # Most rejected candidates' paths cross a wall at a point every such path passes through: skip
@@ -473,7 +531,7 @@ def _extend(
             m = m[bound >= cfg.robot_radius - 1e-9]
         if m.size == 0:
             continue
-        batch, _ = primitive_set.path_batch(p, states[near[m]], robots[near[m]], phi[m], sign[m], d[m], new[m])
+        batch, parts = primitive_set.path_batch(p, states[near[m]], robots[near[m]], phi[m], sign[m], d[m], new[m])
         xy, c = ws.path_xy[: len(m)], ws.path_clearance[: len(m)]
         kernels.path_clearances(
             batch.segment_poses, batch.cumulative_lengths, batch.turns, batch.lengths, batch.radii, hw, hh, xy, c
@@ -494,9 +552,10 @@ def _extend(
         )
         away[m] = grad / np.maximum(np.linalg.norm(grad, axis=1, keepdims=True), 1e-12)
         time[m] = batch.total_lengths / primitive_set.speed(p)
+        move_time[m] = np.abs(batch.lengths[:, parts[1]]).sum(axis=1) / primitive_set.speed(p)
         robot[m] = batch.ends
     ok &= clear >= 0.0
-    return _Batch(target, near, states[near], prim, phi, sign, d, local, new, ok, time, robot, clear, away)
+    return _Batch(target, near, states[near], prim, phi, sign, d, local, new, ok, time, move_time, robot, clear, away)
 
 
 def kernel_bandwidth(xy: FloatArray, weights: FloatArray) -> FloatArray:

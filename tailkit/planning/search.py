@@ -41,19 +41,24 @@ from numpy.typing import ArrayLike, NDArray
 
 from tailkit.command import Command
 from tailkit.errors import PlanningError, TailkitError
-from tailkit.motion_models import Primitive, ToleranceRegion
+from tailkit.motion_models import Primitive, ToleranceRegion, gaussian_region_probability
 from tailkit.planning.tree import Tree, accumulate
 from tailkit.primitives import PrimitiveMotions, PrimitiveSet
 from tailkit.validation import FloatArray
 
 #: J1 counts milliseconds of robot navigation time: seconds times this.
 J1_UNIT = 1e3
-#: Where J2's goal term counts: "every" waypoint after the start (Eq. 3 as written) or the "final" one.
-GOAL_TERMS = ("every", "final")
+#: Where J2's goal term counts: the "final" waypoint or "every" waypoint after the start.
+GOAL_TERMS = ("final", "every")
+#: What J1 counts of an edge's robot motions: "move" (u, the primitive's own motion) or "all" (u-, u, u+).
+J1_READINGS = ("move", "all")
+#: How J2's reliability term reads Pr(X_oi): "transition" (one step of the edge's model from the parent's
+#: predicted state) or "particles" (the vertex's particle set, carried along the path from the root).
+J2_READINGS = ("transition", "particles")
 #: Tolerance of J2's reliability term around each predicted state: 5 cm, any heading. Measured on 250,000 x
 #: 64 trees: at 10 cm a U1 step is nearly as reliable as a U0 step (unreliability 0.036 against 0.022) and
 #: alpha1 = 1e-5 picks U1; at 5 cm (0.18 against 0.05; U2 0.77) it picks U0.
-TOLERANCE = ToleranceRegion(0.05)
+TOLERANCE = ToleranceRegion(0.06)
 #: Goal region: within 15 cm, any heading. The primitives' rotation is tied to their translation (U1
 #: turns about 4.9 rad in 27 cm), so the heading at the goal follows from the path rather than being
 #: steered; pass a ToleranceRegion with a smaller angle to ask for it.
@@ -134,6 +139,23 @@ def check_alpha(alpha: ArrayLike) -> FloatArray:
             f"alpha values must lie in [0, 1] and sum to 1 (alpha3 = 1 - alpha1 - alpha2), got {a.tolist()}"
         )
     return np.clip(a, 0.0, 1.0)
+
+
+def _transition_covariances(tree: Tree) -> FloatArray:
+    """The one-step model covariances (3, 3, 3) by primitive index, from the tree's metadata (`grow_tree`)."""
+    covs = tree.meta.get("transition_covariances")
+    try:
+        out = np.array([covs[p.name] for p in Primitive], dtype=float)  # type: ignore[index]
+    except (TypeError, KeyError, ValueError) as exc:
+        raise TailkitError(
+            "J2's per-transition reading needs the models' covariances in the tree's metadata "
+            "('transition_covariances', written by grow_tree); pass j2='particles' for a tree without them"
+        ) from exc
+    if out.shape != (3, 3, 3) or not np.all(np.isfinite(out)):
+        raise TailkitError(
+            f"the tree's transition_covariances must be three finite 3 x 3 matrices, got shape {out.shape}"
+        )
+    return out
 
 
 @dataclass(frozen=True, eq=False)
@@ -229,9 +251,13 @@ class Search:
     Args:
         tree: a grown tree.
         goal: goal pose (3,).
-        goal_region: where a plan must end (predicted state) and where J2's goal term counts particles.
-        tolerance: the region around every predicted state that J2's reliability term counts particles in.
-        goal_term: "every" (Eq. 3: J2's goal term at every waypoint after the start) or "final".
+        goal_region: where a plan must end (predicted state) and where J2's goal term counts.
+        tolerance: the region around every predicted state that J2's reliability term counts.
+        goal_term: "final" (J2's goal term at the last waypoint; default) or "every" (at every waypoint).
+        j1: "move" (J1 counts each primitive's u; default) or "all" (u-, u and u+); `J1_READINGS`.
+        j2: "transition" (the reliability term's Pr(X_oi) is one step of the edge's model from the parent's
+            predicted state; default) or "particles" (the vertex's particle set); `J2_READINGS`. The goal
+            term reads the particles either way: how close the belief about the state is to the goal.
     """
 
     def __init__(
@@ -240,20 +266,35 @@ class Search:
         goal: ArrayLike,
         goal_region: ToleranceRegion = GOAL_REGION,
         tolerance: ToleranceRegion = TOLERANCE,
-        goal_term: str = "every",
+        goal_term: str = "final",
+        j1: str = "move",
+        j2: str = "transition",
     ) -> None:
         g = np.asarray(goal, dtype=float)
         if g.shape != (3,) or not np.all(np.isfinite(g)):
             raise TailkitError(f"goal must be a finite pose (x, y, theta), got {goal!r}")
-        if goal_term not in GOAL_TERMS:
-            raise TailkitError(f"goal_term must be one of {GOAL_TERMS}, got {goal_term!r}")
+        for name, value, allowed in (
+            ("goal_term", goal_term, GOAL_TERMS),
+            ("j1", j1, J1_READINGS),
+            ("j2", j2, J2_READINGS),
+        ):
+            if value not in allowed:
+                raise TailkitError(f"{name} must be one of {allowed}, got {value!r}")
         self.tree, self.goal, self.goal_region, self.goal_term = tree, g, goal_region, goal_term
+        self.j1, self.j2 = j1, j2
         edge = tree.parents >= 0
-        self.time = accumulate(tree.parents, tree.edge_time)  # s
-        reliable = region_fraction(tree, tolerance, tree.states)
+        self.time = accumulate(tree.parents, tree.edge_time)  # s, every motion: the predicted execution time
+        self.j1_time = accumulate(tree.parents, tree.edge_move_time if j1 == "move" else tree.edge_time)  # s
+        if j2 == "transition":
+            # The one-step probability of landing within the tolerance of the prediction: one number a primitive.
+            zero = np.zeros(3)
+            within = gaussian_region_probability(np.zeros((3, 3)), _transition_covariances(tree), zero, tolerance)
+            per_edge = 1.0 - within[np.maximum(tree.kinds, 0)]
+        else:
+            per_edge = 1.0 - region_fraction(tree, tolerance, tree.states)
+        # The goal term reads the particles: 1 - their weighted share within the goal region.
         miss = 1.0 - region_fraction(tree, goal_region, g)
-        per_waypoint = 1.0 - reliable + (miss if goal_term == "every" else 0.0)
-        self.accuracy = accumulate(tree.parents, np.where(edge, per_waypoint, 0.0))
+        self.accuracy = accumulate(tree.parents, np.where(edge, per_edge + (miss if goal_term == "every" else 0), 0))
         self.collision = accumulate(tree.parents, tree.edge_collision)
         # The final waypoint's goal term, when it is not already in the sum.
         self.goal_miss = miss if goal_term == "final" else np.zeros(len(tree))
@@ -262,9 +303,9 @@ class Search:
 
     def objectives(self, nodes: ArrayLike | None = None) -> FloatArray:
         """(m, 3) objectives J1 (ms), J2, J3 of the plans ending at ``nodes`` (default: the candidates)."""
-        idx = self.candidates if nodes is None else np.asarray(nodes, dtype=np.intp)
+        idx = self.candidates if nodes is None else np.asarray(nodes, dtype=np.intp).ravel()
         return np.column_stack(
-            [self.time[idx] * J1_UNIT, self.accuracy[idx] + self.goal_miss[idx], self.collision[idx]]
+            [self.j1_time[idx] * J1_UNIT, self.accuracy[idx] + self.goal_miss[idx], self.collision[idx]]
         )
 
     def costs(self, alpha: ArrayLike) -> FloatArray:

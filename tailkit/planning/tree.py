@@ -34,7 +34,7 @@ from tailkit.primitives import PrimitiveSet
 from tailkit.storage import atomic_write, check_regular, json_number, open_regular, parse_json
 from tailkit.world import World
 
-TREE_FORMAT = "tailkit.tree/2"
+TREE_FORMAT = "tailkit.tree/3"
 
 
 @numba.njit(cache=True, nogil=True)
@@ -76,7 +76,9 @@ class Tree:
         distances: (n,) U0 drag distance d of the incoming edge (m), 0 for U1 and U2.
         particles: (n, P, 3) particles of the object pose (float32).
         weights: (n, P) particle weights, each row summing to 1 (float32).
-        edge_time: (n,) execution time of the incoming edge's u-, u, u+ (s); J1's term.
+        edge_time: (n,) execution time of the incoming edge's u-, u, u+ (s).
+        edge_move_time: (n,) the part of it spent in u, the primitive's own motion (s); J1's term
+            (`tailkit.planning.search`).
         edge_collision: (n,) likelihood that the edge's object or robot motion hits an obstacle; J3's term.
         meta: free metadata (configuration, seed, scenario), stored as JSON.
     """
@@ -91,6 +93,7 @@ class Tree:
     particles: NDArray[np.float32]
     weights: NDArray[np.float32]
     edge_time: NDArray[np.float64]
+    edge_move_time: NDArray[np.float64]
     edge_collision: NDArray[np.float64]
     meta: dict = field(default_factory=dict)
 
@@ -190,6 +193,7 @@ _DTYPES = {
     "particles": np.float32,
     "weights": np.float32,
     "edge_time": np.float64,
+    "edge_move_time": np.float64,
     "edge_collision": np.float64,
 }
 _SHAPES = {
@@ -417,18 +421,24 @@ def _check_values(a: dict, path: str | os.PathLike) -> None:
         bad[0] = False
         if bad.any():
             fail(f"{name} codes must be in {allowed}", bad)
-    for name in ("states", "robots", "phis", "distances", "particles", "weights", "edge_time", "edge_collision"):
+    floats = ("states", "robots", "phis", "distances", "particles", "weights", "edge_time", "edge_move_time")
+    for name in (*floats, "edge_collision"):
         bad = ~np.isfinite(a[name])
         if bad.any():
             fail(f"{name} must be finite", bad)
     for name, ok in (
         ("edge_time", a["edge_time"] >= 0),
+        ("edge_move_time", (a["edge_move_time"] >= 0) & (a["edge_move_time"] <= a["edge_time"])),
         ("distances", a["distances"] >= 0),
         ("edge_collision", (a["edge_collision"] >= 0) & (a["edge_collision"] <= 1)),
         ("weights", a["weights"] >= 0),
     ):
         if not ok.all():
-            fail(f"{name} out of range (edge_time, distances >= 0; edge_collision in [0, 1]; weights >= 0)", ~ok)
+            fail(
+                f"{name} out of range (edge_time, distances >= 0; edge_move_time in [0, edge_time]; "
+                "edge_collision in [0, 1]; weights >= 0)",
+                ~ok,
+            )
     path_time = accumulate(parents, a["edge_time"].astype(np.float64))
     if not np.isfinite(path_time).all():
         fail("every path's time must be finite (its edge times sum to infinity)", ~np.isfinite(path_time))
