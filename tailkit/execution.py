@@ -82,7 +82,7 @@ class ClosedLoopSettings:
     replan_particles: int = 32
     start_tolerance: float = 0.10 + 2 * TRACKER_ERROR
     max_steps: int = 60
-    goal_term: str = "every"
+    goal_term: str = GOAL_TERMS[0]
     observe_timeout: float = 5.0
     execute_timeout: float = 300.0
     stop_timeout: float = 5.0

@@ -15,8 +15,8 @@
   and executed with that object. A trial's shape is its models' (``Trial.shape``); results and summaries
   carry it.
 
-The trees use the NEAREST and J2 options that reproduce Fig. 8's plan kinds (`NEAREST`, `GOAL_TERM`: the
-measured reasons are in `tailkit.planning.rrt` and the README). Trials run in parallel processes through
+The trees and searches use the planner's defaults (`PlannerConfig`, `Search`), the readings chosen to
+reproduce Fig. 8's plan kinds (docs: decisions). Trials run in parallel processes through
 any `concurrent.futures.Executor` (default a local ``ProcessPoolExecutor``; a Dask client's
 ``get_executor()`` takes its place). Each trial is a picklable `Trial`; `run_trial` is a top-level function.
 Same seeds, same results. Units: m, s, rad.
@@ -51,13 +51,10 @@ from tailkit.primitives import PrimitiveSet
 from tailkit.sim.robot import SimulatedRobot
 from tailkit.world import World
 
-#: NEAREST rule and J2 goal term of the experiments' trees and searches (see the module docstring).
-NEAREST = "affinity"
-GOAL_TERM = "final"
 #: Closed-loop settings of the trials. Replanning after every motion (Sec. VI-B) grows one tree a motion, so
 #: the replanning trees are small: 5,000 vertices x 16 particles (about 0.5 s each; at the default 20,000 x 32
 #: a 30-step U0 trial took 50-90 s on 2 cores, too long for 10 trials a case).
-SETTINGS = ClosedLoopSettings(goal_term=GOAL_TERM, replan_nodes=5_000, replan_particles=16)
+SETTINGS = ClosedLoopSettings(replan_nodes=5_000, replan_particles=16)
 #: The primitives of each Fig. 9 column's kind of plan (its alpha is `tailkit.paper.FIG9_PREFERENCES`).
 COLUMN_PRIMITIVES: dict[str, tuple[Primitive, ...]] = {
     "U0-only": (Primitive.U0,),
@@ -234,7 +231,7 @@ def make_search(
     tree = grow_tree(
         start, world, primitive_set, config, np.random.default_rng(seed), robot_start=robot_start, progress=progress
     )
-    return Search(tree, goal, goal_term=GOAL_TERM)
+    return Search(tree, goal)
 
 
 def make_plan(
@@ -329,7 +326,7 @@ def fig9_trials(
         raise TailkitError(f"columns must be a non-empty selection of {tuple(paper.FIG9_PREFERENCES)}, got {chosen!r}")
     preferences = {label: a for label, a in paper.FIG9_PREFERENCES.items() if label in chosen}
     world = World.paper()
-    config = PlannerConfig(n_nodes=n_nodes, directions=paper.DIRECTIONS, nearest=NEAREST)
+    config = PlannerConfig(n_nodes=n_nodes, directions=paper.DIRECTIONS)
     plans = _plans_by_planner(primitive_set, world, config, seed, preferences, planners, progress)
     for k, (label, alpha) in enumerate(paper.FIG9_PREFERENCES.items()):
         if label not in preferences:
@@ -358,7 +355,7 @@ def fig12_trials(
     """The trials of Fig. 12: one tree in the obstacle world, the three paths x planners x ``trials``."""
     planners = _check_planners(planners)
     world = World.fig12()
-    config = PlannerConfig(n_nodes=n_nodes, directions=paper.DIRECTIONS, nearest=NEAREST)
+    config = PlannerConfig(n_nodes=n_nodes, directions=paper.DIRECTIONS)
     plans = _plans_by_planner(primitive_set, world, config, seed, paper.FIG12_PREFERENCES, planners, progress)
     return _expand("obstacle", plans, primitive_set, world, trials, seed, settings)
 

@@ -39,7 +39,7 @@ def obstacle_tree():
 @pytest.fixture(scope="module")
 def fig8_tree():
     # Large enough that every Fig. 8 preference finds its own kind of plan; about 4 s.
-    return _grow(40_000, n_particles=32, seed=0, nearest="affinity")
+    return _grow(40_000, n_particles=32, seed=0)
 
 
 def test_tree_arrays(simple_tree):
@@ -160,10 +160,14 @@ def test_plans_start_at_start_end_in_goal_and_costs_recompute(fig8_tree):
         assert GOAL_REGION.contains(plan.states[-1], paper.GOAL)
         # Recompute every objective from the plan's own paths and particles.
         motions = plan.robot_motions(PRIMS)
-        J1 = sum(m.time for m in motions) * 1000.0  # ms
-        rel = TOLERANCE.fraction(plan.particles[1:], plan.states[1:], plan.weights[1:])
-        # Eq. 3: the goal term at every waypoint after the start.
-        J2 = float(np.sum(1 - rel) + np.sum(1 - GOAL_REGION.fraction(plan.particles[1:], paper.GOAL, plan.weights[1:])))
+        assert plan.time == pytest.approx(sum(m.time for m in motions), rel=1e-9)
+        J1 = sum(m.times[1] for m in motions) * 1000.0  # ms of each primitive's u
+        # Per transition: 1 - P(one step of the model lands within the tolerance); the goal term at the end.
+        within = {
+            p: PRIMS.model(p).probability_within(np.zeros(3), 0.0, PRIMS.model(p).mean, TOLERANCE) for p in Primitive
+        }
+        J2 = sum(1 - within[k] for k in plan.kinds)
+        J2 += 1 - float(GOAL_REGION.fraction(plan.particles[-1], paper.GOAL, plan.weights[-1]))
         J3 = float(t.edge_collision[plan.nodes[1:]].sum())
         assert plan.costs["J1"] == pytest.approx(J1, rel=1e-9)
         assert plan.costs["J2"] == pytest.approx(J2, rel=1e-5)
@@ -275,6 +279,14 @@ def test_fig8_regimes_at_the_papers_scale():
     assert u1["U2"] > 0  # the measured gap: see the docstring
 
 
+def test_primitives_hold_equal_shares_of_the_tree():
+    """Sec. VI-C: the proportions of U0, U1 and U2 are equal over the tree, though U2's paths fail more often."""
+    counts = np.bincount(_grow(6000, seed=2).kinds[1:], minlength=3)
+    assert counts.max() - counts.min() <= 0.02 * counts.mean(), counts
+    sampled = np.bincount(_grow(6000, seed=2, proportions="sampled").kinds[1:], minlength=3)
+    assert sampled.max() - sampled.min() > 0.02 * sampled.mean(), sampled  # SAMPLE's uniform draw alone does not
+
+
 def test_a_tree_that_cannot_grow_is_a_clear_error():
     tiny = World(0.8, 0.8)
     with pytest.raises(PlanningError, match="the tree stopped growing"):
@@ -292,8 +304,9 @@ def test_truncated_tree_file(tmp_path):
 # ----- the paper's definitions on hand-built trees -----------------------------------------------------------
 
 
-def _hand_tree(states, parents, times, collisions=None, particles=None, spread=0.0, seed=0):
-    """A tree with the given predicted states (n, 3), parents, edge times (s) and P = 64 particles a vertex."""
+def _hand_tree(states, parents, times, collisions=None, particles=None, spread=0.0, seed=0, kinds=None, move=None):
+    """A tree with the given predicted states (n, 3), parents, edge times (s) and P = 64 particles a vertex; its
+    edges are U1 (or ``kinds``), the time of u is ``move`` (default: all of it), the models' covariances the paper's."""
     states = np.asarray(states, float)
     n, P = len(states), 64
     if particles is None:
@@ -303,31 +316,62 @@ def _hand_tree(states, parents, times, collisions=None, particles=None, spread=0
         states=states,
         robots=np.zeros((n, 3)),
         parents=np.asarray(parents, np.int32),
-        kinds=np.r_[-1, np.ones(n - 1)].astype(np.int8),
+        kinds=np.r_[-1, np.ones(n - 1) if kinds is None else kinds].astype(np.int8),
         phis=np.zeros(n),
         directions=np.r_[0, -np.ones(n - 1)].astype(np.int8),
-        distances=np.zeros(n, np.float32),
+        distances=np.r_[0.0, np.where(np.asarray(kinds if kinds is not None else [1] * (n - 1)) == 0, 0.1, 0.0)].astype(
+            np.float32
+        ),
         particles=np.asarray(particles, np.float32),
         weights=np.full((n, P), 1 / P, np.float32),
         edge_time=np.asarray(times, float),
+        edge_move_time=np.asarray(times if move is None else move, float),
         edge_collision=np.zeros(n) if collisions is None else np.asarray(collisions, float),
+        meta={"transition_covariances": {p.name: PRIMS.model(p).cov.tolist() for p in Primitive}},
     )
 
 
 GOAL = (1.0, -1.0, np.pi)
 
 
-def test_j1_counts_milliseconds():
-    t = _hand_tree([paper.START, (0.0, 0.0, 0.0), GOAL], [-1, 0, 1], [0.0, 2.5, 1.25])
-    plan = Search(t, GOAL).plan([1e-4, 1 - 1e-4, 0.0])
+def test_j1_counts_milliseconds_of_each_primitives_u():
+    # Two edges of 2.5 s and 1.25 s in all, 1.0 s and 0.5 s of them in u.
+    t = _hand_tree([paper.START, (0.0, 0.0, 0.0), GOAL], [-1, 0, 1], [0.0, 2.5, 1.25], move=[0.0, 1.0, 0.5])
+    a = [1e-4, 1 - 1e-4, 0.0]
+    plan = Search(t, GOAL).plan(a)
     assert J1_UNIT == 1000.0
-    assert plan.time == pytest.approx(3.75) and plan.costs["J1"] == pytest.approx(3750.0)
+    assert plan.time == pytest.approx(3.75) and plan.costs["J1"] == pytest.approx(1500.0)
+    assert Search(t, GOAL, j1="all").plan(a).costs["J1"] == pytest.approx(3750.0)
+    with pytest.raises(TailkitError, match="j1 must be one of"):
+        Search(t, GOAL, j1="u-")
+
+
+def test_j2_reliability_per_transition_or_from_the_particles():
+    """Per transition, a step's term is 1 - P(one step of its model lands within the tolerance of the
+    prediction): one number a primitive, whatever the particles; from the particles, the share outside."""
+    from tailkit.motion_models import gaussian_region_probability
+
+    # Root -> U1 -> U2 -> U0 (at the goal), the particles 10 cm off their predictions at the two middle steps.
+    states = [paper.START, (0.0, 0.0, 0.0), (0.5, -0.5, 0.0), GOAL]
+    particles = np.repeat(np.asarray(states, float)[:, None, :], 64, axis=1)
+    particles[1:3, :, 0] += 0.1
+    t = _hand_tree(states, [-1, 0, 1, 2], [0.0, 1.0, 1.0, 1.0], particles=particles, kinds=[1, 2, 0])
+    a = [1e-4, 1 - 1e-4, 0.0]
+    step = [
+        1 - gaussian_region_probability(np.zeros(3), PRIMS.model(p).cov, np.zeros(3), TOLERANCE)[0] for p in (1, 2, 0)
+    ]
+    assert step[0] < 0.05 < 0.5 < step[1] and step[2] < 1e-6  # U1 reliable, U2 not, U0 almost exactly
+    assert Search(t, GOAL).plan(a).costs["J2"] == pytest.approx(sum(step))
+    assert Search(t, GOAL, j2="particles").plan(a).costs["J2"] == pytest.approx(2.0)  # two steps all outside
+    bare = Tree(**{**{k: getattr(t, k) for k in Tree.array_names()}, "meta": {}})
+    with pytest.raises(TailkitError, match="covariances"):
+        Search(bare, GOAL)
 
 
 def test_j2_goal_term_summed_over_waypoints_as_eq3():
     # Root -> a (far from the goal) -> b (at the goal); all particles on their predicted states.
     t = _hand_tree([paper.START, (0.0, 0.0, 0.0), GOAL], [-1, 0, 1], [0.0, 1.0, 1.0])
-    every, final = Search(t, GOAL), Search(t, GOAL, goal_term="final")
+    every, final = Search(t, GOAL, goal_term="every", j2="particles"), Search(t, GOAL, j2="particles")
     a = [1e-4, 1 - 1e-4, 0.0]
     assert every.plan(a).costs["J2"] == pytest.approx(1.0)  # waypoint a misses the goal, b hits it
     assert final.plan(a).costs["J2"] == pytest.approx(0.0)
@@ -347,8 +391,11 @@ def test_j2_goal_heading_option():
     turned = t.particles.copy()
     turned[2, ::2, 2] -= 0.5
     t2 = _hand_tree(t.states, t.parents, t.edge_time, particles=turned)
-    J2 = Search(t2, GOAL, goal_region=ToleranceRegion(0.15, 0.2), goal_term="final").plan(a).costs["J2"]
-    assert J2 == pytest.approx(1 - TOLERANCE.fraction(turned[2], GOAL) + 0.5, abs=1e-6)
+    for j2 in ("transition", "particles"):
+        headed2 = Search(t2, GOAL, goal_region=ToleranceRegion(0.15, 0.2), j2=j2)
+        assert headed2.plan(a).costs["J2"] == pytest.approx(headed2.accuracy[2] + 0.5, abs=1e-6)
+    particles = Search(t2, GOAL, goal_region=ToleranceRegion(0.15, 0.2), j2="particles")
+    assert particles.accuracy[2] == pytest.approx(1 - TOLERANCE.fraction(turned[2], GOAL), abs=1e-6)
 
 
 def test_j3_resolves_likelihoods_below_one_particle():
@@ -391,8 +438,7 @@ def test_plain_nearest_is_algorithm_2():
     from tailkit.planning import rrt
 
     t = _grow(400, seed=5)
-    cfg = PlannerConfig(n_nodes=400, n_particles=24, directions=(-1,))
-    assert cfg.nearest == "plain"
+    cfg = PlannerConfig(n_nodes=400, n_particles=24, directions=(-1,), nearest="plain")
     index = {"all": rrt._NearestIndex(len(t), OPEN.bounds)}
     index["all"].add(np.arange(len(t)), rrt._embed(t.states, cfg.theta_weight))
     b = rrt._extend(t.states, t.robots, index, OPEN, PRIMS, cfg, np.random.default_rng(9), 300)
@@ -411,7 +457,7 @@ def test_same_tree_whatever_the_thread_count(monkeypatch):
     a = _grow(3000, seed=4)
     monkeypatch.setattr(rrt.os, "cpu_count", lambda: 1)
     b = _grow(3000, seed=4)
-    for name in ("states", "parents", "particles", "weights", "edge_time", "edge_collision"):
+    for name in Tree.array_names():
         assert getattr(a, name).tobytes() == getattr(b, name).tobytes(), name
 
 

@@ -8,9 +8,14 @@ import pytest
 from tailkit import TailkitError, paper
 from tailkit.motion_models import Primitive
 from tailkit.planning.regimes import (
+    PAPER_ORDER,
     best_by_label,
     candidate_labels,
     composition,
+    goal_plan_census,
+    in_paper_order,
+    lower_hull,
+    paper_kind,
     preference,
     regime_map,
     safety_trade,
@@ -18,19 +23,90 @@ from tailkit.planning.regimes import (
 )
 from tailkit.planning.rrt import PlannerConfig, grow_tree
 from tailkit.planning.search import Search
+from tailkit.planning.tree import Tree
 from tailkit.primitives import PrimitiveSet
 from tailkit.world import World
 
 
 def _search(world: World, n_nodes: int, seed: int) -> Search:
-    config = PlannerConfig(n_nodes=n_nodes, n_particles=8, directions=paper.DIRECTIONS, nearest="affinity")
+    config = PlannerConfig(n_nodes=n_nodes, n_particles=8, directions=paper.DIRECTIONS)
     tree = grow_tree(paper.START, world, PrimitiveSet.paper(), config, np.random.default_rng(seed), progress=False)
-    return Search(tree, paper.GOAL, goal_term="final")
+    return Search(tree, paper.GOAL)
 
 
 @pytest.fixture(scope="module")
 def search():
     return _search(World.paper(), 3000, 3)
+
+
+def test_lower_hull_is_what_some_alpha_picks():
+    rng = np.random.default_rng(0)
+    pts = np.column_stack([rng.uniform(5, 50, 300), rng.uniform(0, 4, 300)])
+    hull = lower_hull(pts)
+    assert np.all(np.diff(pts[hull, 0]) > 0) and np.all(np.diff(pts[hull, 1]) < 0)
+    picked = {int(np.argmin(a * pts[:, 0] + (1 - a) * pts[:, 1])) for a in np.logspace(-4, -0.01, 4000)}
+    assert picked == set(hull.tolist())  # every hull vertex is some alpha's optimum, and nothing else is
+    square = np.array([[10.0, 3.0], [20.0, 2.0], [30.0, 0.5], [20.0, 2.5], [15.0, 2.6]])
+    assert lower_hull(square).tolist() == [0, 2]  # (20, 2) lies above the chord from (10, 3) to (30, 0.5)
+    with pytest.raises(TailkitError, match=r"\(m, 2\)"):
+        lower_hull(np.zeros((3, 3)))
+
+
+def test_paper_kinds():
+    assert paper_kind([0] * 20) == "U0-only" and paper_kind([0] * 30) is None
+    assert paper_kind([1] * 12) == "U1-only" and paper_kind([1] * 7) is None
+    assert (
+        paper_kind([1, 2, 2, 2, 1, 1]) == "mix" and paper_kind([1, 1, 2]) is None and paper_kind([0, 1, 2, 2]) is None
+    )
+    assert paper_kind([2] * 4) == "U2-only" and paper_kind([2] * 6) is None
+
+
+def _four_kinds_tree() -> Tree:
+    """Four goal plans by hand: 20 U0, 12 U1, 1 U1 + 3 U2 + 2 U1 (Fig. 8's mix) and 4 U2, each step's u taking
+    1.5, 2.0 and 1.6 s for U0, U1, U2, and the last strike's particles half outside the goal region."""
+    chains = {0: [0] * 20, 1: [1] * 12, 2: [1, 2, 2, 2, 1, 1], 3: [2] * 4}
+    move = {0: 1.5, 1: 2.0, 2: 1.6}
+    states, parents, kinds, times = [paper.START], [-1], [-1], [0.0]
+    for row, chain in chains.items():
+        prev = 0
+        for i, k in enumerate(chain):
+            last = i == len(chain) - 1
+            states.append(paper.GOAL if last else (-1.5 + 0.1 * i, 1.8 - 0.3 * row, 0.0))
+            parents.append(prev), kinds.append(k), times.append(move[k])
+            prev = len(states) - 1
+    n, P = len(states), 16
+    particles = np.repeat(np.asarray(states, np.float32)[:, None, :], P, axis=1)
+    particles[-1, ::2, 0] += 0.5  # the fourth strike's particles: half of them 0.5 m off
+    prims = PrimitiveSet.paper()
+    return Tree(
+        states=np.asarray(states, float),
+        robots=np.zeros((n, 3)),
+        parents=np.asarray(parents, np.int32),
+        kinds=np.asarray(kinds, np.int8),
+        phis=np.zeros(n),
+        directions=np.r_[0, -np.ones(n - 1)].astype(np.int8),
+        distances=np.where(np.asarray(kinds) == 0, 0.15, 0.0).astype(np.float32),
+        particles=particles,
+        weights=np.full((n, P), 1 / P, np.float32),
+        edge_time=2.0 * np.asarray(times),
+        edge_move_time=np.asarray(times),
+        edge_collision=np.zeros(n),
+        meta={"transition_covariances": {p.name: prims.model(p).cov.tolist() for p in Primitive}},
+    )
+
+
+def test_regimes_run_in_the_papers_order_on_a_tree_of_the_four_kinds():
+    search = Search(_four_kinds_tree(), paper.GOAL)
+    regimes = regime_map(search)
+    assert tuple(r.label for r in regimes) == PAPER_ORDER and in_paper_order(regimes)
+    kinds = [paper_kind(search.plan([a1, 1 - a1, 0.0]).kinds) for a1 in paper.FIG8_ALPHA1]
+    assert kinds == ["U0-only", "U1-only", "mix", "U2-only"]
+    census = goal_plan_census(search)
+    assert census == {"goal plans": 4, "U0-only": 1, "U1-only": 1, "mix": 1, "U2-only": 1, "other": 0}
+    # With J1 counting every motion (twice u here) each boundary moves to half the alpha1.
+    every_motion = Search(_four_kinds_tree(), paper.GOAL, j1="all")
+    assert [paper_kind(every_motion.plan([a1, 1 - a1, 0.0]).kinds) for a1 in (1e-4, 2e-4)] == ["mix", "U2-only"]
+    assert not in_paper_order(regime_map(search, np.logspace(-6, -4.5, 20)))
 
 
 def test_composition_labels():

@@ -20,7 +20,7 @@ from tailkit.sweep import (
     sweep_tasks,
 )
 
-TINY = {"n_nodes": 1500, "n_particles": 8, "nearest": "affinity", "goal_term": "final"}
+TINY = {"n_nodes": 1500, "n_particles": 8}
 
 
 @pytest.fixture(scope="module")
@@ -38,7 +38,9 @@ def test_dask_sweep_appends_and_resumes(executor, tmp_path):
     records = run_sweep(tasks, out, executor, progress=False)
     assert [r["key"] for r in records] == [t.key for t in tasks]
     assert records[0] == first  # not redone
-    lines = [json.loads(line) for line in out.read_text().splitlines()[1:] if line.startswith('{"key": "fig8/affinity')]
+    lines = [
+        json.loads(line) for line in out.read_text().splitlines()[1:] if line.startswith('{"key": "fig8/composition')
+    ]
     assert len([r for r in read_results(out)]) == 3 and len(lines) == 2  # only the two missing tasks ran
     # The same seed gives the same plans, wherever the task ran.
     assert run_task(tasks[1])["plans"] == records[1]["plans"]
@@ -49,19 +51,25 @@ def test_dask_sweep_appends_and_resumes(executor, tmp_path):
 
 
 def test_any_executor_and_the_frequency_table(tmp_path):
-    tasks = sweep_tasks(["fig8", "fig12"], [4], **TINY)
+    tasks = sweep_tasks(["fig8", "fig12"], [4, 12], **TINY)
     with ThreadPoolExecutor(1) as pool:
         records = run_sweep(tasks, tmp_path / "s.jsonl", pool, progress=False)
     f8, f12 = fig8_frequencies(records), fig12_frequencies(records)
-    assert set(f8) == {"1e-05", "0.0001", "0.0002", "0.0003"} and all(0 <= v <= 1 for v in f8.values())
-    assert 0 <= f12["all"] <= min(f12["differs"], f12["safer"], f12["time_between"]) <= 1
+    assert set(f8) == {"1e-05", "0.0001", "0.0002", "0.0003", "order"} and all(0 <= v <= 2 for v in f8.values())
+    assert 0 <= f12["all"] <= min(f12["distinct"], f12["safer"], f12["time_between"], f12["path3_u1"]) <= 2
     table = frequency_table(records)
-    assert "| Fig. 8 | alpha1 = 1e-05 |" in table and "/ 1 |" in table
-    # Fig. 8 records carry the regime map and each composition's best plan, which the table summarizes.
+    # One column a seed set: seed 4 among the seeds the readings were chosen on, seed 12 among the held-out ones.
+    assert "| seeds 0-9 | seeds 10-19 |" in table.splitlines()[0]
+    assert "| Fig. 8 | alpha1 = 1e-05 |" in table and "/ 1 | " in table
+    for r in records:
+        census = r["goal_plans"]
+        assert census["goal plans"] == sum(v for k, v in census.items() if k != "goal plans")
     f8_record = next(r for r in records if r["task"]["figure"] == "fig8")
+    hull = f8_record["hull"]
+    assert all(a[0] < b[0] and a[1] > b[1] for a, b in zip(hull, hull[1:], strict=False))
+    # Fig. 8 records carry the regime map and each composition's best plan.
     reg = fig8_regimes(records)
-    assert reg["seeds"] == 1 and set(reg["wins_somewhere"]) == {label for _, _, label in f8_record["regimes"]}
-    assert "is the optimum | 1 / 1 |" in table
+    assert reg["seeds"] == 2 and {label for _, _, label in f8_record["regimes"]} <= set(reg["wins_somewhere"])
     f12_record = next(r for r in records if r["task"]["figure"] == "fig12")
     assert set(f12_record["safety_trade"]) == {"accuracy", "both"}
     assert "| Fig. 12 | raising alpha3 (weight from both) |" in table and "(seed, alpha1) pairs" in table

@@ -2,20 +2,28 @@
 
 One pass of the loop below is Alg. 2's lines 4-9 for a batch of samples at once:
 
-* SAMPLE: an object state uniform in the free space, phi uniform in [0, 2*pi), a primitive and a
-  rotation direction uniform over the allowed ones (and, for U0, a drag distance d).
-* NEAREST(X_rand, U(phi)): the vertex whose predicted successor under U(phi) lies nearest X_rand. The
-  models translate the object by the same mean for any start, so this is an exact nearest-neighbour query
-  at X_rand - mean (a grid of cells, `_NearestIndex`); poses are embedded as (x, y, w cos theta,
-  w sin theta) with w = ``theta_weight`` m/rad.
-  This is Alg. 2's rule and the default (``nearest="plain"``). ``nearest="affinity"`` is an option that is
-  not in the paper: with probability 1 - ``switch_probability`` NEAREST only considers the vertices whose
-  whole path from the root used the sampled primitive (and the root). Measured reason it exists: a plain
-  tree whose edges mix the primitives uniformly holds almost no pure U0 or U1 path of 10-20 steps (about
-  3**-depth of its vertices); on 250,000 x 64 trees (seed 0) the plain rule left no pure-U0 and no pure-U1
-  vertex in the goal region (of 1,175 vertices there; 100 and 82 pure-U0 and pure-U1 vertices in the whole
-  tree), so Fig. 8's single-primitive plans cannot exist in such a tree; with the affinity rule at
-  ``switch_probability = 0.3`` the goal region held 411 pure-U0 and 342 pure-U1 vertices.
+* SAMPLE: an object state uniform in the free space, phi uniform in [0, 2*pi), a primitive, a rotation
+  direction uniform over the allowed ones (and, for U0, a drag distance d). With ``proportions="equal"``
+  (the default) the primitive's odds are its shortfall against an equal share of the tree over its recent
+  success rate, so that U0, U1 and U2 hold equal shares of the vertices, as the paper's tree did ("the
+  proportion of U0, U1 and U2 were equally distributed over 250,000 nodes", Sec. VI-C); drawn uniformly
+  (``"sampled"``) U2, whose paths fail least, took 40 % of a 250,000-vertex tree and U1 28 %.
+* NEAREST(X_rand, U(phi), tau): the vertex whose predicted successor under U(phi) lies nearest X_rand.
+  The models translate the object by the same mean for any start, so this is an exact nearest-neighbour
+  query at X_rand - mean (a grid of cells, `_NearestIndex`); poses are embedded as (x, y, w cos theta,
+  w sin theta) with w = ``theta_weight`` m/rad. Alg. 2 gives NEAREST the sampled primitive, and the paper
+  reads its plans by the primitives they use (Fig. 8's U0-only, U1-only, U1 + U2 and U2-only). So by
+  default (``nearest="composition"``) every composition of primitives grows as an RRT of its own: with
+  probability 1 - ``switch_probability`` NEAREST looks only among the vertices whose path used exactly one
+  class of primitives that the sampled one keeps (U1 keeps U1-only, U0 + U1, U1 + U2 and U0 + U1 + U2), a
+  class of k primitives chosen with odds k**-``class_power``; otherwise among the whole tree, which is how
+  a class first gets vertices. The pure classes start at the root. ``"plain"`` is the whole tree always
+  (NEAREST without the primitive), ``"affinity"`` the pure classes only. Measured on 250,000 x 64 trees
+  with the paper's models (seeds 0-9; docs: decisions): a plain tree held no pure U0 or U1 path to the
+  goal (0 of 1,175 goal vertices, seed 0), so Fig. 8's single-primitive plans could not be chosen; the
+  affinity rule held pure paths but few mixes (a median of 50 U1/U2 mixes among about 1,400 goal plans),
+  and the mix was chosen at alpha1 = 2e-4 in 1-2 of 10 seeds; the composition rule holds all four kinds
+  (docs: results), k**-3 being the odds at which its selection seeds gave the most of Fig. 8's regimes.
 * NEW_STATE: the predicted state X_near + mean, kept only if the object's disc stays free along its
   (straight) transition and the robot's u-, u, u+ keep ``robot_radius`` from walls and obstacles (checked
   at ``path_samples`` poses with half their spacing as margin, which bounds the path between them).
@@ -28,8 +36,13 @@ One pass of the loop below is Alg. 2's lines 4-9 for a batch of samples at once:
   line 7; Sec. VI-B).
 * UPDATE_WEIGHT: every particle stands for a Gaussian kernel (the kernel-density reading of a particle
   set; bandwidth h = spread * P**(-1/6), Silverman's rule in 2-D, at least ``MIN_BANDWIDTH``). A particle
-  loses the share of its kernel whose object disc would overlap a wall or obstacle, Phi(-c / h) for a disc
-  clearance c (the clearance is a distance field, so locally linear); the weights are renormalized.
+  keeps the share of its kernel whose object disc stays off walls and obstacles, 1 - Phi(-c / h) for a disc
+  clearance c (the clearance is a distance field, so locally linear), and the weights are renormalized.
+  The paper normalizes "based on the average of X_new.particles" without saying what the update is:
+  dividing by the sum or by P times the average gives the same normalized weights, so the normalization is
+  the paper's; the update itself (a weight lost to a collision) is tailkit's reading. In the open arena no
+  particle comes near a wall often enough to matter (Fig. 8's plans are the same without it); with an
+  obstacle it is what makes a particle that would hit the box count less at the next step.
   UPDATE_COST: the edge's execution time and its collision likelihood: the weight the object's particles
   lost, or the robot's path, shifted with the object by a particle's offset, reaching an obstacle
   (Phi((t - c) / h) for an offset t towards the obstacle at the path's tightest point, clearance c). A 0/1
@@ -43,8 +56,7 @@ Batches: NEAREST sees the tree as it stood at the start of its batch, and a batc
 
 Random stream: SAMPLE's draws come first in each batch part's generator, PROPAGATE's model noise after, so
 the tree's states, parents and edges do not depend on how the noise is drawn; the noise is float32 normals
-(m, P, 3) since the compiled PROPAGATE (trees grown before it drew float64 normals by primitive, so their
-particles and weights differ for the same seed; states, parents, edges and their times are the same).
+(m, P, 3).
 """
 
 from __future__ import annotations
@@ -101,9 +113,12 @@ class PlannerConfig:
         max_batch: largest batch (vertices).
         chunks: parts a batch is split into, computed in parallel threads (the result depends on this
             number, not on the machine's cores).
-        nearest: "plain" (Alg. 2, the default) or "affinity" (the option described in the module docstring).
-        switch_probability: with ``nearest="affinity"``, the chance that NEAREST looks at the whole tree
-            rather than only at the vertices reached by the sampled primitive.
+        nearest: "composition" (the default), "affinity" or "plain" (the module docstring).
+        switch_probability: with "composition" or "affinity", the chance that NEAREST looks at the whole
+            tree rather than at one class of vertices.
+        class_power: with "composition", a class of k primitives is chosen with odds k**-class_power.
+        proportions: "equal" (the primitives hold equal shares of the tree; the default) or "sampled"
+            (SAMPLE draws the primitive uniformly).
     """
 
     n_nodes: int = 250_000

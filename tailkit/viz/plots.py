@@ -21,7 +21,15 @@ from matplotlib.patches import Rectangle as RectanglePatch
 from numpy.typing import ArrayLike
 
 from tailkit.motion_models import Primitive
-from tailkit.planning.regimes import ALPHA1_GRID, candidate_labels, regime_map
+from tailkit.planning.regimes import (
+    ALPHA1_GRID,
+    PAPER_KINDS,
+    candidate_labels,
+    composition,
+    lower_hull,
+    paper_kind,
+    regime_map,
+)
 from tailkit.planning.search import Plan, Search, non_dominated
 from tailkit.planning.tree import Tree
 from tailkit.primitives import PrimitiveMotions, PrimitiveSet
@@ -36,6 +44,15 @@ if TYPE_CHECKING:  # only for hints: importing the plots does not pull in the si
 
 MOTION_COLOURS = {"init": "tab:green", "move": "tab:purple", "term": "tab:orange"}
 PRIMITIVE_COLOURS = {"U0": "0.45", "U1": "tab:green", "U2": "tab:pink"}
+#: Fig. 8's colours for the paper's kinds of plan (gray, green, sky blue, magenta) and the rest.
+KIND_COLOURS = {"U0-only": "0.35", "U1-only": "tab:green", "mix": "deepskyblue", "U2-only": "magenta", None: "0.85"}
+
+
+def plan_title(plan: Plan) -> str:
+    """A plan's kind (`tailkit.planning.regimes.paper_kind`, else its composition) and its counts, e.g.
+    "U1-only: 14 U1" or "U0+U1+U2: 2 U0 + 3 U1 + 2 U2"."""
+    kind = paper_kind(plan.kinds) or composition(plan.kinds) or "empty"
+    return f"{kind}: " + " + ".join(f"{n} {p}" for p, n in plan.counts.items() if n)
 
 
 def _axes(ax: Axes | None, figsize: tuple[float, float] = (6, 5)) -> Axes:
@@ -332,7 +349,7 @@ def plot_pareto(search: Search, plan: Plan | None = None, ax: Axes | None = None
 
     Args:
         search: the tree's search; its candidates are the plans shown.
-        plan: the plan to mark (e.g. the slider's).
+        plan: the plan to mark (e.g. the slider's), at its J1 and J2.
         ax: axes to draw on.
         safety: include J3 in the front and colour the points by it (default: when the tree's world has
             obstacles).
@@ -351,11 +368,83 @@ def plot_pareto(search: Search, plan: Plan | None = None, ax: Axes | None = None
     order = np.argsort(t[front])
     ax.plot(t[front][order], J[front, 1][order], "o-", color="tab:red", ms=4, lw=1, label="non-dominated")
     if plan is not None:
-        ax.plot(plan.time, plan.costs["J2"], "*", color="gold", ms=16, mec="k", zorder=6, label="this plan")
-    ax.set_xlabel("predicted execution time J1 (s)")
+        ax.plot(
+            plan.costs["J1"] / 1e3, plan.costs["J2"], "*", color="gold", ms=16, mec="k", zorder=6, label="this plan"
+        )
+    ax.set_xlabel("time J1 counts (s)")
     ax.set_ylabel("J2 (accuracy cost)")
     ax.legend(loc="upper right", fontsize=8)
     return ax
+
+
+class PlanArtists:
+    """A plan on ``ax``, made once and changed in place by `update` (live sliders): the object's path in the
+    primitives' colours, its waypoints, and the robot's paths (grey). The world and the goal are drawn once."""
+
+    def __init__(self, ax: Axes, primitive_set: PrimitiveSet, world: World, goal: ArrayLike, animated: bool = True):
+        self.ax, self.primitive_set = ax, primitive_set
+        plot_world(world, ax)
+        g = np.asarray(goal, dtype=float)
+        ax.plot(g[0], g[1], "*", color="gold", ms=14, mec="k", zorder=6, label="goal")
+        self.robot = ax.plot([], [], color="0.6", lw=0.8, zorder=2)[0]
+        self.paths = {
+            p.name: ax.plot([], [], color=c, lw=3, zorder=5, label=p.name)[0]
+            for p, c in ((Primitive(i), PRIMITIVE_COLOURS[Primitive(i).name]) for i in range(3))
+        }
+        self.points = ax.plot([], [], "o", color="k", ms=4, zorder=6)[0]
+        for a in (self.robot, *self.paths.values(), self.points, ax.title):
+            a.set_animated(animated)
+        ax.legend(loc="upper right", fontsize=8)
+
+    def update(self, plan: Plan, title: str = "") -> None:
+        """Show ``plan`` (and ``title`` above it)."""
+        robot = [np.vstack([m.sample(0.03)[:, :2], [np.nan, np.nan]]) for m in plan.robot_motions(self.primitive_set)]
+        xy = np.vstack(robot) if robot else np.empty((0, 2))
+        self.robot.set_data(xy[:, 0], xy[:, 1])
+        for name, line in self.paths.items():
+            seg = [
+                np.vstack([plan.states[i, :2], plan.states[i + 1, :2], [np.nan, np.nan]])
+                for i, p in enumerate(plan.kinds)
+                if p.name == name
+            ]
+            xy = np.vstack(seg) if seg else np.empty((0, 2))
+            line.set_data(xy[:, 0], xy[:, 1])
+        self.points.set_data(plan.states[:, 0], plan.states[:, 1])
+        self.ax.set_title(title)
+
+
+class HullArtists:
+    """Every goal plan of ``search`` at (J1 s, J2), coloured by the paper's kind (`KIND_COLOURS`), the lower
+    convex hull of those points (`tailkit.planning.regimes.lower_hull`: the only plans some alpha1 picks),
+    and a marker `update` moves to the slider's plan."""
+
+    def __init__(self, ax: Axes, search: Search, animated: bool = True) -> None:
+        self.ax = ax
+        J = search.objectives()
+        t = search.tree
+        kinds = [paper_kind(t.kinds[t.path_to(int(n))[1:]]) for n in search.candidates]
+        for kind in (None, *PAPER_KINDS):
+            m = np.array([k == kind for k in kinds], bool)
+            if m.any():
+                ax.scatter(
+                    J[m, 0] / 1e3,
+                    J[m, 1],
+                    s=7 if kind else 4,
+                    color=KIND_COLOURS[kind],
+                    zorder=3 if kind else 2,
+                    label=kind or "other goal plans",
+                )
+        hull = lower_hull(J[:, :2])
+        ax.plot(J[hull, 0] / 1e3, J[hull, 1], "-", color="k", lw=1, zorder=4, label="lower convex hull")
+        self.marker = ax.plot([], [], "*", color="gold", ms=16, mec="k", zorder=6, label="this plan")[0]
+        self.marker.set_animated(animated)
+        ax.set_xlabel("time J1 counts (s)")
+        ax.set_ylabel("J2 (accuracy cost)")
+        ax.legend(loc="upper right", fontsize=8)
+
+    def update(self, plan: Plan) -> None:
+        """Mark ``plan``."""
+        self.marker.set_data([plan.costs["J1"] / 1e3], [plan.costs["J2"]])
 
 
 def plot_regimes(
