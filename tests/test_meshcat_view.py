@@ -4,8 +4,12 @@ from __future__ import annotations
 
 import base64
 import gc
+import json
 import math
+import os
 import re
+import secrets
+import signal
 import subprocess
 import sys
 import textwrap
@@ -19,6 +23,7 @@ import numpy as np
 import psutil  # test extra
 import pytest
 import umsgpack  # meshcat's own dependency (u-msgpack-python)
+import websocket  # jupyter-server's dependency (websocket-client)
 
 from tailkit.command import Command
 from tailkit.errors import GeometryError
@@ -172,6 +177,77 @@ def test_server_listens_on_loopback_only(view: MeshcatView) -> None:
     with urllib.request.urlopen(view.url, timeout=5) as page:  # the viewer page is served
         assert page.status == 200
         assert "meshcat" in page.read().decode("utf-8", "replace").lower()
+
+
+_NOTEBOOK_URL_SCRIPT = """
+import os, sys
+from tailkit.system import TailSystem
+from tailkit.viz.meshcat_view import MeshcatView
+from tailkit.world import World
+with MeshcatView(World.paper(), TailSystem.paper(), 3) as view:
+    print(view.url, view.notebook_url)
+"""
+
+
+def _urls_under(runtime: Path, servers: dict[int, dict[str, Any]]) -> tuple[str, str]:
+    """A view's ``url`` and ``notebook_url`` in a child process whose runtime folder lists ``servers`` by pid."""
+    runtime.mkdir(exist_ok=True)
+    for pid, info in servers.items():
+        (runtime / f"jpserver-{pid}.json").write_text(json.dumps(info))
+    env = dict(os.environ, JUPYTER_RUNTIME_DIR=str(runtime))
+    run = subprocess.run([sys.executable, "-c", _NOTEBOOK_URL_SCRIPT], env=env, capture_output=True, text=True, timeout=600)
+    assert run.returncode == 0, run.stderr
+    url, notebook_url = run.stdout.split()
+    return url, notebook_url
+
+
+def test_notebook_url_goes_through_the_kernels_own_jupyter_server(tmp_path: Path) -> None:
+    """Under a Jupyter server (here this test process, the child's parent) the view's address is a path on
+    that server; another server on the machine (a process that is no ancestor of the kernel) is never named."""
+    sibling = subprocess.Popen([sys.executable, "-c", "pass"])
+    sibling.wait(timeout=600)
+    other = {sibling.pid: {"base_url": "/user/someone-else/", "port": 8888}}
+    url, notebook_url = _urls_under(tmp_path / "runtime", {**other, os.getpid(): {"base_url": "/user/ada/"}})
+    port = int(url.rsplit(":", 1)[1].split("/")[0])
+    assert notebook_url == f"/user/ada/proxy/127.0.0.1:{port}/static/"
+    # No Jupyter server above the kernel (a plain Python process): the direct address.
+    url, notebook_url = _urls_under(tmp_path / "alone", other)
+    assert notebook_url == url
+
+
+def test_page_and_websocket_work_through_jupyter_server_proxy(view: MeshcatView, tmp_path: Path) -> None:
+    """The viewer page opens its websocket beside itself, so both work under jupyter-server-proxy's path."""
+    token = secrets.token_hex(16)
+    env = dict(os.environ, HOME=str(tmp_path), JUPYTER_RUNTIME_DIR=str(tmp_path / "runtime"))
+    args = [sys.executable, "-m", "jupyter", "server", "--no-browser", "--ip=127.0.0.1", "--port=0",
+            f"--IdentityProvider.token={token}", "--allow-root", f"--ServerApp.root_dir={tmp_path}"]  # fmt: skip
+    with (tmp_path / "server.log").open("wb") as log:
+        server = subprocess.Popen(args, env=env, stdout=log, stderr=subprocess.STDOUT, start_new_session=True)
+    try:
+        deadline = time.monotonic() + 300.0  # a hang guard: the server answers within seconds when idle
+        info: list[Path] = []
+        while not info:
+            assert server.poll() is None and time.monotonic() < deadline, (tmp_path / "server.log").read_text()
+            info = list((tmp_path / "runtime").glob(f"jpserver-{server.pid}.json"))
+            time.sleep(0.2)
+        base = json.loads(info[0].read_text())["url"].rstrip("/")
+        port = int(view.url.rsplit(":", 1)[1].split("/")[0])
+        proxied = f"{base}/proxy/127.0.0.1:{port}"
+        auth = {"Authorization": f"token {token}"}
+        with urllib.request.urlopen(urllib.request.Request(f"{proxied}/static/", headers=auth), timeout=30) as page:
+            html = page.read().decode("utf-8")
+        assert 'viewer.connect(new URL("..", location.href)' in html and 'src="main.min.js"' in html
+        # The page's websocket address for this location: the proxied meshcat root, which sends the scene.
+        ws = websocket.create_connection(
+            proxied.replace("http", "ws", 1) + "/", header=[f"Authorization: token {token}"], origin=base, timeout=30
+        )
+        try:
+            assert len(ws.recv()) > 0
+        finally:
+            ws.close()
+    finally:
+        os.killpg(server.pid, signal.SIGTERM)
+        server.wait(timeout=60)
 
 
 # --------------------------------------------------------------------------------------------------

@@ -18,7 +18,15 @@ The server
 ----------
 meshcat's own launcher serves the web page on every network interface, so :class:`MeshcatView`
 starts the same server (``meshcat.servers.zmqserver``) through a short launcher that binds both its
-ZeroMQ socket and its web server to ``127.0.0.1`` only. The server process is stopped by
+ZeroMQ socket and its web server to ``127.0.0.1`` only. Its viewer page opens the websocket at the
+server root as seen from the page's own address (meshcat's page opens it at the root of the page's
+host), so the page also works behind a proxy that serves it under a path of its own.
+
+A browser on another machine than the kernel's (JupyterHub, a remote JupyterLab, an SSH tunnel to
+Jupyter's port) cannot reach ``127.0.0.1``. :attr:`MeshcatView.notebook_url` is the viewer's address
+through this kernel's own Jupyter server instead, by jupyter-server-proxy's ``/proxy/<host>:<port>/``
+route: a path on the server the browser already talks to, behind that server's login, so the page and
+its websocket travel through the notebook's own connection and no other user's server is ever named. The server process is stopped by
 :meth:`MeshcatView.close`, by leaving a ``with`` block, by a finalizer when the view is garbage
 collected or the interpreter exits, and, if this process is killed outright (as a Jupyter kernel
 often is), by the server itself: it exits as soon as the pipe to its parent closes or its parent
@@ -28,12 +36,14 @@ disappears.
 from __future__ import annotations
 
 import contextlib
+import json
 import math
 import os
 import subprocess
 import sys
 import threading
 import time
+import urllib.parse
 import warnings
 import weakref
 from collections.abc import Callable, Iterable, Sequence
@@ -43,6 +53,8 @@ from types import TracebackType
 from typing import Any
 
 import numpy as np
+import psutil
+from jupyter_core.paths import jupyter_runtime_dir
 from numpy.typing import ArrayLike, NDArray
 
 with warnings.catch_warnings():
@@ -107,20 +119,37 @@ _COLOURS = {
 }
 
 # The server launcher, run as ``python -c``. It is meshcat's own ZMQWebSocketBridge with the web
-# server bound to HOST (meshcat binds it to all interfaces), silenced once it has printed its URLs,
-# and with two watchdogs that end it when the parent goes away without stopping it.
+# server bound to HOST (meshcat binds it to all interfaces), its viewer page opening the websocket
+# relative to the page (see the module docstring), silenced once it has printed its URLs, and with
+# two watchdogs that end it when the parent goes away without stopping it.
 _SERVER_CODE = """\
 # tailkit launcher for meshcat.servers.zmqserver, bound to 127.0.0.1 only
-import os, sys, threading, time
+import os, re, sys, threading, time
+import tornado.web
 import meshcat.servers.zmqserver as zmqserver
 
 HOST = {host!r}
 PARENT = int(sys.argv[1])
+CONNECT = "viewer.connect();"
+with open(os.path.join(zmqserver.VIEWER_ROOT, zmqserver.VIEWER_HTML), encoding="utf-8") as f:
+    PAGE = f.read()
+if CONNECT not in PAGE:
+    sys.exit("meshcat's viewer page has no " + repr(CONNECT) + " to point at the page's own server")
+# The websocket is the meshcat server's root: the page's folder's parent, whatever path serves it.
+PAGE = PAGE.replace(CONNECT, 'viewer.connect(new URL("..", location.href).href.replace(/^http/, "ws"));')
+
+
+class Page(tornado.web.RequestHandler):
+    def get(self):
+        self.set_header("Cache-Control", "no-store")
+        self.set_header("Content-Type", "text/html; charset=utf-8")
+        self.write(PAGE)
 
 
 class Bridge(zmqserver.ZMQWebSocketBridge):
     def make_app(self):
         app = super().make_app()
+        app.add_handlers(".*", [("/static/(?:" + re.escape(zmqserver.VIEWER_HTML) + ")?", Page)])  # before meshcat's
         listen = app.listen
 
         def listen_on_host(port, **kwargs):
@@ -389,6 +418,27 @@ def _start_server(timeout: float) -> tuple[subprocess.Popen[bytes], str, str]:
     return proc, lines[0].split("=", 1)[1], lines[1].split("=", 1)[1]
 
 
+def _notebook_server() -> dict[str, Any] | None:
+    """The info of the Jupyter server that runs this kernel, or None when no Jupyter server runs it.
+
+    A Jupyter server writes ``jpserver-<pid>.json`` (its URL and ``base_url``) to the runtime folder its
+    kernels inherit; the one of a process above this one is this kernel's own server, never another
+    user's or another server on the same machine.
+    """
+    runtime = Path(jupyter_runtime_dir())
+    try:
+        ancestors = psutil.Process().parents()
+    except psutil.Error:
+        return None
+    for proc in ancestors:
+        info = runtime / f"jpserver-{proc.pid}.json"
+        with contextlib.suppress(OSError, ValueError):
+            data = json.loads(info.read_text(encoding="utf-8"))
+            if isinstance(data, dict) and isinstance(data.get("base_url"), str):
+                return data
+    return None
+
+
 def _stop_process(proc: subprocess.Popen[bytes]) -> None:
     """Kill the server process and reap it (idempotent)."""
     if proc.poll() is None:
@@ -539,6 +589,22 @@ class MeshcatView:
         """The viewer's web URL (``http://127.0.0.1:<port>/static/``)."""
         self._require_open()
         return str(self._window.web_url)
+
+    @property
+    def notebook_url(self) -> str:
+        """The viewer's address for an output cell, wherever the browser runs.
+
+        Under a Jupyter server (JupyterLab, Notebook, JupyterHub) it is the path
+        ``<base_url>proxy/127.0.0.1:<port>/static/`` on this kernel's own server, which jupyter-server-proxy
+        forwards, page and websocket, to the meshcat server: the browser reaches it through the address it
+        uses for Jupyter (a JupyterHub, a forwarded port). Without a Jupyter server it is :attr:`url`.
+        """
+        self._require_open()
+        server = _notebook_server()
+        if server is None:
+            return self.url
+        port = urllib.parse.urlsplit(self._window.web_url).port
+        return f"{server['base_url'].rstrip('/')}/proxy/{HOST}:{port}/static/"
 
     @property
     def server_pid(self) -> int:
