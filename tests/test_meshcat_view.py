@@ -195,7 +195,8 @@ def _urls_under(runtime: Path, servers: dict[int, dict[str, Any]]) -> tuple[str,
     for pid, info in servers.items():
         (runtime / f"jpserver-{pid}.json").write_text(json.dumps(info))
     env = dict(os.environ, JUPYTER_RUNTIME_DIR=str(runtime))
-    run = subprocess.run([sys.executable, "-c", _NOTEBOOK_URL_SCRIPT], env=env, capture_output=True, text=True, timeout=600)
+    script = [sys.executable, "-c", _NOTEBOOK_URL_SCRIPT]
+    run = subprocess.run(script, env=env, capture_output=True, text=True, timeout=600)
     assert run.returncode == 0, run.stderr
     url, notebook_url = run.stdout.split()
     return url, notebook_url

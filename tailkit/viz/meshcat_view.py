@@ -18,19 +18,19 @@ The server
 ----------
 meshcat's own launcher serves the web page on every network interface, so :class:`MeshcatView`
 starts the same server (``meshcat.servers.zmqserver``) through a short launcher that binds both its
-ZeroMQ socket and its web server to ``127.0.0.1`` only. Its viewer page opens the websocket at the
-server root as seen from the page's own address (meshcat's page opens it at the root of the page's
-host), so the page also works behind a proxy that serves it under a path of its own.
+ZeroMQ socket and its web server to ``127.0.0.1`` only. The server process is stopped by
+:meth:`MeshcatView.close`, by leaving a ``with`` block, by a finalizer when the view is garbage
+collected or the interpreter exits, and, if this process is killed outright (as a Jupyter kernel
+often is), by the server itself: it exits as soon as the pipe to its parent closes or its parent
+disappears. Its viewer page opens the websocket at the server root as seen from the page's own address
+(meshcat's page opens it at the root of the page's host), so the page also works behind a proxy that
+serves it under a path of its own.
 
 A browser on another machine than the kernel's (JupyterHub, a remote JupyterLab, an SSH tunnel to
 Jupyter's port) cannot reach ``127.0.0.1``. :attr:`MeshcatView.notebook_url` is the viewer's address
 through this kernel's own Jupyter server instead, by jupyter-server-proxy's ``/proxy/<host>:<port>/``
 route: a path on the server the browser already talks to, behind that server's login, so the page and
-its websocket travel through the notebook's own connection and no other user's server is ever named. The server process is stopped by
-:meth:`MeshcatView.close`, by leaving a ``with`` block, by a finalizer when the view is garbage
-collected or the interpreter exits, and, if this process is killed outright (as a Jupyter kernel
-often is), by the server itself: it exits as soon as the pipe to its parent closes or its parent
-disappears.
+its websocket travel through the notebook's own connection and no other user's server is ever named.
 """
 
 from __future__ import annotations
