@@ -334,20 +334,52 @@ def test_the_camera_frames_the_arena_then_the_run(view: MeshcatView) -> None:
     arena_distance = math.hypot(position[1], position[2])
     assert fov == pytest.approx(math.degrees(mv.CAMERA_FOV))
     assert math.atan2(position[1], position[2]) == pytest.approx(mv.CAMERA_ELEVATION)  # y is up, z is -y
-    frames = [_frame(t=0.5 * k, shift=0.1 * k) for k in range(5)]
+    poses = _run((0.2, -0.3), (0.3, -0.2), k=9)
+    frames = [Frame(0.5 * k, p[0], np.repeat(p[1:2], N_LINKS, axis=0), p[-1]) for k, p in enumerate(poses)]
     view.animate(frames, fps=10)
     shift, position, _ = _camera(view.static_html())
-    xy = np.vstack([np.vstack([f.robot[:2], f.links[:, :2], f.obj[:2]]) for f in frames])
-    lo, hi = np.percentile(xy, 5, axis=0), np.percentile(xy, 95, axis=0)  # where the run spends its time
-    np.testing.assert_allclose(-shift, 0.5 * (lo + hi), atol=1e-9)
-    assert math.hypot(position[1], position[2]) < 0.6 * arena_distance  # closer: the run is smaller
+    box = np.array(MeshcatView._run_box(np.stack([np.vstack([f.robot, f.links, f.obj]) for f in frames])))
+    np.testing.assert_allclose(-shift, 0.5 * (box[:2] + box[2:]), atol=1e-9)
+    assert math.hypot(position[1], position[2]) < 0.9 * arena_distance  # closer: the run is smaller
     # Every corner of the run's box (and the margin) is inside the field of view of a 2:1 view.
     e, t = mv.CAMERA_ELEVATION, math.tan(0.5 * mv.CAMERA_FOV)
     d = math.hypot(position[1], position[2])
-    hw, hh = 0.5 * (hi - lo) + mv.CAMERA_MARGIN
+    hw, hh = 0.5 * (box[2:] - box[:2]) + mv.CAMERA_MARGIN
     for y in (-hh, hh):
         depth = d + y * math.cos(e)
         assert abs(y * math.sin(e)) <= t * depth + 1e-9 and hw <= 2.0 * t * depth + 1e-9
+
+
+def _run(robot_end: tuple[float, float], obj_end: tuple[float, float], k: int = 41) -> np.ndarray:
+    """Poses (k, 3, 3) of a run: the robot and the object go from (-1, 1) straight to their end points."""
+    s = np.linspace(0.0, 1.0, k)[:, None]
+    robot = (1 - s) * np.array([-1.0, 1.0]) + s * np.array(robot_end)
+    obj = (1 - s) * np.array([-1.0, 1.0]) + s * np.array(obj_end)
+    link = 0.5 * (robot + obj)
+    return np.stack([np.column_stack([p, np.zeros(k)]) for p in (robot, link, obj)], axis=1)
+
+
+@pytest.mark.parametrize(
+    ("robot_end", "obj_end"),
+    [((1.0, -1.0), (1.1, -0.9)), ((-0.9, 0.9), (-1.0, 1.0)), ((0.0, 0.0), (0.1, 0.0)), ((1.0, -1.0), (-1.0, 1.5))],
+)
+def test_the_run_box_keeps_the_end_in_the_middle(robot_end: tuple[float, float], obj_end: tuple[float, float]) -> None:
+    """The box is the run's 5-95 % range in size, moved only as far as it takes to put the robot and the
+    object where the run ends within CAMERA_END_OFFSET of its half-size from its centre."""
+    poses = _run(robot_end, obj_end)
+    box = np.array(MeshcatView._run_box(poses))
+    centre, half = 0.5 * (box[:2] + box[2:]), 0.5 * (box[2:] - box[:2])
+    xy = poses[..., :2].reshape(-1, 2)
+    lo, hi = np.percentile(xy, 5, axis=0), np.percentile(xy, 95, axis=0)
+    apart = np.abs(np.subtract(robot_end, obj_end))
+    np.testing.assert_allclose(half, np.maximum(0.5 * (hi - lo), apart / (2 * mv.CAMERA_END_OFFSET)))
+    for end in (robot_end, obj_end):
+        assert np.all(np.abs(np.subtract(end, centre)) <= mv.CAMERA_END_OFFSET * half + 1e-12), (end, centre, half)
+    # Moved no further than it takes: on each axis, it is the run's centre, or an end point is at the limit.
+    for axis in range(2):
+        if abs(centre[axis] - 0.5 * (lo[axis] + hi[axis])) > 1e-12:
+            offsets = [abs(end[axis] - centre[axis]) for end in (robot_end, obj_end)]
+            assert max(offsets) == pytest.approx(mv.CAMERA_END_OFFSET * half[axis]), (axis, offsets, half)
 
 
 @pytest.mark.parametrize(

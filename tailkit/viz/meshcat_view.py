@@ -102,6 +102,9 @@ CAMERA_FOV = math.radians(40.0)
 the arena is drawn less shrunk than the near side."""
 CAMERA_MARGIN = 0.2
 """Margin (m) the camera leaves around the box it frames."""
+CAMERA_END_OFFSET = 0.25
+"""How far from the framed box's centre the robot and the object may end a run, as a fraction of the box's
+half-size: a quarter keeps them in the middle third of the view, with room for the perspective."""
 
 _START_TIMEOUT = 20.0  # s to wait for the server to report its URLs
 _REPLY_TIMEOUT = 30.0  # s to wait for the server to answer one request
@@ -814,7 +817,8 @@ class MeshcatView:
         times the browser plays it. Returns the number of recorded animation frames.
 
         The scene is left at the last frame, so a view recorded with ``play=False`` shows where the run
-        ended until it is played, and the camera frames the 5-95 % range of the run's poses (:meth:`look_at`).
+        ended until it is played. The camera (:meth:`look_at`) frames a box the size of the 5-95 % range of the
+        run's poses, placed so that the robot and the object where the run ended are in the middle of the view.
         """
         self._require_open()
         fps = positive_number(fps, "fps", unit="frames per second")
@@ -843,11 +847,26 @@ class MeshcatView:
                     at[path].set_transform(_pose_matrix(x, y, th))
         self._vis.set_animation(anim, play=play, repetitions=int(repetitions))
         self.show(frame_list[-1])  # a paused animation applies no frame: this pose is what shows
-        # Frame where the run spends its time: the 5-95 % range of every pose, so one long approach leg
-        # does not shrink the robot and the object to a few pixels.
-        xy = poses[..., :2].reshape(-1, 2)
-        self.look_at((*np.percentile(xy, 5, axis=0), *np.percentile(xy, 95, axis=0)))
+        self.look_at(self._run_box(poses))
         return len(samples)
+
+    @staticmethod
+    def _run_box(poses: NDArray[np.float64]) -> tuple[float, float, float, float]:
+        """The floor box (m) the camera frames for a run's poses (F, m, 3): robot first, object last.
+
+        Its size is the 5-95 % range of every pose (where the run spends its time, so one long approach leg
+        does not shrink the robot and the object to a few pixels), or larger when the run ends with the robot
+        and the object far apart. A paused replay shows the last frame, so the box is centred as near the
+        range's centre as keeps the robot and the object there within :data:`CAMERA_END_OFFSET` of the box's
+        half-size from its centre: in the middle of the view, with as much of the run around them as fits.
+        """
+        xy = poses[..., :2].reshape(-1, 2)
+        lo, hi = np.percentile(xy, 5, axis=0), np.percentile(xy, 95, axis=0)
+        robot, obj = poses[-1, 0, :2], poses[-1, -1, :2]
+        half = np.maximum(0.5 * (hi - lo), np.abs(robot - obj) / (2.0 * CAMERA_END_OFFSET))
+        reach = CAMERA_END_OFFSET * half
+        centre = np.clip(0.5 * (lo + hi), np.maximum(robot, obj) - reach, np.minimum(robot, obj) + reach)
+        return (*(centre - half), *(centre + half))
 
     @staticmethod
     def _resample(times: NDArray[np.float64], poses: NDArray[np.float64], fps: float) -> NDArray[np.float64]:
@@ -868,8 +887,13 @@ class MeshcatView:
         return str(self._vis.static_html())
 
     def export_html(self, path: str | os.PathLike[str]) -> Path:
-        """Write :meth:`static_html` to ``path`` (UTF-8) and return it as a :class:`~pathlib.Path`."""
+        """Write :meth:`static_html` to ``path`` (UTF-8), making its folder if needed, and return the path.
+
+        Shown in an output cell by a relative path (``IFrame("replays/run.html")``), the file plays in any
+        browser that shows the notebook, and the notebook stays small.
+        """
         html = self.static_html()
         out = Path(path)
+        out.parent.mkdir(parents=True, exist_ok=True)
         out.write_text(html, encoding="utf-8")
         return out

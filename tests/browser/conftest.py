@@ -9,16 +9,21 @@ one is left behind. Without chromium or the playwright package the tests skip an
 
 from __future__ import annotations
 
+import ctypes
+import fcntl
 import json
 import os
+import queue
 import re
 import secrets
 import shutil
 import signal
 import socket
+import struct
 import subprocess
 import sys
 import tempfile
+import threading
 import time
 import urllib.error
 import urllib.request
@@ -224,21 +229,14 @@ def lab(chromium: str, scratch: Path) -> Iterator[JupyterLab]:
 
 
 @pytest.fixture(scope="module")  # torn down with the browser tests, before other tests start kernels
-def browser(chromium: str, scratch: Path) -> Iterator[Any]:
-    """A headless chromium (persistent profile in the scratch folder) driven by Playwright."""
+def playwright(chromium: str) -> Iterator[Any]:
+    """Playwright, checked afterwards for browser processes left behind (its driver and every chromium)."""
     from playwright.sync_api import sync_playwright
 
     before = _descendants(os.getpid())
     pw = sync_playwright().start()
     try:
-        context = pw.chromium.launch_persistent_context(
-            str(scratch / "chromium-profile"), executable_path=chromium, headless=True, args=CHROMIUM_ARGS,
-            viewport={"width": 1400, "height": 1000},
-        )  # fmt: skip
-        try:
-            yield context
-        finally:
-            context.close()
+        yield pw
     finally:
         pw.stop()
     # New processes, leaving out those that processes started before the browser (a server) made since.
@@ -248,6 +246,147 @@ def browser(chromium: str, scratch: Path) -> Iterator[Any]:
     leaked = _alive(alive)
     _kill_all(leaked)
     assert not leaked, f"the browser left processes behind: {[(p.pid, p.name()) for p in leaked]}"
+
+
+def _launch(pw: Any, profile: Path, executable: str) -> Any:
+    return pw.chromium.launch_persistent_context(
+        str(profile), executable_path=executable, headless=True, args=CHROMIUM_ARGS,
+        viewport={"width": 1400, "height": 1000},
+    )  # fmt: skip
+
+
+@pytest.fixture(scope="module")  # torn down with the browser tests, before other tests start kernels
+def browser(playwright: Any, chromium: str, scratch: Path) -> Iterator[Any]:
+    """A headless chromium (persistent profile in the scratch folder) on the kernel's machine."""
+    context = _launch(playwright, scratch / "chromium-profile", chromium)
+    try:
+        yield context
+    finally:
+        context.close()
+
+
+# --------------------------------------------------------------------------------------------------
+# A browser on "another machine": its own network namespace, JupyterLab's port forwarded into it
+# --------------------------------------------------------------------------------------------------
+
+_LIBC = ctypes.CDLL(None, use_errno=True)
+_CLONE_NEWNET = 0x40000000
+_SIOCGIFFLAGS, _SIOCSIFFLAGS, _IFF_UP = 0x8913, 0x8914, 0x1
+_RELAY_CHUNK = 1 << 16
+
+
+class ForwardedPort:
+    """JupyterLab's port forwarded into a network namespace of its own, as an SSH tunnel forwards it.
+
+    A thread moves itself into a new network namespace (nothing in it but its loopback, brought up), listens
+    on 127.0.0.1 there and hands each connection to a thread outside, which connects to JupyterLab and relays
+    bytes both ways. A browser started in that namespace (:attr:`netns`) reaches JupyterLab at :attr:`url`
+    and nothing else of this machine: not the kernel's 127.0.0.1 servers. No process is started.
+    """
+
+    def __init__(self, target_port: int) -> None:
+        self.target_port = target_port
+        self._stop = threading.Event()
+        self._ready = threading.Event()
+        self._dial: queue.Queue[socket.socket | None] = queue.Queue()
+        self._sockets: list[socket.socket] = []
+        self._lock = threading.Lock()
+        self.error: str | None = None
+        self.port = 0
+        self.netns = ""
+        self._listener = threading.Thread(target=self._listen, name="netns-listener", daemon=True)
+        self._dialer = threading.Thread(target=self._connect, name="netns-dialer", daemon=True)
+        self._dialer.start()
+        self._listener.start()
+        self._ready.wait(30)
+        if self.error is not None or not self.port:
+            self.close()
+            pytest.skip(f"cannot make a network namespace for the remote browser: {self.error or 'timed out'}")
+
+    @property
+    def url(self) -> str:
+        return f"http://127.0.0.1:{self.port}"
+
+    def _keep(self, sock: socket.socket) -> socket.socket:
+        with self._lock:
+            self._sockets.append(sock)
+        return sock
+
+    def _listen(self) -> None:
+        try:
+            if _LIBC.unshare(_CLONE_NEWNET) != 0:  # this thread only: the test process keeps its network
+                raise OSError(ctypes.get_errno(), os.strerror(ctypes.get_errno()))
+            with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
+                name = struct.pack("16sh", b"lo", 0)
+                flags = struct.unpack("16sh", fcntl.ioctl(s, _SIOCGIFFLAGS, name))[1]
+                fcntl.ioctl(s, _SIOCSIFFLAGS, struct.pack("16sh", b"lo", flags | _IFF_UP))
+            server = self._keep(socket.create_server(("127.0.0.1", 0)))
+            server.settimeout(0.2)
+            self.port = server.getsockname()[1]
+            self.netns = f"/proc/{os.getpid()}/task/{threading.get_native_id()}/ns/net"
+        except OSError as exc:
+            self.error = str(exc)
+            return
+        finally:
+            self._ready.set()
+        while not self._stop.is_set():  # the namespace lives as long as this thread (and the browser in it)
+            try:
+                conn, _ = server.accept()
+            except TimeoutError:
+                continue
+            except OSError:
+                return
+            self._dial.put(self._keep(conn))
+
+    def _connect(self) -> None:
+        while (conn := self._dial.get()) is not None:  # sockets made here are outside the namespace
+            try:
+                upstream = self._keep(socket.create_connection(("127.0.0.1", self.target_port), timeout=10))
+                upstream.settimeout(None)
+            except OSError:
+                conn.close()
+                continue
+            for a, b in ((conn, upstream), (upstream, conn)):
+                threading.Thread(target=self._relay, args=(a, b), daemon=True).start()
+
+    @staticmethod
+    def _relay(src: socket.socket, dst: socket.socket) -> None:
+        try:
+            while data := src.recv(_RELAY_CHUNK):
+                dst.sendall(data)
+            dst.shutdown(socket.SHUT_WR)
+        except OSError:
+            for sock in (src, dst):
+                sock.close()
+
+    def close(self) -> None:
+        self._stop.set()
+        self._dial.put(None)
+        self._listener.join(10)
+        self._dialer.join(10)
+        with self._lock:
+            for sock in self._sockets:
+                sock.close()
+
+
+@pytest.fixture(scope="module")
+def remote_browser(playwright: Any, chromium: str, lab: JupyterLab, scratch: Path) -> Iterator[tuple[Any, str]]:
+    """A headless chromium as on another machine: in its own network namespace, reaching JupyterLab only
+    through a forwarded port. Yields the browser and the address it has for JupyterLab."""
+    if shutil.which("nsenter") is None:
+        pytest.skip("the remote browser needs nsenter (util-linux) to start chromium in its network namespace")
+    forward = ForwardedPort(lab.port)
+    try:
+        launcher = scratch / "chromium-in-netns"
+        launcher.write_text(f'#!/bin/sh\nexec nsenter --net={forward.netns} -- {chromium} "$@"\n')
+        launcher.chmod(0o700)
+        context = _launch(playwright, scratch / "chromium-remote-profile", str(launcher))
+        try:
+            yield context, forward.url
+        finally:
+            context.close()
+    finally:
+        forward.close()
 
 
 # --------------------------------------------------------------------------------------------------
@@ -321,30 +460,18 @@ _WATCH_IMAGES_JS = """() => {
 class Notebook:
     """One notebook open in its own JupyterLab workspace, with its console errors collected."""
 
-    def __init__(self, context: Any, lab: JupyterLab, path: str, workspace: str, local_only: bool = False) -> None:
+    def __init__(self, context: Any, lab: JupyterLab, path: str, workspace: str, url: str | None = None) -> None:
         self.lab = lab
         self.path = path
+        self.url = url or lab.url  # JupyterLab's address as this browser reaches it
         self.page = context.new_page()
-        self.blocked: list[str] = []
-        if local_only:
-            # The browser reaches JupyterLab only: anything on another host or port is cut off, as for a
-            # browser on another machine than the kernel's (a JupyterHub, a remote JupyterLab, a tunnel).
-            self.page.route("**/*", self._only_jupyterlab)
         self.console_errors: list[str] = []
         self.page.on("console", self._on_console)
         self.page.on("pageerror", lambda exc: self.console_errors.append(f"page error: {exc}"))
-        self.page.goto(f"{lab.url}/lab/workspaces/{workspace}/tree/{path}?token={lab.token}")
+        self.page.goto(f"{self.url}/lab/workspaces/{workspace}/tree/{path}?token={lab.token}")
         self.page.wait_for_selector(".jp-Notebook-ExecutionIndicator[data-status='idle']", timeout=PAGE_WAIT)
         self.page.wait_for_function(_KERNEL_READY_JS, timeout=PAGE_WAIT)  # cells run before this are lost
         self.page.evaluate(_WATCH_IMAGES_JS)
-
-    def _only_jupyterlab(self, route: Any) -> None:
-        url = route.request.url
-        if url.startswith(self.lab.url + "/") or not url.startswith(("http:", "https:", "ws:", "wss:")):
-            route.continue_()
-        else:
-            self.blocked.append(url)
-            route.abort("addressunreachable")
 
     def _on_console(self, msg: Any) -> None:
         if msg.type == "error" and not any(p.search(msg.text) for p in IGNORED_CONSOLE):
@@ -469,12 +596,14 @@ class Notebook:
 
 
 @pytest.fixture
-def open_notebook(lab: JupyterLab, browser: Any) -> Iterator[Any]:
-    """Open notebooks by path (relative to the scratch folder); their kernels are shut down afterwards."""
+def open_notebook(lab: JupyterLab, browser: Any, request: pytest.FixtureRequest) -> Iterator[Any]:
+    """Open notebooks by path (relative to the scratch folder), in the browser on the kernel's machine or,
+    with ``remote=True``, in the one on "another machine"; their kernels are shut down afterwards."""
     opened: list[Notebook] = []
 
-    def _open(path: str, local_only: bool = False) -> Notebook:
-        nb = Notebook(browser, lab, path, f"ws{secrets.token_hex(4)}", local_only)
+    def _open(path: str, remote: bool = False) -> Notebook:
+        context, url = request.getfixturevalue("remote_browser") if remote else (browser, lab.url)
+        nb = Notebook(context, lab, path, f"ws{secrets.token_hex(4)}", url)
         opened.append(nb)
         return nb
 

@@ -11,6 +11,7 @@ import io
 import json
 import os
 import time
+from typing import Any
 
 import numpy as np
 import pytest
@@ -163,13 +164,62 @@ WEBGL_SETTLE = 3.0  # s for meshcat to load its scene and draw
 
 def _colours(png: bytes) -> tuple[int, int]:
     """Distinct colours in a screenshot, and the width (px) of the robot's blue box in it."""
-    image = np.asarray(Image.open(io.BytesIO(png)).convert("RGB")).astype(float)
+    image = _rgb(png)
     distinct = len(np.unique(image.reshape(-1, 3), axis=0))
-    r, g, b = image[..., 0], image[..., 1], image[..., 2]
-    # The robot body's hue (0x1F77B4: r/b 0.17, g/b 0.66) at any shade; meshcat's sky has more red or less green.
-    blue = (b > 100) & (r < 0.3 * b) & (g > 0.5 * b) & (g < 0.8 * b)
-    cols = np.flatnonzero(blue.any(axis=0))
+    cols = np.flatnonzero(_robot_pixels(image).any(axis=0))
     return distinct, int(cols.max() - cols.min() + 1) if cols.size else 0
+
+
+def _rgb(png: bytes) -> np.ndarray:
+    return np.asarray(Image.open(io.BytesIO(png)).convert("RGB")).astype(float)
+
+
+def _robot_pixels(image: np.ndarray) -> np.ndarray:
+    # The robot body's hue (0x1F77B4: r/b 0.17, g/b 0.66) at any shade; meshcat's sky has more red or less green.
+    r, g, b = image[..., 0], image[..., 1], image[..., 2]
+    return (b > 100) & (r < 0.3 * b) & (g > 0.5 * b) & (g < 0.8 * b)
+
+
+def _object_pixels(image: np.ndarray) -> np.ndarray:
+    # The object's red (0xD62728: g/r 0.18, b/r 0.19) at any shade; the obstacles' brown has g/r 0.64.
+    r, g, b = image[..., 0], image[..., 1], image[..., 2]
+    return (r > 90) & (g < 0.3 * r) & (b < 0.3 * r)
+
+
+def _framing(png: bytes) -> dict[str, Any]:
+    """Where the robot and the object are in a screenshot: their widths (px) and centres as fractions of
+    the frame (0 top/left, 1 bottom/right), and the number of distinct colours."""
+    image = _rgb(png)
+    h, w = image.shape[:2]
+    out: dict[str, Any] = {"colours": len(np.unique(image.reshape(-1, 3), axis=0)), "frame": (w, h)}
+    for name, mask in (("robot", _robot_pixels(image)), ("object", _object_pixels(image))):
+        rows, cols = np.nonzero(mask)
+        if rows.size == 0:
+            out[name] = None
+            continue
+        out[name] = {
+            "px": int(cols.max() - cols.min() + 1),
+            "x": round(float(cols.mean()) / w, 3),
+            "y": round(float(rows.mean()) / h, 3),
+        }
+    return out
+
+
+def _assert_framed(what: str, png: bytes) -> None:
+    """Non-blank, the robot and the object drawn large enough to see and in the middle third of the height."""
+    f = _framing(png)
+    print(f"{what}: {f}")
+    assert f["colours"] > 200, f"{what} looks blank: {f}"
+    for name, least in MIN_PX.items():
+        part = f[name]
+        assert part is not None and part["px"] >= least, f"{what}: the {name} is not visible enough: {f}"
+        assert 1 / 3 <= part["y"] <= 2 / 3 and 0.1 <= part["x"] <= 0.9, f"{what}: the {name} is off-centre: {f}"
+
+
+# The robot (0.25 m long) and the object (0.1 m across) at least this wide (px) in an output cell's frame
+# (948 px wide in JupyterLab at this window size): the robot a twentieth of it, the object in proportion.
+MIN_PX = {"robot": 48, "object": 20}
+VIEW_OUTPUT_BYTES = 5_000  # the live view's and the replay's outputs in the saved notebook: links, not pages
 
 
 def _frame_png(nb, index: int) -> bytes:
@@ -179,27 +229,35 @@ def _frame_png(nb, index: int) -> bytes:
     return frames.nth(index).screenshot()
 
 
-def test_notebook_07_views_from_another_machine(open_notebook, browser):
-    """Notebook 07 up to its replay, in a browser that reaches nothing but JupyterLab's port: the replay
-    embedded in the notebook draws the run; the live view (kernel's machine only) still draws when the
-    browser is on that machine, after the run."""
-    nb = open_notebook("notebooks/07_live_execution.ipynb", local_only=True)
-    replay_cell = next(i for i, src in enumerate(nb.sources()) if "render_static" in src)
+def test_notebook_07_views_from_another_machine(open_notebook):
+    """Notebook 07 up to its replay in a browser on "another machine" (its own network namespace, JupyterLab
+    reached only through a forwarded port, as over an SSH tunnel or on a JupyterHub): the live view comes
+    through JupyterLab's own server and draws the run, framed; so does the replay, linked beside the notebook."""
+    nb = open_notebook("notebooks/07_live_execution.ipynb", remote=True)
+    assert nb.url != nb.lab.url  # the browser knows JupyterLab by the forwarded port only
+    replay_cell = next(i for i, src in enumerate(nb.sources()) if "export_html" in src)
     nb.run_cells(replay_cell)
     nb.assert_clean()
-    url = _kernel_json(nb, "view.url")
-    assert any(u.startswith(url.split("/static")[0]) for u in nb.blocked), "the live view was not cut off"
-    distinct, robot_px = _colours(_frame_png(nb, 1))  # 0: the live view, blank here; 1: the replay
-    assert distinct > 200, f"the embedded replay looks blank ({distinct} colours)"
-    assert robot_px >= 30, f"the robot is {robot_px} px wide: the camera does not frame the run"
-    live = browser.new_page()
+    direct, proxied = _kernel_json(nb, "[view.url, view.notebook_url]")
+    srcs = nb.page.eval_on_selector_all(".jp-OutputArea-output iframe", "els => els.map(e => e.src)")
+    assert srcs[0] == nb.url + proxied, (srcs, proxied)  # the live view, on JupyterLab's address
+    assert srcs[1].startswith(f"{nb.url}/files/notebooks/replays/07_live_execution.html"), srcs  # the replay file
+    # The kernel's own 127.0.0.1 is out of this browser's reach: the live view is drawn through JupyterLab.
+    probe = nb.page.context.new_page()
     try:
-        live.goto(url)
-        time.sleep(WEBGL_SETTLE)
-        distinct, robot_px = _colours(live.screenshot())
+        with pytest.raises(Exception, match="ERR_CONNECTION_REFUSED"):
+            probe.goto(direct, timeout=30_000)
     finally:
-        live.close()
-    assert distinct > 200 and robot_px >= 30, (distinct, robot_px)
+        probe.close()
+    _assert_framed("live view", _frame_png(nb, 0))
+    _assert_framed("replay", _frame_png(nb, 1))
+    nb.command("docmanager:save")  # (awaited: the file is written when this returns)
+    saved = json.loads((nb.lab.folder / "notebooks/07_live_execution.ipynb").read_text())
+    sizes = [len(json.dumps(c.get("outputs", []))) for c in saved["cells"]]
+    views = [i for i, c in enumerate(saved["cells"]) if "IFrame(" in "".join(c["source"])]
+    print(f"saved notebook 07: outputs of cells {views} {[sizes[i] for i in views]} bytes, all cells {sum(sizes)}")
+    assert len(views) == 2 and all(sizes[i] < VIEW_OUTPUT_BYTES for i in views), sizes
+    nb.assert_clean()
 
 
 def test_exported_replay_draws(browser, scratch):
