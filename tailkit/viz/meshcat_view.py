@@ -882,7 +882,8 @@ class MeshcatView:
         return (1.0 - w) * unwrapped[i] + w * unwrapped[i + 1]
 
     def static_html(self) -> str:
-        """A self-contained HTML page (about 1 MB) of the current scene, animation included."""
+        """A self-contained HTML page of the current scene, animation included: meshcat's viewer (0.85 MB),
+        then the scene and the animation (notebook 07's run, 449 frames of 22 moving parts: 2.1 MB in all)."""
         self._require_open()
         return str(self._vis.static_html())
 
