@@ -187,8 +187,9 @@ def _object_pixels(image: np.ndarray) -> np.ndarray:
 
 
 def _framing(png: bytes) -> dict[str, Any]:
-    """Where the robot and the object are in a screenshot: their widths (px) and centres as fractions of
-    the frame (0 top/left, 1 bottom/right), and the number of distinct colours."""
+    """Where the robot and the object are in a screenshot: their widths (px), the sides (px) of squares of
+    their areas, their centres as fractions of the frame (0 top/left, 1 bottom/right), and the number of
+    distinct colours."""
     image = _rgb(png)
     h, w = image.shape[:2]
     out: dict[str, Any] = {"colours": len(np.unique(image.reshape(-1, 3), axis=0)), "frame": (w, h)}
@@ -199,6 +200,7 @@ def _framing(png: bytes) -> dict[str, Any]:
             continue
         out[name] = {
             "px": int(cols.max() - cols.min() + 1),
+            "side": round(float(np.sqrt(rows.size)), 1),
             "x": round(float(cols.mean()) / w, 3),
             "y": round(float(rows.mean()) / h, 3),
         }
@@ -206,19 +208,20 @@ def _framing(png: bytes) -> dict[str, Any]:
 
 
 def _assert_framed(what: str, png: bytes) -> None:
-    """Non-blank, the robot and the object drawn large enough to see and in the middle third of the height."""
+    """Non-blank, with the robot and the object large enough to see and in the middle third (across and down)."""
     f = _framing(png)
     print(f"{what}: {f}")
     assert f["colours"] > 200, f"{what} looks blank: {f}"
-    for name, least in MIN_PX.items():
+    for name, least in MIN_SIDE.items():
         part = f[name]
-        assert part is not None and part["px"] >= least, f"{what}: the {name} is not visible enough: {f}"
-        assert 1 / 3 <= part["y"] <= 2 / 3 and 0.1 <= part["x"] <= 0.9, f"{what}: the {name} is off-centre: {f}"
+        assert part is not None and part["side"] >= least, f"{what}: the {name} is not visible enough: {f}"
+        assert all(1 / 3 <= part[k] <= 2 / 3 for k in "xy"), f"{what}: the {name} is not in the middle third: {f}"
 
 
-# The robot (0.25 m long) and the object (0.1 m across) at least this wide (px) in an output cell's frame
-# (948 px wide in JupyterLab at this window size): the robot a twentieth of it, the object in proportion.
-MIN_PX = {"robot": 48, "object": 20}
+# The robot (0.25 x 0.15 m) and the object (0.1 m across) at least this big in an output cell's 948 x 501 px
+# frame, as the side (px) of a square of their pixels' area, which does not depend on their heading. Measured
+# after notebook 07's run: 36 and 25 px in the fast mode, 39 and 31 px in the full mode.
+MIN_SIDE = {"robot": 30.0, "object": 20.0}
 VIEW_OUTPUT_BYTES = 5_000  # the live view's and the replay's outputs in the saved notebook: links, not pages
 
 
