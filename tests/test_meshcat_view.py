@@ -90,6 +90,11 @@ def _frame(t: float = 0.0, n: int = N_LINKS, shift: float = 0.0) -> Frame:
     return Frame(t=t, robot=[-0.2 + shift, 0.8, 0.1], links=links, obj=[0.5, -0.5, 0.0])
 
 
+def _web_port(url: str) -> int:
+    """The port of a viewer URL ``http://127.0.0.1:<port>/static/``."""
+    return int(url.rsplit(":", 1)[1].split("/")[0])
+
+
 def _commands(html: str) -> list[dict[str, Any]]:
     """The meshcat commands embedded (base64 msgpack) in a static HTML page."""
     blobs = re.findall(r"data:application/octet-binary;base64,([A-Za-z0-9+/=]+)", html)
@@ -170,7 +175,7 @@ def test_server_exits_when_its_parent_is_killed(tmp_path: Path) -> None:
 
 def test_server_listens_on_loopback_only(view: MeshcatView) -> None:
     listening = [c for c in psutil.Process(view.server_pid).net_connections("inet") if c.status == psutil.CONN_LISTEN]
-    web_port = int(view.url.rsplit(":", 1)[1].split("/")[0])
+    web_port = _web_port(view.url)
     assert {c.laddr.port for c in listening} >= {web_port}
     assert len(listening) >= 2, "expected the ZeroMQ and the web listeners"
     assert {c.laddr.ip for c in listening} == {"127.0.0.1"}, listening
@@ -209,7 +214,7 @@ def test_notebook_url_goes_through_the_kernels_own_jupyter_server(tmp_path: Path
     sibling.wait(timeout=600)
     other = {sibling.pid: {"base_url": "/user/someone-else/", "port": 8888}}
     url, notebook_url = _urls_under(tmp_path / "runtime", {**other, os.getpid(): {"base_url": "/user/ada/"}})
-    port = int(url.rsplit(":", 1)[1].split("/")[0])
+    port = _web_port(url)
     assert notebook_url == f"/user/ada/proxy/127.0.0.1:{port}/static/"
     # No Jupyter server above the kernel (a plain Python process): the direct address.
     url, notebook_url = _urls_under(tmp_path / "alone", other)
@@ -232,7 +237,7 @@ def test_page_and_websocket_work_through_jupyter_server_proxy(view: MeshcatView,
             info = list((tmp_path / "runtime").glob(f"jpserver-{server.pid}.json"))
             time.sleep(0.2)
         base = json.loads(info[0].read_text())["url"].rstrip("/")
-        port = int(view.url.rsplit(":", 1)[1].split("/")[0])
+        port = _web_port(view.url)
         proxied = f"{base}/proxy/127.0.0.1:{port}"
         auth = {"Authorization": f"token {token}"}
         with urllib.request.urlopen(urllib.request.Request(f"{proxied}/static/", headers=auth), timeout=30) as page:

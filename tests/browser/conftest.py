@@ -2,7 +2,9 @@
 
 The recipe is in ``../shared/notes/browser-testing.md``. The server runs on 127.0.0.1 with a random token,
 a fresh HOME (settings, runtime and IPython folders) and a scratch copy of the notebooks, since JupyterLab
-autosaves outputs. The browser is the system chromium (Playwright's own browser download is not used).
+autosaves outputs. The browser is the system chromium (Playwright's own browser download is not used); a
+second one, as on another machine, runs in a network namespace of its own and reaches JupyterLab only through
+a port forwarded into it (:class:`ForwardedPort`).
 Every server, kernel and browser process these fixtures start is stopped afterwards, and a test fails if
 one is left behind. Without chromium or the playwright package the tests skip and say why.
 """
