@@ -222,11 +222,13 @@ def test_notebook_url_goes_through_the_kernels_own_jupyter_server(tmp_path: Path
 
 
 def test_page_and_websocket_work_through_jupyter_server_proxy(view: MeshcatView, tmp_path: Path) -> None:
-    """The viewer page opens its websocket beside itself, so both work under jupyter-server-proxy's path."""
+    """The viewer page opens its websocket beside itself, so both work under jupyter-server-proxy's path, here
+    on a server with a JupyterHub user's prefix."""
     token = secrets.token_hex(16)
     env = dict(os.environ, HOME=str(tmp_path), JUPYTER_RUNTIME_DIR=str(tmp_path / "runtime"))
     args = [sys.executable, "-m", "jupyter", "server", "--no-browser", "--ip=127.0.0.1", "--port=0",
-            f"--IdentityProvider.token={token}", "--allow-root", f"--ServerApp.root_dir={tmp_path}"]  # fmt: skip
+            f"--IdentityProvider.token={token}", "--allow-root", f"--ServerApp.root_dir={tmp_path}",
+            "--ServerApp.base_url=/user/ada/"]  # fmt: skip
     with (tmp_path / "server.log").open("wb") as log:
         server = subprocess.Popen(args, env=env, stdout=log, stderr=subprocess.STDOUT, start_new_session=True)
     try:
@@ -237,6 +239,7 @@ def test_page_and_websocket_work_through_jupyter_server_proxy(view: MeshcatView,
             info = list((tmp_path / "runtime").glob(f"jpserver-{server.pid}.json"))
             time.sleep(0.2)
         base = json.loads(info[0].read_text())["url"].rstrip("/")
+        assert base.endswith("/user/ada")
         port = _web_port(view.url)
         proxied = f"{base}/proxy/127.0.0.1:{port}"
         auth = {"Authorization": f"token {token}"}
