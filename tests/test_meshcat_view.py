@@ -4,8 +4,12 @@ from __future__ import annotations
 
 import base64
 import gc
+import json
 import math
+import os
 import re
+import secrets
+import signal
 import subprocess
 import sys
 import textwrap
@@ -19,6 +23,7 @@ import numpy as np
 import psutil  # test extra
 import pytest
 import umsgpack  # meshcat's own dependency (u-msgpack-python)
+import websocket  # jupyter-server's dependency (websocket-client)
 
 from tailkit.command import Command
 from tailkit.errors import GeometryError
@@ -83,6 +88,11 @@ def view() -> Iterator[MeshcatView]:
 def _frame(t: float = 0.0, n: int = N_LINKS, shift: float = 0.0) -> Frame:
     links = np.column_stack([np.linspace(-0.9, -0.3, n) + shift, np.full(n, 0.8), np.zeros(n)])
     return Frame(t=t, robot=[-0.2 + shift, 0.8, 0.1], links=links, obj=[0.5, -0.5, 0.0])
+
+
+def _web_port(url: str) -> int:
+    """The port of a viewer URL ``http://127.0.0.1:<port>/static/``."""
+    return int(url.rsplit(":", 1)[1].split("/")[0])
 
 
 def _commands(html: str) -> list[dict[str, Any]]:
@@ -165,13 +175,88 @@ def test_server_exits_when_its_parent_is_killed(tmp_path: Path) -> None:
 
 def test_server_listens_on_loopback_only(view: MeshcatView) -> None:
     listening = [c for c in psutil.Process(view.server_pid).net_connections("inet") if c.status == psutil.CONN_LISTEN]
-    web_port = int(view.url.rsplit(":", 1)[1].split("/")[0])
+    web_port = _web_port(view.url)
     assert {c.laddr.port for c in listening} >= {web_port}
     assert len(listening) >= 2, "expected the ZeroMQ and the web listeners"
     assert {c.laddr.ip for c in listening} == {"127.0.0.1"}, listening
     with urllib.request.urlopen(view.url, timeout=5) as page:  # the viewer page is served
         assert page.status == 200
         assert "meshcat" in page.read().decode("utf-8", "replace").lower()
+
+
+_NOTEBOOK_URL_SCRIPT = """
+import os, sys
+from tailkit.system import TailSystem
+from tailkit.viz.meshcat_view import MeshcatView
+from tailkit.world import World
+with MeshcatView(World.paper(), TailSystem.paper(), 3) as view:
+    print(view.url, view.notebook_url)
+"""
+
+
+def _urls_under(runtime: Path, servers: dict[int, dict[str, Any]]) -> tuple[str, str]:
+    """A view's ``url`` and ``notebook_url`` in a child process whose runtime folder lists ``servers`` by pid."""
+    runtime.mkdir(exist_ok=True)
+    for pid, info in servers.items():
+        (runtime / f"jpserver-{pid}.json").write_text(json.dumps(info))
+    env = dict(os.environ, JUPYTER_RUNTIME_DIR=str(runtime))
+    script = [sys.executable, "-c", _NOTEBOOK_URL_SCRIPT]
+    run = subprocess.run(script, env=env, capture_output=True, text=True, timeout=600)
+    assert run.returncode == 0, run.stderr
+    url, notebook_url = run.stdout.split()
+    return url, notebook_url
+
+
+def test_notebook_url_goes_through_the_kernels_own_jupyter_server(tmp_path: Path) -> None:
+    """Under a Jupyter server (here this test process, the child's parent) the view's address is a path on
+    that server; another server on the machine (a process that is no ancestor of the kernel) is never named."""
+    sibling = subprocess.Popen([sys.executable, "-c", "pass"])
+    sibling.wait(timeout=600)
+    other = {sibling.pid: {"base_url": "/user/someone-else/", "port": 8888}}
+    url, notebook_url = _urls_under(tmp_path / "runtime", {**other, os.getpid(): {"base_url": "/user/ada/"}})
+    port = _web_port(url)
+    assert notebook_url == f"/user/ada/proxy/127.0.0.1:{port}/static/"
+    # No Jupyter server above the kernel (a plain Python process): the direct address.
+    url, notebook_url = _urls_under(tmp_path / "alone", other)
+    assert notebook_url == url
+
+
+def test_page_and_websocket_work_through_jupyter_server_proxy(view: MeshcatView, tmp_path: Path) -> None:
+    """The viewer page opens its websocket beside itself, so both work under jupyter-server-proxy's path, here
+    on a server with a JupyterHub user's prefix."""
+    token = secrets.token_hex(16)
+    env = dict(os.environ, HOME=str(tmp_path), JUPYTER_RUNTIME_DIR=str(tmp_path / "runtime"))
+    args = [sys.executable, "-m", "jupyter", "server", "--no-browser", "--ip=127.0.0.1", "--port=0",
+            f"--IdentityProvider.token={token}", "--allow-root", f"--ServerApp.root_dir={tmp_path}",
+            "--ServerApp.base_url=/user/ada/"]  # fmt: skip
+    with (tmp_path / "server.log").open("wb") as log:
+        server = subprocess.Popen(args, env=env, stdout=log, stderr=subprocess.STDOUT, start_new_session=True)
+    try:
+        deadline = time.monotonic() + 300.0  # a hang guard: the server answers within seconds when idle
+        info: list[Path] = []
+        while not info:
+            assert server.poll() is None and time.monotonic() < deadline, (tmp_path / "server.log").read_text()
+            info = list((tmp_path / "runtime").glob(f"jpserver-{server.pid}.json"))
+            time.sleep(0.2)
+        base = json.loads(info[0].read_text())["url"].rstrip("/")
+        assert base.endswith("/user/ada")
+        port = _web_port(view.url)
+        proxied = f"{base}/proxy/127.0.0.1:{port}"
+        auth = {"Authorization": f"token {token}"}
+        with urllib.request.urlopen(urllib.request.Request(f"{proxied}/static/", headers=auth), timeout=30) as page:
+            html = page.read().decode("utf-8")
+        assert 'viewer.connect(new URL("..", location.href)' in html and 'src="main.min.js"' in html
+        # The page's websocket address for this location: the proxied meshcat root, which sends the scene.
+        ws = websocket.create_connection(
+            proxied.replace("http", "ws", 1) + "/", header=[f"Authorization: token {token}"], origin=base, timeout=30
+        )
+        try:
+            assert len(ws.recv()) > 0
+        finally:
+            ws.close()
+    finally:
+        os.killpg(server.pid, signal.SIGTERM)
+        server.wait(timeout=60)
 
 
 # --------------------------------------------------------------------------------------------------
@@ -257,20 +342,52 @@ def test_the_camera_frames_the_arena_then_the_run(view: MeshcatView) -> None:
     arena_distance = math.hypot(position[1], position[2])
     assert fov == pytest.approx(math.degrees(mv.CAMERA_FOV))
     assert math.atan2(position[1], position[2]) == pytest.approx(mv.CAMERA_ELEVATION)  # y is up, z is -y
-    frames = [_frame(t=0.5 * k, shift=0.1 * k) for k in range(5)]
+    poses = _run((0.2, -0.3), (0.3, -0.2), k=9)
+    frames = [Frame(0.5 * k, p[0], np.repeat(p[1:2], N_LINKS, axis=0), p[-1]) for k, p in enumerate(poses)]
     view.animate(frames, fps=10)
     shift, position, _ = _camera(view.static_html())
-    xy = np.vstack([np.vstack([f.robot[:2], f.links[:, :2], f.obj[:2]]) for f in frames])
-    lo, hi = np.percentile(xy, 5, axis=0), np.percentile(xy, 95, axis=0)  # where the run spends its time
-    np.testing.assert_allclose(-shift, 0.5 * (lo + hi), atol=1e-9)
-    assert math.hypot(position[1], position[2]) < 0.6 * arena_distance  # closer: the run is smaller
+    box = np.array(MeshcatView._run_box(np.stack([np.vstack([f.robot, f.links, f.obj]) for f in frames])))
+    np.testing.assert_allclose(-shift, 0.5 * (box[:2] + box[2:]), atol=1e-9)
+    assert math.hypot(position[1], position[2]) < 0.9 * arena_distance  # closer: the run is smaller
     # Every corner of the run's box (and the margin) is inside the field of view of a 2:1 view.
     e, t = mv.CAMERA_ELEVATION, math.tan(0.5 * mv.CAMERA_FOV)
     d = math.hypot(position[1], position[2])
-    hw, hh = 0.5 * (hi - lo) + mv.CAMERA_MARGIN
+    hw, hh = 0.5 * (box[2:] - box[:2]) + mv.CAMERA_MARGIN
     for y in (-hh, hh):
         depth = d + y * math.cos(e)
         assert abs(y * math.sin(e)) <= t * depth + 1e-9 and hw <= 2.0 * t * depth + 1e-9
+
+
+def _run(robot_end: tuple[float, float], obj_end: tuple[float, float], k: int = 41) -> np.ndarray:
+    """Poses (k, 3, 3) of a run: the robot and the object go from (-1, 1) straight to their end points."""
+    s = np.linspace(0.0, 1.0, k)[:, None]
+    robot = (1 - s) * np.array([-1.0, 1.0]) + s * np.array(robot_end)
+    obj = (1 - s) * np.array([-1.0, 1.0]) + s * np.array(obj_end)
+    link = 0.5 * (robot + obj)
+    return np.stack([np.column_stack([p, np.zeros(k)]) for p in (robot, link, obj)], axis=1)
+
+
+@pytest.mark.parametrize(
+    ("robot_end", "obj_end"),
+    [((1.0, -1.0), (1.1, -0.9)), ((-0.9, 0.9), (-1.0, 1.0)), ((0.0, 0.0), (0.1, 0.0)), ((1.0, -1.0), (-1.0, 1.5))],
+)
+def test_the_run_box_keeps_the_end_in_the_middle(robot_end: tuple[float, float], obj_end: tuple[float, float]) -> None:
+    """The box is the run's 5-95 % range in size, moved only as far as it takes to put the robot and the
+    object where the run ends within CAMERA_END_OFFSET of its half-size from its centre."""
+    poses = _run(robot_end, obj_end)
+    box = np.array(MeshcatView._run_box(poses))
+    centre, half = 0.5 * (box[:2] + box[2:]), 0.5 * (box[2:] - box[:2])
+    xy = poses[..., :2].reshape(-1, 2)
+    lo, hi = np.percentile(xy, 5, axis=0), np.percentile(xy, 95, axis=0)
+    apart = np.abs(np.subtract(robot_end, obj_end))
+    np.testing.assert_allclose(half, np.maximum(0.5 * (hi - lo), apart / (2 * mv.CAMERA_END_OFFSET)))
+    for end in (robot_end, obj_end):
+        assert np.all(np.abs(np.subtract(end, centre)) <= mv.CAMERA_END_OFFSET * half + 1e-12), (end, centre, half)
+    # Moved no further than it takes: on each axis, it is the run's centre, or an end point is at the limit.
+    for axis in range(2):
+        if abs(centre[axis] - 0.5 * (lo[axis] + hi[axis])) > 1e-12:
+            offsets = [abs(end[axis] - centre[axis]) for end in (robot_end, obj_end)]
+            assert max(offsets) == pytest.approx(mv.CAMERA_END_OFFSET * half[axis]), (axis, offsets, half)
 
 
 @pytest.mark.parametrize(

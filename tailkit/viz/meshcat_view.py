@@ -22,18 +22,28 @@ ZeroMQ socket and its web server to ``127.0.0.1`` only. The server process is st
 :meth:`MeshcatView.close`, by leaving a ``with`` block, by a finalizer when the view is garbage
 collected or the interpreter exits, and, if this process is killed outright (as a Jupyter kernel
 often is), by the server itself: it exits as soon as the pipe to its parent closes or its parent
-disappears.
+disappears. Its viewer page opens the websocket at the server root as seen from the page's own address
+(meshcat's page opens it at the root of the page's host), so the page also works behind a proxy that
+serves it under a path of its own.
+
+A browser on another machine than the kernel's (JupyterHub, a remote JupyterLab, an SSH tunnel to
+Jupyter's port) cannot reach ``127.0.0.1``. :attr:`MeshcatView.notebook_url` is the viewer's address
+through this kernel's own Jupyter server instead, by jupyter-server-proxy's ``/proxy/<host>:<port>/``
+route: a path on the server the browser already talks to, behind that server's login, so the page and
+its websocket travel through the notebook's own connection and no other user's server is ever named.
 """
 
 from __future__ import annotations
 
 import contextlib
+import json
 import math
 import os
 import subprocess
 import sys
 import threading
 import time
+import urllib.parse
 import warnings
 import weakref
 from collections.abc import Callable, Iterable, Sequence
@@ -43,6 +53,8 @@ from types import TracebackType
 from typing import Any
 
 import numpy as np
+import psutil
+from jupyter_core.paths import jupyter_runtime_dir
 from numpy.typing import ArrayLike, NDArray
 
 with warnings.catch_warnings():
@@ -90,6 +102,9 @@ CAMERA_FOV = math.radians(40.0)
 the arena is drawn less shrunk than the near side."""
 CAMERA_MARGIN = 0.2
 """Margin (m) the camera leaves around the box it frames."""
+CAMERA_END_OFFSET = 0.25
+"""How far from the framed box's centre the robot and the object may end a run, as a fraction of the box's
+half-size: a quarter keeps them in the middle third of the view, with room for the perspective."""
 
 _START_TIMEOUT = 20.0  # s to wait for the server to report its URLs
 _REPLY_TIMEOUT = 30.0  # s to wait for the server to answer one request
@@ -107,20 +122,37 @@ _COLOURS = {
 }
 
 # The server launcher, run as ``python -c``. It is meshcat's own ZMQWebSocketBridge with the web
-# server bound to HOST (meshcat binds it to all interfaces), silenced once it has printed its URLs,
-# and with two watchdogs that end it when the parent goes away without stopping it.
+# server bound to HOST (meshcat binds it to all interfaces), its viewer page opening the websocket
+# relative to the page (see the module docstring), silenced once it has printed its URLs, and with
+# two watchdogs that end it when the parent goes away without stopping it.
 _SERVER_CODE = """\
 # tailkit launcher for meshcat.servers.zmqserver, bound to 127.0.0.1 only
-import os, sys, threading, time
+import os, re, sys, threading, time
+import tornado.web
 import meshcat.servers.zmqserver as zmqserver
 
 HOST = {host!r}
 PARENT = int(sys.argv[1])
+CONNECT = "viewer.connect();"
+with open(os.path.join(zmqserver.VIEWER_ROOT, zmqserver.VIEWER_HTML), encoding="utf-8") as f:
+    PAGE = f.read()
+if CONNECT not in PAGE:
+    sys.exit("meshcat's viewer page has no " + repr(CONNECT) + " to point at the page's own server")
+# The websocket is the meshcat server's root: the page's folder's parent, whatever path serves it.
+PAGE = PAGE.replace(CONNECT, 'viewer.connect(new URL("..", location.href).href.replace(/^http/, "ws"));')
+
+
+class Page(tornado.web.RequestHandler):
+    def get(self):
+        self.set_header("Cache-Control", "no-store")
+        self.set_header("Content-Type", "text/html; charset=utf-8")
+        self.write(PAGE)
 
 
 class Bridge(zmqserver.ZMQWebSocketBridge):
     def make_app(self):
         app = super().make_app()
+        app.add_handlers(".*", [("/static/(?:" + re.escape(zmqserver.VIEWER_HTML) + ")?", Page)])  # before meshcat's
         listen = app.listen
 
         def listen_on_host(port, **kwargs):
@@ -389,6 +421,27 @@ def _start_server(timeout: float) -> tuple[subprocess.Popen[bytes], str, str]:
     return proc, lines[0].split("=", 1)[1], lines[1].split("=", 1)[1]
 
 
+def _notebook_server() -> dict[str, Any] | None:
+    """The info of the Jupyter server that runs this kernel, or None when no Jupyter server runs it.
+
+    A Jupyter server writes ``jpserver-<pid>.json`` (its URL and ``base_url``) to the runtime folder its
+    kernels inherit; the one of a process above this one is this kernel's own server, never another
+    user's or another server on the same machine.
+    """
+    runtime = Path(jupyter_runtime_dir())
+    try:
+        ancestors = psutil.Process().parents()
+    except psutil.Error:
+        return None
+    for proc in ancestors:
+        info = runtime / f"jpserver-{proc.pid}.json"
+        with contextlib.suppress(OSError, ValueError):
+            data = json.loads(info.read_text(encoding="utf-8"))
+            if isinstance(data, dict) and isinstance(data.get("base_url"), str):
+                return data
+    return None
+
+
 def _stop_process(proc: subprocess.Popen[bytes]) -> None:
     """Kill the server process and reap it (idempotent)."""
     if proc.poll() is None:
@@ -539,6 +592,22 @@ class MeshcatView:
         """The viewer's web URL (``http://127.0.0.1:<port>/static/``)."""
         self._require_open()
         return str(self._window.web_url)
+
+    @property
+    def notebook_url(self) -> str:
+        """The viewer's address for an output cell, wherever the browser runs.
+
+        Under a Jupyter server (JupyterLab, Notebook, JupyterHub) it is the path
+        ``<base_url>proxy/127.0.0.1:<port>/static/`` on this kernel's own server, which jupyter-server-proxy
+        forwards, page and websocket, to the meshcat server: the browser reaches it through the address it
+        uses for Jupyter (a JupyterHub, a forwarded port). Without a Jupyter server it is :attr:`url`.
+        """
+        self._require_open()
+        server = _notebook_server()
+        if server is None:
+            return self.url
+        port = urllib.parse.urlsplit(self._window.web_url).port
+        return f"{server['base_url'].rstrip('/')}/proxy/{HOST}:{port}/static/"
 
     @property
     def server_pid(self) -> int:
@@ -748,7 +817,8 @@ class MeshcatView:
         times the browser plays it. Returns the number of recorded animation frames.
 
         The scene is left at the last frame, so a view recorded with ``play=False`` shows where the run
-        ended until it is played, and the camera frames the 5-95 % range of the run's poses (:meth:`look_at`).
+        ended until it is played. The camera (:meth:`look_at`) frames a box the size of the 5-95 % range of the
+        run's poses, placed so that the robot and the object where the run ended are in the middle of the view.
         """
         self._require_open()
         fps = positive_number(fps, "fps", unit="frames per second")
@@ -777,11 +847,26 @@ class MeshcatView:
                     at[path].set_transform(_pose_matrix(x, y, th))
         self._vis.set_animation(anim, play=play, repetitions=int(repetitions))
         self.show(frame_list[-1])  # a paused animation applies no frame: this pose is what shows
-        # Frame where the run spends its time: the 5-95 % range of every pose, so one long approach leg
-        # does not shrink the robot and the object to a few pixels.
-        xy = poses[..., :2].reshape(-1, 2)
-        self.look_at((*np.percentile(xy, 5, axis=0), *np.percentile(xy, 95, axis=0)))
+        self.look_at(self._run_box(poses))
         return len(samples)
+
+    @staticmethod
+    def _run_box(poses: NDArray[np.float64]) -> tuple[float, float, float, float]:
+        """The floor box (m) the camera frames for a run's poses (F, m, 3): robot first, object last.
+
+        Its size is the 5-95 % range of every pose (where the run spends its time, so one long approach leg
+        does not shrink the robot and the object to a few pixels), or larger when the run ends with the robot
+        and the object far apart. A paused replay shows the last frame, so the box is centred as near the
+        range's centre as keeps the robot and the object there within :data:`CAMERA_END_OFFSET` of the box's
+        half-size from its centre: in the middle of the view, with as much of the run around them as fits.
+        """
+        xy = poses[..., :2].reshape(-1, 2)
+        lo, hi = np.percentile(xy, 5, axis=0), np.percentile(xy, 95, axis=0)
+        robot, obj = poses[-1, 0, :2], poses[-1, -1, :2]
+        half = np.maximum(0.5 * (hi - lo), np.abs(robot - obj) / (2.0 * CAMERA_END_OFFSET))
+        reach = CAMERA_END_OFFSET * half
+        centre = np.clip(0.5 * (lo + hi), np.maximum(robot, obj) - reach, np.minimum(robot, obj) + reach)
+        return (*(centre - half), *(centre + half))
 
     @staticmethod
     def _resample(times: NDArray[np.float64], poses: NDArray[np.float64], fps: float) -> NDArray[np.float64]:
@@ -797,13 +882,19 @@ class MeshcatView:
         return (1.0 - w) * unwrapped[i] + w * unwrapped[i + 1]
 
     def static_html(self) -> str:
-        """A self-contained HTML page (about 1 MB) of the current scene, animation included."""
+        """A self-contained HTML page of the current scene, animation included: meshcat's viewer (0.85 MB),
+        then the scene and the animation (notebook 07's run, 449 frames of 22 moving parts: 2.1 MB in all)."""
         self._require_open()
         return str(self._vis.static_html())
 
     def export_html(self, path: str | os.PathLike[str]) -> Path:
-        """Write :meth:`static_html` to ``path`` (UTF-8) and return it as a :class:`~pathlib.Path`."""
+        """Write :meth:`static_html` to ``path`` (UTF-8), making its folder if needed, and return the path.
+
+        Shown in an output cell by a relative path (``IFrame("replays/run.html")``), the file plays in any
+        browser that shows the notebook, and the notebook stays small.
+        """
         html = self.static_html()
         out = Path(path)
+        out.parent.mkdir(parents=True, exist_ok=True)
         out.write_text(html, encoding="utf-8")
         return out
