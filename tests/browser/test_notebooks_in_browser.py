@@ -115,26 +115,40 @@ def test_notebook_04_cell_by_cell_and_slider(open_notebook):
 
 
 def test_notebook_06_alpha_sliders(open_notebook):
-    """Notebook 06 in the fast mode: alpha1 trades time for accuracy, alpha3 safety for time."""
+    """Notebook 06: moving alpha1 from 1e-5 up the slider, the plot's title passes through the paper's four
+    kinds of plan in Fig. 8's order (U0-only, U1-only, the mix, U2-only) and each step redraws live; alpha3
+    trades safety for time on the obstacle tree."""
     nb = open_notebook("notebooks/06_preferences.ipynb")
     nb.run_all()
     nb.assert_clean()
-    start = _kernel_json(nb, "[w.kwargs['alpha1'], w.result.counts, w.result.time]")
+    state = (
+        "[live.kwargs['alpha1'], live.axes[0].get_title(), search.plan(live.result.alpha).counts == live.result.counts]"
+    )
+    alpha1, title, same = _kernel_json(nb, state)
+    assert alpha1 == pytest.approx(1e-5) and same
+    kinds, latencies = [title.split(": ")[1]], []
     handle = nb.slider("alpha1")
     handle.focus()
-    plan = start
-    for _ in range(30):  # key steps of 0.05 decades until the plan changes
+    while alpha1 < 1e-2 * 0.99:  # key steps of 0.05 decades to the slider's end
         before = nb.redraws()
         handle.press("ArrowRight")
         _wait_redraw(nb, before)
-        plan = _kernel_json(nb, "[w.kwargs['alpha1'], w.result.counts, w.result.time]")
-        if plan[1] != start[1]:
-            break
-    assert plan[0] > start[0] and plan[1] != start[1], (start, plan)
-    assert plan[2] < start[2]  # more weight on time: a faster plan
-    # What the title shows is the plan the kernel searched for the slider's value.
-    same = _kernel_json(nb, "search.plan(w.result.alpha).counts == w.result.counts")
-    assert same
+        latencies.append(nb.key_to_redraw())
+        alpha1, title, same = _kernel_json(nb, state)
+        assert same, title  # the title shows the plan the kernel searched for the slider's value
+        if title.split(": ")[1] != kinds[-1]:
+            kinds.append(title.split(": ")[1])
+    paper_kinds = [k for k in kinds if k in ("U0-only", "U1-only", "mix", "U2-only")]
+    print(f"notebook 06 alpha1 from 1e-5 to 1e-2: {' -> '.join(kinds)}")
+    assert list(dict.fromkeys(paper_kinds)) == ["U0-only", "U1-only", "mix", "U2-only"], kinds
+    timings = _kernel_json(nb, "live.timings")
+    load = os.getloadavg()[0] / (os.cpu_count() or 1)
+    median = float(np.median(latencies))
+    print(
+        f"notebook 06 'alpha1': key press to redrawn plot median {1e3 * median:.0f} ms over {len(latencies)} steps; "
+        f"kernel search {1e3 * timings['compute']:.1f} ms, draw {1e3 * timings['draw']:.0f} ms; load {load:.2f} a core"
+    )
+    assert median <= (LIVE_LIMIT if load < 0.5 else LIVE_LIMIT_LOADED), (median, load)
     # alpha3 searches the obstacle tree, its weight taken from time and accuracy alike (the default), so
     # the chosen plan's J3 cannot grow, and each redraw is the plan searched for the slider's values.
     state = (
