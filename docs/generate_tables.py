@@ -2,7 +2,7 @@
 
 ``python docs/generate_tables.py OUT`` writes one Markdown file a record into the folder OUT: the simulated
 calibration (``sim*_models.json``), the Sec. VI-C experiments (``sim_experiments.json``), the other shapes
-(``shape_experiments.json``), the Fig. 8/12 seed sweep (``sweep_affinity_final.jsonl``) and the benchmarks
+(``shape_experiments.json``), the Fig. 8/12 seed sweep (``sweep.jsonl``) and the benchmarks
 (``bench_*.json``). Each table says the date, commit and machine its record was made on, from the record's
 ``recorded`` stamp (`tailkit.provenance.stamp`), or "not stamped" for a record without one: the fitted
 models files carry none, so that a fit reproduces the committed file byte for byte. The documentation build
@@ -143,7 +143,7 @@ def shapes(data: Path) -> str:
 
 def sweep(data: Path) -> str:
     """Fig. 8 and Fig. 12 over seeds: how often the paper's plan appears (`tailkit.sweep.frequency_table`)."""
-    records = read_results(data / "sweep_affinity_final.jsonl")
+    records = read_results(data / "sweep.jsonl")
     return frequency_table(records) + "\n\n" + stamp_line(r.get("recorded") for r in records)
 
 
