@@ -35,6 +35,7 @@ import threading
 import time as _time
 from collections.abc import Callable
 from dataclasses import dataclass, replace
+from functools import partial
 from typing import NoReturn, TypeVar
 
 import numpy as np
@@ -100,7 +101,7 @@ class ClosedLoopSettings:
             integer_at_least(getattr(self, name), name, low)
         for name in ("observe_timeout", "execute_timeout", "stop_timeout"):
             v = getattr(self, name)
-            if isinstance(v, bool) or not isinstance(v, numbers.Real) or not (math.isfinite(v) and v > 0):
+            if isinstance(v, bool) or not isinstance(v, numbers.Real) or not (math.isfinite(v) and float(v) > 0):
                 raise TailkitError(f"{name} must be a finite number of seconds > 0, got {v!r}")
 
 
@@ -202,7 +203,8 @@ def _observe(robot: Robot, world: World, timeout: float) -> Observation:
     xmin, ymin, xmax, ymax = world.bounds
     poses = []
     for name in ("object", "robot"):
-        q = pose(getattr(obs, f"{name}_pose", None), f"the robot's observed {name} pose", error=RobotReportError)
+        reported = getattr(obs, f"{name}_pose", None)
+        q = pose(reported, f"the robot's observed {name} pose", error=RobotReportError)  # type: ignore[arg-type]
         if not (xmin <= q[0] <= xmax and ymin <= q[1] <= ymax):
             raise RobotReportError(
                 f"the robot observed the {name} at {q[:2].round(3).tolist()} m, outside the arena x in "
@@ -347,7 +349,7 @@ def execute_plan(
                 local = primitive_set.model(command.primitive, command.d).mean
                 phi = float(aim(local, command.direction, obs.object_pose[:2], plan.states[i + 1, :2]))
                 command = replace(command, phi=phi)
-            executed = _bounded(lambda c=command: robot.execute(c), settings.execute_timeout, f"execute({command})")
+            executed = _bounded(partial(robot.execute, command), settings.execute_timeout, f"execute({command})")
             duration = _duration(executed, command.primitive, len(steps))
             steps.append(Step(command, obs.object_pose, plan.states[i].copy(), duration))
             i += 1

@@ -221,8 +221,8 @@ _GL_X, _GL_W = np.polynomial.legendre.leggauss(64)
 
 def _window_probability(mean: FloatArray, std: FloatArray, center: FloatArray, half: float) -> FloatArray:
     """P(|wrap(theta - center)| <= half) for theta ~ N(mean, std^2), elementwise, summed over the 2*pi copies."""
-    k = np.arange(-3, 4) if np.max(std) < 1.0 else np.arange(-12, 13)
-    k = k.reshape((-1,) + (1,) * np.ndim(mean))
+    copies = np.arange(-3, 4) if np.max(std) < 1.0 else np.arange(-12, 13)
+    k = copies.reshape((-1,) + (1,) * np.ndim(mean))
     lo = (center - half + TWO_PI * k - mean) / std
     hi = (center + half + TWO_PI * k - mean) / std
     return np.clip((ndtr(hi) - ndtr(lo)).sum(axis=0), 0.0, 1.0)

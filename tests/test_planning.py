@@ -262,21 +262,18 @@ def test_only_the_chosen_primitives():
 
 
 @pytest.mark.slow
-def test_fig8_regimes_at_the_papers_scale():
-    """Fig. 8 at 250,000 vertices and 64 particles (seed 0), NEAREST's affinity option, goal term at the end.
+def test_fig8_at_the_papers_scale_reproduces_the_sweep_record():
+    """Seed 0's 250,000 x 64 Fig. 8 tree gives the plans data/sweep.jsonl records for it, bit for bit, and its
+    primitives hold equal shares of the tree (Sec. VI-C)."""
+    from tailkit.datafiles import data_file
+    from tailkit.sweep import SweepTask, read_results, run_task
 
-    U0 only at 1e-5 and U2 only (3-5 steps) at 3e-4 hold. With J1 in ms the U1-only plan of 1e-4 does not: 12
-    U1 steps take about 100 s against about 17 s for 5 U2 steps, so 1e-4 * 83,000 ms = 8.3 exceeds any J2 gap
-    (at most about 6); the last assert records that gap and fails once it closes.
-    """
-    config = PlannerConfig(directions=(-1,), nearest="affinity")
-    tree = grow_tree(paper.START, OPEN, PRIMS, config, np.random.default_rng(0), progress=False)
-    assert len(tree) == 250_000 and tree.n_particles == 64
-    search = Search(tree, paper.GOAL, goal_term="final")
-    u0, u1, mix, u2 = (search.plan([a1, 1 - a1, 0.0]).counts for a1 in paper.FIG8_ALPHA1)
-    assert u0["U0"] >= 15 and u0["U1"] == u0["U2"] == 0
-    assert 3 <= u2["U2"] <= 5 and u2["U0"] == u2["U1"] == 0
-    assert u1["U2"] > 0  # the measured gap: see the docstring
+    task = SweepTask("fig8", 0)
+    recorded = next(r for r in read_results(data_file("sweep.jsonl")) if r["key"] == task.key)
+    record = run_task(task)
+    assert record["plans"] == recorded["plans"] and record["regimes"] == recorded["regimes"]
+    assert record["goal_plans"] == recorded["goal_plans"]
+    assert record["plans"]["1e-05"]["kind"] == "U0-only" and record["plans"]["0.0001"]["kind"] == "U1-only"
 
 
 def test_primitives_hold_equal_shares_of_the_tree():

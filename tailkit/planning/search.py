@@ -145,7 +145,7 @@ def _transition_covariances(tree: Tree) -> FloatArray:
     """The one-step model covariances (3, 3, 3) by primitive index, from the tree's metadata (`grow_tree`)."""
     covs = tree.meta.get("transition_covariances")
     try:
-        out = np.array([covs[p.name] for p in Primitive], dtype=float)  # type: ignore[index]
+        out = np.array([covs[p.name] for p in Primitive], dtype=np.float64)  # type: ignore[index]
     except (TypeError, KeyError, ValueError) as exc:
         raise TailkitError(
             "J2's per-transition reading needs the models' covariances in the tree's metadata "

@@ -209,7 +209,7 @@ def tree_nbytes(n_nodes: int, n_particles: int) -> int:
     per_vertex = 0
     for name, dtype in _DTYPES.items():
         shape = _SHAPES.get(name, ("n",))
-        size = math.prod(int(n_particles) if s == "P" else s for s in shape[1:])  # exact for any count
+        size = math.prod(int(n_particles) if s == "P" else int(s) for s in shape[1:])  # exact for any count
         per_vertex += size * np.dtype(dtype).itemsize
     return int(n_nodes) * per_vertex
 
@@ -332,7 +332,7 @@ def _cast(arrays: dict, path: str | os.PathLike) -> dict:
     for name, a in arrays.items():
         want = np.dtype(_DTYPES[name])
         if want.kind == "i" and a.size:
-            info = np.iinfo(want)
+            info = np.iinfo(want)  # type: ignore[type-var]
             low, high = a.min(), a.max()
             if low < info.min or high > info.max:
                 raise TailkitError(
@@ -358,7 +358,7 @@ def check_tree_fits(
     how the tree predicts it. A copied settings digest cannot pass this.
     """
     r = primitive_set.system.r
-    bad = ~world.discs_free(tree.states[:, :2], r)
+    bad = np.asarray(~world.discs_free(tree.states[:, :2], r), dtype=bool)
     child = np.arange(1, len(tree))
     parent = tree.parents[1:]
     bad[1:] |= ~world.segments_free(tree.states[parent, :2], tree.states[child, :2], clearance=r)

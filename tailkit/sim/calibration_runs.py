@@ -222,7 +222,8 @@ def _changed(setup: CalibrationSetup, default: CalibrationSetup) -> list[str]:
             if is_dataclass(a)
             else []
         )
-        for name in sub or [None]:
+        names: list[str | None] = list(sub) or [None]
+        for name in names:
             value = a if name is None else getattr(a, name)
             label = f.name if name is None else f"{f.name}.{name}"
             out.append(f"{label}={value!r}" if len(repr(value)) <= 40 else label)

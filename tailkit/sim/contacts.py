@@ -61,7 +61,8 @@ class _Recorder:
     """A scene listener summing the chain's contacts with the object every control step."""
 
     def __init__(self) -> None:
-        self.impulse, self.angular, self.points = np.zeros(2), 0.0, []
+        self.impulse, self.angular = np.zeros(2), 0.0
+        self.points: list[tuple[float, ...]] = []
         self.first_link, self.body_touched = -1, False
 
     def __call__(self, scene: Scene) -> None:

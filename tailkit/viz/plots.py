@@ -91,7 +91,9 @@ def plot_object(pose: ArrayLike, radius: float, ax: Axes | None = None, color: s
 
 
 def _robot_arrow(ax: Axes, color: str) -> FancyArrowPatch:
-    return ax.add_patch(FancyArrowPatch((0, 0), (0, 0), arrowstyle="-|>", mutation_scale=12, color=color))
+    arrow = FancyArrowPatch((0, 0), (0, 0), arrowstyle="-|>", mutation_scale=12, color=color)
+    ax.add_patch(arrow)
+    return arrow
 
 
 def _aim(arrow: FancyArrowPatch, pose: ArrayLike, size: float) -> None:
