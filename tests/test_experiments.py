@@ -233,7 +233,9 @@ def test_fig9_plans_come_from_one_tree_of_all_primitives_and_a_simple_tree(fake_
     assert len(out) == len(paper.FIG9_PREFERENCES) * 2 * 2
     shared = [c for c in calls if c[0].allowed == tuple(Primitive)]
     assert sorted(c[0].mode for c in shared) == ["adjustable", "simple"] and {c[1] for c in shared} == {3}
-    assert all(c[0].directions == (-1,) and c[0].n_nodes == 1234 and c[0].nearest == PlannerConfig.nearest for c in calls)
+    assert all(
+        c[0].directions == (-1,) and c[0].n_nodes == 1234 and c[0].nearest == PlannerConfig.nearest for c in calls
+    )
     # The three columns the shared tree cannot give are planned in trees of their own primitives.
     own = {c[0].allowed for c in calls} - {tuple(Primitive)}
     assert own == {ex.COLUMN_PRIMITIVES[k] for k in ("U0-only", "U1-only", "U1+U2")}

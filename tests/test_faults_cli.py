@@ -16,7 +16,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from tailkit.planning.tree import Tree
+from tailkit.planning.tree import TREE_FORMAT, Tree
 from tailkit.storage import FolderLock
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -305,7 +305,7 @@ def test_tree_whose_digest_was_copied_is_checked_by_content(tmp_path, grown_tree
     models = tmp_path / "models.json"
     models.write_text(json.dumps(doc))
     path = _small_tree(tmp_path, grown_tree)
-    meta = dict(Tree.read_meta(path), format="tailkit.tree/2")
+    meta = dict(Tree.read_meta(path), format=TREE_FORMAT)
     meta["inputs"] = inputs_digest(robot_primitive_set("paper", str(models)), scenario("open"))
     _rewrite(path, meta=meta)
     out = tailkit("plan", *SMALL, "--models", str(models), "--tree", str(path), "--out", str(tmp_path / "o"))
@@ -373,7 +373,7 @@ def test_a_closed_stdout_pipe_still_writes_the_files(tmp_path):
 def test_tree_settings_are_matched_with_their_json_types(tmp_path, grown_tree):
     """A float 3000.0 where the vertex count 3000 belongs equals it in Python, not in the file's JSON."""
     path = _small_tree(tmp_path, grown_tree)
-    meta = dict(Tree.read_meta(path), format="tailkit.tree/2")
+    meta = dict(Tree.read_meta(path), format=TREE_FORMAT)
     meta["config"] = {**meta["config"], "n_nodes": float(meta["config"]["n_nodes"])}
     _rewrite(path, meta=meta)
     out = tailkit("plan", *SMALL, "--tree", str(path), "--out", str(tmp_path / "o"))

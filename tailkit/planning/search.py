@@ -1,17 +1,21 @@
 """The search phase (Kim & Shell, Alg. 1 line 4; Eqs. 2-4): the cheapest plan in a tree for preferences alpha.
 
-Objectives, accumulated over the waypoints X_0 ... X_N of a plan (Eq. 3; Sec. VI-B):
+Objectives, accumulated over the waypoints X_0 ... X_N of a plan (Eq. 3; Sec. VI-B), read as the paper's
+text allows (docs: decisions, with each reading's measured effect):
 
-* J1, execution time: the robot's navigation time of every <u-, u, u+> in milliseconds (``J1_UNIT``). The
-  paper gives no unit; milliseconds is the reading under which its alpha1 values (1e-5 ... 3e-4, against
-  probabilities in J2) weigh time and accuracy at all.
-* J2, accuracy: at every waypoint after the start 1 - Pr(particles within ``tolerance`` of the predicted
-  state) (the reliability of the transition), plus the goal term 1 - Pr(particles within the goal region).
-  Eq. 3 sums the whole J(X_i) over the waypoints, so with ``goal_term="every"`` (the default) the goal term
-  is summed over every waypoint after the start; ``goal_term="final"`` counts it at the last waypoint only.
-  The goal region may bound the heading too (``ToleranceRegion(radius, angle)``): a plan must then end
-  with its predicted heading within ``angle`` of the goal's, and the goal term counts only particles
-  within both.
+* J1, execution time: the model's estimate of the robot's navigation time, in milliseconds (``J1_UNIT``):
+  by default the time of each primitive's own motion u (``j1="move"``). The paper's models "consistently
+  underestimate execution cost", a gap traced "to costs in the initialization steps" and, for U0, "the
+  reversing motions": the estimate leaves out u- and u+, which the robot drives. ``j1="all"`` counts
+  u-, u and u+.
+* J2, accuracy: "the reliability of object transitions between nodes, and how close the states are to the
+  goal". By default (``j2="transition"``) a transition's term is 1 - the probability that one step of its
+  model from the parent's predicted state lands within ``tolerance`` of the prediction (one number a
+  primitive); ``j2="particles"`` reads the vertex's particle set instead, whose spread accumulates along
+  the path. The goal term is 1 - the particles' share within the goal region, at the final waypoint
+  (``goal_term="final"``) or, Eq. 3 read literally, at every waypoint after the start (``"every"``: it
+  adds about 1 a waypoint outside the goal, and every alpha then prefers a few strikes). The goal region
+  may bound the heading too (``ToleranceRegion(radius, angle)``).
 * J3, safety: for every edge the likelihood that the object's particles or the robot's path hit an
   obstacle (`tailkit.planning.rrt`, kernel-resolved).
 
@@ -20,12 +24,6 @@ has one incoming edge, so Dijkstra's algorithm from the root settles each vertex
 plus its edge's: `tailkit.planning.tree.accumulate` computes exactly that. The per-objective sums do not
 depend on alpha; a `Search` computes them once, and each new alpha is a weighted sum and an argmin over
 the vertices whose predicted state lies in the goal region.
-
-What summing the goal term over every waypoint does (measured, 250,000 x 64 trees): a waypoint outside the
-goal region adds about 1 to J2, so J2 grows by about one a step whatever the primitive, and no alpha then
-prefers a 20-step U0 plan or a 12-step U1 plan to a 4-5-step U2 plan (the U2 plan's J2 is at most about
-2 a step, so at most about 10 against at least 20 for U0). ``goal_term="final"`` keeps the trade-off of
-Fig. 8. See the README's Fig. 8 table for the frequencies under each reading.
 
 Tolerances (the paper leaves them open): ``TOLERANCE`` and ``GOAL_REGION`` below, with their measured
 effect in the comments.
@@ -55,9 +53,8 @@ J1_READINGS = ("move", "all")
 #: How J2's reliability term reads Pr(X_oi): "transition" (one step of the edge's model from the parent's
 #: predicted state) or "particles" (the vertex's particle set, carried along the path from the root).
 J2_READINGS = ("transition", "particles")
-#: Tolerance of J2's reliability term around each predicted state: 5 cm, any heading. Measured on 250,000 x
-#: 64 trees: at 10 cm a U1 step is nearly as reliable as a U0 step (unreliability 0.036 against 0.022) and
-#: alpha1 = 1e-5 picks U1; at 5 cm (0.18 against 0.05; U2 0.77) it picks U0.
+#: Tolerance of J2's reliability term around each predicted state: 6 cm, any heading (one-step unreliability
+#: U0 0.000, U1 0.014, U2 0.63 with the paper's models), chosen on seeds 0-9 from 4-8 cm (docs: decisions).
 TOLERANCE = ToleranceRegion(0.06)
 #: Goal region: within 15 cm, any heading. The primitives' rotation is tied to their translation (U1
 #: turns about 4.9 rad in 27 cm), so the heading at the goal follows from the path rather than being
