@@ -54,7 +54,9 @@ def venv(tmp_path_factory):
     # A .pth line adds this environment's site-packages after the venv's own, without running its .pth files
     # (the editable install of the checkout among them).
     Path(site, "_deps.pth").write_text(sysconfig.get_path("purelib") + "\n")
-    install = [*pip, "--python", str(python), "install", "--no-deps", "--no-index", str(wheel)]
+    # --ignore-installed: the .pth line shows pip this environment's editable tailkit, which it must not take
+    # for the wheel already being installed.
+    install = [*pip, "--python", str(python), "install", "--no-deps", "--no-index", "--ignore-installed", str(wheel)]
     subprocess.run(install, check=True, capture_output=True, timeout=300)
     return wheel, python, tmp
 
