@@ -3,8 +3,8 @@
 Executes each primitive physically (`tailkit.sim.physical_primitives`) with the simulated robot's setup
 (`tailkit.sim.robot.simulated_primitive_set`: the paper's masses, frictions and 0.7 m tail, 20 chain links,
 dt = 1/120 s with 4 substeps) from the same random starts the calibration uses, and reports simulated
-seconds per wall second. Also times the free-body experiment of `tailkit.sim.free_body`. The issue's
-target is at least 20x real time.
+seconds per wall second. Also times the free-body experiment of `tailkit.sim.free_body`. The
+simulation's target is at least 20x real time.
 
     python benchmarks/bench_sim.py [--runs 5]
 """

@@ -52,7 +52,11 @@ def _step_latencies(nb, label: str, key: str, steps: int = LIVE_STEPS) -> list[f
 
 def _check_live(nb, label: str, key: str) -> None:
     """The slider's redraws are live: key press to redrawn plot, with the kernel's compute and draw times."""
-    latencies = _step_latencies(nb, label, key)
+    _check_latencies(nb, label, _step_latencies(nb, label, key))
+
+
+def _check_latencies(nb, label: str, latencies: list[float]) -> None:
+    """Print the key-press-to-redraw times of slider ``label`` with the kernel's; their median is live."""
     timings = _kernel_json(nb, "live.timings")
     load = os.getloadavg()[0] / (os.cpu_count() or 1)
     median = float(np.median(latencies))
@@ -141,14 +145,7 @@ def test_notebook_06_alpha_sliders(open_notebook):
     paper_kinds = [k for k in kinds if k in ("U0-only", "U1-only", "mix", "U2-only")]
     print(f"notebook 06 alpha1 from 1e-5 to 1e-2: {' -> '.join(kinds)}")
     assert list(dict.fromkeys(paper_kinds)) == ["U0-only", "U1-only", "mix", "U2-only"], kinds
-    timings = _kernel_json(nb, "live.timings")
-    load = os.getloadavg()[0] / (os.cpu_count() or 1)
-    median = float(np.median(latencies))
-    print(
-        f"notebook 06 'alpha1': key press to redrawn plot median {1e3 * median:.0f} ms over {len(latencies)} steps; "
-        f"kernel search {1e3 * timings['compute']:.1f} ms, draw {1e3 * timings['draw']:.0f} ms; load {load:.2f} a core"
-    )
-    assert median <= (LIVE_LIMIT if load < 0.5 else LIVE_LIMIT_LOADED), (median, load)
+    _check_latencies(nb, "alpha1", latencies)
     # alpha3 searches the obstacle tree, its weight taken from time and accuracy alike (the default), so
     # the chosen plan's J3 cannot grow, and each redraw is the plan searched for the slider's values.
     state = (
