@@ -168,7 +168,7 @@ def test_plans_start_at_start_end_in_goal_and_costs_recompute(fig8_tree):
         }
         J2 = sum(1 - within[k] for k in plan.kinds)
         J2 += 1 - float(GOAL_REGION.fraction(plan.particles[-1], paper.GOAL, plan.weights[-1]))
-        J3 = float(t.edge_collision[plan.nodes[1:]].sum())
+        J3 = 100.0 * float(t.edge_collision[plan.nodes[1:]].sum())  # percent
         assert plan.costs["J1"] == pytest.approx(J1, rel=1e-9)
         assert plan.costs["J2"] == pytest.approx(J2, rel=1e-5)
         assert plan.costs["J3"] == pytest.approx(J3, rel=1e-9)

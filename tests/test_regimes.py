@@ -193,3 +193,16 @@ def test_raising_alpha3_never_raises_the_collision_cost(obstacle_search):
                 p for p in plans if p.collision_likelihood <= t["collision"] - 0.05 and p.time > t["time_s"]
             ]
             assert t["trades"] == bool(safer_and_slower)
+
+
+def test_preferences_steer_around_an_obstacle():
+    """Time-blind plans drag, a safety-heavy preference takes the tree's least colliding goal plan, and a
+    time-heavy one strikes: different preferences, different plans (a box off the start-goal line)."""
+    from tailkit.world import Rectangle
+
+    s = _search(World.paper().with_obstacles(Rectangle((0.35, 0.25), (0.4, 0.4))), 20_000, 5)
+    blind, safe, hurried = (s.plan(a) for a in ((1e-5, 1 - 1e-5, 0.0), (1e-5, 0.1 - 1e-5, 0.9), (3e-3, 1 - 3e-3, 0.0)))
+    assert blind.counts["U2"] == 0 and hurried.counts["U2"] > 0
+    likelihoods = [s.plan_to(int(c), safe.alpha).collision_likelihood for c in s.candidates]
+    assert safe.collision_likelihood <= min(likelihoods) + 0.01 < blind.collision_likelihood
+    assert len({tuple(p.nodes) for p in (blind, safe, hurried)}) == 3

@@ -17,7 +17,8 @@ text allows (docs: decisions, with each reading's measured effect):
   adds about 1 a waypoint outside the goal, and every alpha then prefers a few strikes). The goal region
   may bound the heading too (``ToleranceRegion(radius, angle)``).
 * J3, safety: for every edge the likelihood that the object's particles or the robot's path hit an
-  obstacle (`tailkit.planning.rrt`, kernel-resolved).
+  obstacle (`tailkit.planning.rrt`, kernel-resolved), in percent (``J3_UNIT``), the unit in which the paper
+  reports collision risk (Fig. 12: "at 40 %").
 
 J(X, alpha) = alpha1 J1 + alpha2 J2 + alpha3 J3 with alpha3 = 1 - alpha1 - alpha2. On a tree every vertex
 has one incoming edge, so Dijkstra's algorithm from the root settles each vertex at its parent's cost
@@ -46,6 +47,11 @@ from tailkit.validation import FloatArray
 
 #: J1 counts milliseconds of robot navigation time: seconds times this.
 J1_UNIT = 1e3
+#: J3 counts collision likelihood in percent: the likelihood times this. Measured on three worlds of tailkit's
+#: own making (3 seeds each, 250,000 x 64; docs: decisions): at alpha3 = 0.9 and any alpha1 from 1e-6 to
+#: 1e-4 the plan is the tree's least colliding goal plan in 9 of 9 trees; as a bare likelihood, outweighed by
+#: J1's milliseconds, in 1-5 of 9.
+J3_UNIT = 100.0
 #: Where J2's goal term counts: the "final" waypoint or "every" waypoint after the start.
 GOAL_TERMS = ("final", "every")
 #: What J1 counts of an edge's robot motions: "move" (u, the primitive's own motion) or "all" (u-, u, u+).
@@ -167,7 +173,7 @@ class Plan:
         particles: (k+1, P, 3) the particle clouds; weights: (k+1, P).
         times: (k,) execution time of each step (s).
         collisions: (k,) each step's collision likelihood (J3's terms).
-        costs: the objectives J1 (ms), J2, J3 and the total J.
+        costs: the objectives J1 (ms), J2, J3 (percent) and the total J.
     """
 
     alpha: FloatArray
@@ -228,7 +234,7 @@ class Plan:
         ]
 
     def to_dict(self) -> dict:
-        """JSON-ready summary (SI units; J1 in ms)."""
+        """JSON-ready summary (SI units; J1 in ms, J3 in percent)."""
         return {
             "alpha": self.alpha.tolist(),
             "commands": [c.to_dict() for c in self.commands],
@@ -292,14 +298,14 @@ class Search:
         # The goal term reads the particles: 1 - their weighted share within the goal region.
         miss = 1.0 - region_fraction(tree, goal_region, g)
         self.accuracy = accumulate(tree.parents, np.where(edge, per_edge + (miss if goal_term == "every" else 0), 0))
-        self.collision = accumulate(tree.parents, tree.edge_collision)
+        self.collision = accumulate(tree.parents, tree.edge_collision) * J3_UNIT
         # The final waypoint's goal term, when it is not already in the sum.
         self.goal_miss = miss if goal_term == "final" else np.zeros(len(tree))
         # The root is a candidate too: an object that starts in the goal region needs the empty plan.
         self.candidates = np.flatnonzero(goal_region.contains(tree.states, g))
 
     def objectives(self, nodes: ArrayLike | None = None) -> FloatArray:
-        """(m, 3) objectives J1 (ms), J2, J3 of the plans ending at ``nodes`` (default: the candidates)."""
+        """(m, 3) objectives J1 (ms), J2, J3 (percent) of the plans ending at ``nodes`` (default: the candidates)."""
         idx = self.candidates if nodes is None else np.asarray(nodes, dtype=np.intp).ravel()
         return np.column_stack(
             [self.j1_time[idx] * J1_UNIT, self.accuracy[idx] + self.goal_miss[idx], self.collision[idx]]
