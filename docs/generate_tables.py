@@ -18,9 +18,9 @@ from pathlib import Path
 
 from tailkit.calibration import model_summary
 from tailkit.motion_models import MotionModels, load_models
+from tailkit.paper.sweep import frequency_table, read_results
 from tailkit.shapes import OBJECT_SHAPES
 from tailkit.sim.robot import models_file, simulated_system
-from tailkit.sweep import frequency_table, read_results
 
 DATA = Path(__file__).resolve().parents[1] / "data"
 BENCHMARKS = ("bench_planner", "bench_dubins", "bench_sim")
@@ -142,7 +142,7 @@ def shapes(data: Path) -> str:
 
 
 def sweep(data: Path) -> str:
-    """Fig. 8 and Fig. 12 over seeds: how often the paper's plan appears (`tailkit.sweep.frequency_table`)."""
+    """Fig. 8 and Fig. 12 over seeds: how often the paper's plan appears (`tailkit.paper.sweep.frequency_table`)."""
     records = read_results(data / "sweep.jsonl")
     return frequency_table(records) + "\n\n" + stamp_line(r.get("recorded") for r in records)
 

@@ -316,7 +316,7 @@ def _execute(args: argparse.Namespace, out: Path, primitive_set: PrimitiveSet) -
     import matplotlib.pyplot as plt
 
     from tailkit.execution import ClosedLoopSettings, ExecutionInterrupted, final_error
-    from tailkit.experiments import Trial, execute_trial, make_plan, trial_robot
+    from tailkit.paper.experiments import Trial, execute_trial, make_plan, trial_robot
     from tailkit.sim.robot import models_file
     from tailkit.viz import plots
     from tailkit.viz.meshcat_view import MeshcatView, trajectory_frames
@@ -380,7 +380,7 @@ def _experiments(args: argparse.Namespace) -> int:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from tailkit import experiments as ex
+    from tailkit.paper import experiments as ex
     from tailkit.sim.robot import robot_primitive_set
     from tailkit.viz import plots
 
@@ -522,7 +522,7 @@ class _Parser(argparse.ArgumentParser):
 
 
 def _sweep(args: argparse.Namespace) -> int:
-    from tailkit import sweep
+    from tailkit.paper import sweep
 
     # Every task, the output file, the tree's memory and the scheduler's address are checked here, and the
     # results file is locked, before a cluster starts.

@@ -11,7 +11,7 @@
 
 The plan a planner executes is the caller's: the paper's *simple* planner executes a plan searched in a
 simple-mode tree (`tailkit.planning.rrt.PlannerConfig.mode`), the other two a plan of an adjustable tree
-(`tailkit.experiments` does so).
+(`tailkit.paper.experiments` does so).
 
 The robot is anything with the `tailkit.robot.Robot` interface, and nothing it reports is trusted: every
 observation must hold finite poses inside the arena and every duration must be a finite number of

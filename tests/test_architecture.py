@@ -18,12 +18,12 @@ LAYERS: list[set[str]] = [
     },
     {"pulley", "motion_models", "command", "calibration", "primitives"},  # models
     # planning
-    {"planning", "planning.tree", "planning.kernels", "planning.rrt", "planning.search", "planning.regimes"},
+    {"planning", "planning.tree", "planning.kernels", "planning.rrt", "planning.search"},
     {"robot", "execution", "testing"},  # execution
-    {  # simulation, viewers, experiments
+    {  # simulation, viewers, the paper's studies
         "sim", "sim.variability", "sim.scene", "sim.physical_primitives", "sim.free_body", "sim.robot",
         "sim.calibration_runs", "sim.contacts",
-        "viz", "viz.plots", "viz.live", "viz.meshcat_view", "experiments", "sweep",
+        "viz", "viz.plots", "viz.live", "viz.meshcat_view", "paper.experiments", "paper.sweep", "paper.regimes",
     },
     {"cli", "__main__", "__init__"},  # the command line and the public face
 ]  # fmt: skip

@@ -14,9 +14,9 @@ import psutil  # test extra
 import pytest
 
 from tailkit import TailkitError, paper
-from tailkit import experiments as ex
 from tailkit.execution import ClosedLoopSettings
 from tailkit.motion_models import Primitive
+from tailkit.paper import experiments as ex
 from tailkit.planning.rrt import PlannerConfig
 from tailkit.planning.search import GOAL_REGION
 from tailkit.sim.robot import load_sim_models, simulated_primitive_set

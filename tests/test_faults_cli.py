@@ -243,7 +243,7 @@ def test_sweep_nodes_are_checked_against_memory_before_the_cluster(tmp_path):
 
 
 def test_second_sweep_on_one_results_file_is_refused(tmp_path):
-    from tailkit.sweep import results_lock
+    from tailkit.paper.sweep import results_lock
 
     out = tmp_path / "s.jsonl"
     with results_lock(out):

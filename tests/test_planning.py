@@ -266,7 +266,7 @@ def test_fig8_at_the_papers_scale_reproduces_the_sweep_record():
     """Seed 0's 250,000 x 64 Fig. 8 tree gives the plans data/sweep.jsonl records for it, bit for bit, and its
     primitives hold equal shares of the tree (Sec. VI-C)."""
     from tailkit.datafiles import data_file
-    from tailkit.sweep import SweepTask, read_results, run_task
+    from tailkit.paper.sweep import SweepTask, read_results, run_task
 
     task = SweepTask("fig8", 0)
     recorded = next(r for r in read_results(data_file("sweep.jsonl")) if r["key"] == task.key)

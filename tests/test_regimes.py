@@ -1,4 +1,4 @@
-"""Preference regimes (tailkit.planning.regimes) on a small tree of the paper's open arena."""
+"""Preference regimes (tailkit.paper.regimes) on a small tree of the paper's open arena."""
 
 import itertools
 
@@ -7,7 +7,7 @@ import pytest
 
 from tailkit import TailkitError, paper
 from tailkit.motion_models import Primitive
-from tailkit.planning.regimes import (
+from tailkit.paper.regimes import (
     PAPER_ORDER,
     best_by_label,
     candidate_labels,

@@ -7,12 +7,12 @@ import numpy as np
 import pytest
 
 from tailkit import ModelDataError, TailkitError, datafiles, paper
-from tailkit import experiments as ex
 from tailkit.calibration import append_run, read_runs
 from tailkit.cli import main
 from tailkit.datafiles import data_dir
 from tailkit.execution import execute_plan
 from tailkit.motion_models import MotionModels, Primitive, load_models, save_models
+from tailkit.paper import experiments as ex
 from tailkit.planning.rrt import PlannerConfig
 from tailkit.primitives import PrimitiveSet
 from tailkit.shapes import OBJECT_SHAPES

@@ -7,7 +7,7 @@ import pytest
 
 from tailkit import TailkitError
 from tailkit.cli import main
-from tailkit.sweep import (
+from tailkit.paper.sweep import (
     SweepTask,
     dask_executor,
     fig8_frequencies,

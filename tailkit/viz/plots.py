@@ -21,7 +21,7 @@ from matplotlib.patches import Rectangle as RectanglePatch
 from numpy.typing import ArrayLike
 
 from tailkit.motion_models import Primitive
-from tailkit.planning.regimes import (
+from tailkit.paper.regimes import (
     ALPHA1_GRID,
     PAPER_KINDS,
     candidate_labels,
@@ -38,7 +38,7 @@ from tailkit.system import TailSystem
 from tailkit.world import Circle, Polygon, Rectangle, World
 
 if TYPE_CHECKING:  # only for hints: importing the plots does not pull in the simulation
-    from tailkit.experiments import Summary, Trial, TrialResult
+    from tailkit.paper.experiments import Summary, Trial, TrialResult
     from tailkit.sim.free_body import PulleyRun
     from tailkit.trajectory import Trajectory
 
@@ -49,7 +49,7 @@ KIND_COLOURS = {"U0-only": "0.35", "U1-only": "tab:green", "mix": "deepskyblue",
 
 
 def plan_title(plan: Plan) -> str:
-    """A plan's kind (`tailkit.planning.regimes.paper_kind`, else its composition) and its counts, e.g.
+    """A plan's kind (`tailkit.paper.regimes.paper_kind`, else its composition) and its counts, e.g.
     "U1-only: 14 U1" or "U0+U1+U2: 2 U0 + 3 U1 + 2 U2"."""
     kind = paper_kind(plan.kinds) or composition(plan.kinds) or "empty"
     return f"{kind}: " + " + ".join(f"{n} {p}" for p, n in plan.counts.items() if n)
@@ -417,7 +417,7 @@ class PlanArtists:
 
 class HullArtists:
     """Every goal plan of ``search`` at (J1 s, J2), coloured by the paper's kind (`KIND_COLOURS`), the lower
-    convex hull of those points (`tailkit.planning.regimes.lower_hull`: the only plans some alpha1 picks),
+    convex hull of those points (`tailkit.paper.regimes.lower_hull`: the only plans some alpha1 picks),
     and a marker `update` moves to the slider's plan."""
 
     def __init__(self, ax: Axes, search: Search, animated: bool = True) -> None:

@@ -29,7 +29,7 @@ from tqdm.auto import tqdm
 
 from tailkit.errors import TailkitError
 from tailkit.paper import DIRECTIONS, FIG8_ALPHA1, FIG12_PREFERENCES, GOAL, ROBOT_START, START
-from tailkit.planning.regimes import (
+from tailkit.paper.regimes import (
     PAPER_KINDS,
     SAFER_BY,
     SAFETY_FROM,
@@ -54,7 +54,7 @@ from tailkit.world import World
 FIGURES = ("fig8", "fig12")
 #: The alpha1 values at which a Fig. 12 record measures what raising alpha3 does (`safety_trade`).
 TRADE_ALPHA1 = tuple(float(a) for a in np.logspace(-6, -2.5, 15))
-#: The paper's kind of plan for each Fig. 8 preference (`tailkit.planning.regimes.PAPER_KINDS`).
+#: The paper's kind of plan for each Fig. 8 preference (`tailkit.paper.regimes.PAPER_KINDS`).
 FIG8_KINDS = dict(zip(FIG8_ALPHA1, PAPER_KINDS, strict=True))
 #: The seed sets the frequency table reports apart: the readings were chosen on the first, the second is held out.
 SEED_SETS = ((0, 10), (10, 20))
@@ -313,7 +313,7 @@ def fig8_regimes(records: Sequence[dict]) -> dict:
 
     Returns {"seeds": n, "wins_somewhere": {label: seeds}, "u1_vs_u2": [(allowed_s, actual_s), ...]}: at
     alpha1 = 1e-4 the time (s, as J1 counts it) by which the best U1-only plan may be slower than the best
-    U2-only plan and still win (`tailkit.planning.regimes.time_allowance`), against how much slower it is.
+    U2-only plan and still win (`tailkit.paper.regimes.time_allowance`), against how much slower it is.
     """
     recs = [r for r in records if r["task"]["figure"] == "fig8" and "regimes" in r]
     wins: Counter[str] = Counter()
@@ -344,7 +344,7 @@ def fig12_safety_trades(records: Sequence[dict]) -> dict[str, tuple[int, int, in
 
 def goal_plan_medians(records: Sequence[dict], figure: str = "fig8") -> dict[str, float]:
     """The median over a figure's records of how many goal plans a tree holds of each kind
-    (`tailkit.planning.regimes.goal_plan_census`)."""
+    (`tailkit.paper.regimes.goal_plan_census`)."""
     rows = [r["goal_plans"] for r in records if r["task"]["figure"] == figure and "goal_plans" in r]
     return {k: float(np.median([row[k] for row in rows])) for k in rows[0]} if rows else {}
 

@@ -1,7 +1,17 @@
-"""The paper's scenario in one place (Kim & Shell, Sec. VI-B and VI-C): start, goal, robot start, preferences.
+"""The paper's studies (Kim & Shell, Sec. VI), apart from the library they use; here, its scenario.
 
-The CLI, the experiments, the notebooks and the tests read these; nothing else defines them. Poses are
-(x, y, theta) in m, m, rad in the arena frame (origin at the arena's centre).
+This module holds the scenario in one place (Sec. VI-B and VI-C): start, goal, robot start and the
+preferences of Figs. 8, 9 and 12. The CLI, the studies, the notebooks and the tests read these; nothing else
+defines them. Poses are (x, y, theta) in m, m, rad in the arena frame (origin at the arena's centre). It
+imports no other part of tailkit, so ``import tailkit`` gives ``tk.paper.START`` without the studies; each
+study loads when imported:
+
+* `tailkit.paper.experiments`: the experiments of Sec. VI-C (Figs. 9-12) and Sec. VI-D's other shapes;
+* `tailkit.paper.sweep`: Fig. 8 and Fig. 12 over seeds;
+* `tailkit.paper.regimes`: which kind of plan the search picks as alpha1 moves (Fig. 8's regimes).
+
+The free-body study of Fig. 3 and the Appendix A calibration runs drive the physics, so they live with it
+(`tailkit.sim.free_body`, `tailkit.sim.calibration_runs`).
 """
 
 from __future__ import annotations
