@@ -47,8 +47,8 @@ from tailkit.motion_models import (
     Primitive,
     PulleyDragModel,
     scale_problem,
-    u0_robot_offset,
 )
+from tailkit.robot_geometry import u0_robot_offset
 from tailkit.shapes import check_shape
 from tailkit.storage import atomic_write, cut_torn_line
 from tailkit.system import TailSystem

@@ -7,13 +7,13 @@ direction s (+1 counterclockwise, -1 clockwise) and the robot's turning radius r
   tail out straight behind the robot whatever it did before: Design Decision 1's normalised tail) along
   the wrap circle's tangent where the drag will begin (for one round: heading phi, 16 cm to the -s side of
   the object), then ``wrap_turns`` rounds (default one) of the steering-lock circle round a centre 5 cm
-  ahead of the object along phi and 14 cm to its s side (`tailkit.motion_models.U0_WRAP_CENTRE`), turning
+  ahead of the object along phi and 14 cm to its s side (`tailkit.robot_geometry.U0_WRAP_CENTRE`), turning
   left for s = +1. The chain dragged behind the turning car cuts inside its path and winds round the
-  object; the robot leaves the circle heading phi (`tailkit.motion_models.u0_grasp`), where it entered it
+  object; the robot leaves the circle heading phi (`tailkit.robot_geometry.u0_grasp`), where it entered it
   for one round. u: the drag, straight on along phi.
-  For U0 it is `tailkit.motion_models.U0_TAKE_UP` (the travel before the wound chain is taut) plus the 2d
+  For U0 it is `tailkit.robot_geometry.U0_TAKE_UP` (the travel before the wound chain is taut) plus the 2d
   of Eq. 8; u+ then reverses d over the tail on a steering-lock arc that swings the robot away from the
-  object, releasing the tail (`tailkit.motion_models.u0_robot_offset`).
+  object, releasing the tail (`tailkit.robot_geometry.u0_robot_offset`).
   For U1 the robot drives (a Dubins path) to its stopping pose relative to where the object comes to
   rest (X_L of Eq. 9), and u+ is empty.
 * U2 (Fig. 6). u-: a Dubins path to the strike entry, a point of the steering-lock circle (radius rho,
@@ -50,17 +50,9 @@ from tailkit.angles import wrap_angle
 from tailkit.command import Command
 from tailkit.dubins import WORD_TURNS, advance_pose
 from tailkit.errors import TailkitError
-from tailkit.motion_models import (
-    U0_RELEASE_TURN,
-    U0_TAKE_UP,
-    GaussianMotionModel,
-    MotionModels,
-    Primitive,
-    check_direction,
-    frame_to_world,
-    u0_grasp,
-)
+from tailkit.motion_models import GaussianMotionModel, MotionModels, Primitive, check_direction, frame_to_world
 from tailkit.paths import PathBatch, RobotPath
+from tailkit.robot_geometry import U0_RELEASE_TURN, U0_TAKE_UP, u0_grasp
 from tailkit.system import TailSystem
 from tailkit.validation import FloatArray, positive_number
 from tailkit.world import wall_clearance
@@ -151,6 +143,9 @@ class PrimitiveSet:
         strike_bearing: angle (rad) by which the strike is turned about the object, times the direction.
         wrap_turns: rounds of the wrap circle in U0's and U1's u-.
         lead_in: straight (m) before the wrap circle that lays the tail out behind the robot (docs/decisions.md).
+
+    These fields are the robot geometry a user may tune; its fixed part, the wrap circle's centre, U0's
+    take-up and release, is `tailkit.robot_geometry`'s, which U0's motion model reads too.
     """
 
     system: TailSystem

@@ -13,7 +13,7 @@ PACKAGE = Path(tailkit.__file__).parent
 LAYERS: list[set[str]] = [
     {  # core
         "errors", "angles", "validation", "system", "world", "dubins", "paths", "paper", "datafiles", "storage",
-        "provenance",
+        "provenance", "robot_geometry",
         "shapes", "trajectory",
     },
     {"pulley", "motion_models", "command", "calibration", "primitives"},  # models

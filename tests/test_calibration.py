@@ -124,7 +124,7 @@ def test_runs_must_be_n_by_3_and_rows_6_values(tmp_path):
 def test_u0_fit_recovers_offset_and_gain_and_the_d_column_round_trips(tmp_path):
     """U0 runs at several drag distances: the fit is offset + gain * d, with the residual covariance."""
     from tailkit.calibration import fit_drag_model
-    from tailkit.motion_models import u0_robot_offset
+    from tailkit.robot_geometry import u0_robot_offset
     from tailkit.system import TailSystem
 
     system = TailSystem.paper()

@@ -19,8 +19,8 @@ from tailkit.motion_models import (
     frame_to_world,
     load_models,
     save_models,
-    u0_robot_offset,
 )
+from tailkit.robot_geometry import u0_robot_offset
 from tailkit.system import TailSystem
 
 MODELS = MotionModels.paper()

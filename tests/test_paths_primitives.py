@@ -8,9 +8,9 @@ from hypothesis import strategies as st
 from tailkit import GeometryError, TailkitError, dubins
 from tailkit.angles import wrap_to_pi
 from tailkit.command import Command
-from tailkit.motion_models import U0_TAKE_UP, U0_WRAP_CENTRE, u0_grasp, u0_robot_offset
 from tailkit.paths import RobotPath
 from tailkit.primitives import ROBOT_RADIUS, Primitive, PrimitiveSet
+from tailkit.robot_geometry import U0_TAKE_UP, U0_WRAP_CENTRE, u0_grasp, u0_robot_offset
 
 P = PrimitiveSet.paper()
 RHO = P.system.turning_radius
