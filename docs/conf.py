@@ -3,9 +3,10 @@
 Build: ``sphinx-build -W -b html docs docs/_build/html`` (tests/test_docs.py builds a copy offline). The
 build copies ``notebooks/*.ipynb`` into ``docs/notebooks/``, renders the result tables from the records
 (``docs/generate_tables.py``) into ``docs/_generated/`` and writes the API page from ``tailkit.__all__``,
-``tailkit.sim.__all__`` and ``tailkit.viz``'s modules; those three are build products, not sources. The
-notebooks run in tailkit's fast test mode (``TAILKIT_FAST=1``) at every build (myst-nb's ``force`` mode:
-its jupyter-cache mode hung waiting on the first kernel here), so the pages hold this code's outputs.
+``tailkit.sim.__all__``, ``tailkit.viz``'s modules and ``tailkit.paper``'s studies; those three are build
+products, not sources. The notebooks run in tailkit's fast test mode (``TAILKIT_FAST=1``) at every build
+(myst-nb's ``force`` mode: its jupyter-cache mode hung waiting on the first kernel here), so the pages hold
+this code's outputs.
 ``$TAILKIT_ROOT`` names the checkout when the docs folder is built from a copy.
 """
 
@@ -43,13 +44,16 @@ def _api_page() -> str:
         [
             "API reference\n=============\n",
             "Generated from the docstrings. ``import tailkit as tk`` gives the names of ``tailkit.__all__``;",
-            "``tailkit.sim`` is the pymunk simulation and ``tailkit.viz`` the figures and the 3-D view.\n",
+            "``tailkit.sim`` is the pymunk simulation, ``tailkit.viz`` the figures and the 3-D view, and",
+            "``tailkit.paper`` the paper's scenario and studies.\n",
             "tailkit\n-------\n",
             names("tailkit", sorted(n for n in tailkit.__all__ if n not in ("sim",))),
             "tailkit.sim\n-----------\n",
             names("tailkit.sim", sorted(tailkit.sim.__all__)),
             "tailkit.viz\n-----------\n",
             names("tailkit.viz", viz),
+            "tailkit.paper\n-------------\n",
+            names("tailkit.paper", ["experiments", "sweep", "regimes"]),
         ]
     )
 
