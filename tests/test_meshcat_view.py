@@ -73,8 +73,12 @@ def _kill(procs: list[Any]) -> None:
 def no_leaked_servers() -> Iterator[None]:
     before = set(_servers())
     yield
-    gc.collect()
+    # A full collection runs the finalizers of forgotten views; it costs up to a second on the suite's heap,
+    # so it runs only when a new server is alive to be stopped.
     leaked = [p for pid, p in _servers().items() if pid not in before]
+    if leaked:
+        gc.collect()
+        leaked = [p for pid, p in _servers().items() if pid not in before]
     _kill(leaked)  # never leak, even when the test failed
     assert not leaked, f"meshcat server(s) left running: {[p.pid for p in leaked]}"
 
@@ -190,21 +194,25 @@ from tailkit.system import TailSystem
 from tailkit.viz.meshcat_view import MeshcatView
 from tailkit.world import World
 with MeshcatView(World.paper(), TailSystem.paper(), 3) as view:
-    print(view.url, view.notebook_url)
+    print(view.url)
+    for runtime in sys.argv[1:]:
+        os.environ["JUPYTER_RUNTIME_DIR"] = runtime
+        print(view.notebook_url)
 """
 
 
-def _urls_under(runtime: Path, servers: dict[int, dict[str, Any]]) -> tuple[str, str]:
-    """A view's ``url`` and ``notebook_url`` in a child process whose runtime folder lists ``servers`` by pid."""
-    runtime.mkdir(exist_ok=True)
-    for pid, info in servers.items():
-        (runtime / f"jpserver-{pid}.json").write_text(json.dumps(info))
-    env = dict(os.environ, JUPYTER_RUNTIME_DIR=str(runtime))
-    script = [sys.executable, "-c", _NOTEBOOK_URL_SCRIPT]
-    run = subprocess.run(script, env=env, capture_output=True, text=True, timeout=600)
+def _urls_under(*listings: tuple[Path, dict[int, dict[str, Any]]]) -> tuple[str, list[str]]:
+    """One view's ``url`` and its ``notebook_url`` under each runtime folder, listing servers by pid, in one
+    child process (one meshcat server)."""
+    for runtime, servers in listings:
+        runtime.mkdir(exist_ok=True)
+        for pid, info in servers.items():
+            (runtime / f"jpserver-{pid}.json").write_text(json.dumps(info))
+    script = [sys.executable, "-c", _NOTEBOOK_URL_SCRIPT, *(str(runtime) for runtime, _ in listings)]
+    run = subprocess.run(script, capture_output=True, text=True, timeout=600)
     assert run.returncode == 0, run.stderr
-    url, notebook_url = run.stdout.split()
-    return url, notebook_url
+    url, *notebook_urls = run.stdout.split()
+    return url, notebook_urls
 
 
 def test_notebook_url_goes_through_the_kernels_own_jupyter_server(tmp_path: Path) -> None:
@@ -213,14 +221,15 @@ def test_notebook_url_goes_through_the_kernels_own_jupyter_server(tmp_path: Path
     sibling = subprocess.Popen([sys.executable, "-c", "pass"])
     sibling.wait(timeout=600)
     other = {sibling.pid: {"base_url": "/user/someone-else/", "port": 8888}}
-    url, notebook_url = _urls_under(tmp_path / "runtime", {**other, os.getpid(): {"base_url": "/user/ada/"}})
+    ours = {**other, os.getpid(): {"base_url": "/user/ada/"}}
+    # Without a Jupyter server above the kernel (a plain Python process, "alone"): the direct address.
+    url, (under_ours, alone) = _urls_under((tmp_path / "runtime", ours), (tmp_path / "alone", other))
     port = _web_port(url)
-    assert notebook_url == f"/user/ada/proxy/127.0.0.1:{port}/static/"
-    # No Jupyter server above the kernel (a plain Python process): the direct address.
-    url, notebook_url = _urls_under(tmp_path / "alone", other)
-    assert notebook_url == url
+    assert under_ours == f"/user/ada/proxy/127.0.0.1:{port}/static/"
+    assert alone == url
 
 
+@pytest.mark.slow  # it starts a Jupyter server: 5-11 s on the shared machine
 def test_page_and_websocket_work_through_jupyter_server_proxy(view: MeshcatView, tmp_path: Path) -> None:
     """The viewer page opens its websocket beside itself, so both work under jupyter-server-proxy's path, here
     on a server with a JupyterHub user's prefix."""
