@@ -1,9 +1,10 @@
 """Where the robot drives relative to the object in U0 and U1: the wrap, the grasp, the drag and the release.
 
-The robot's geometry of the primitives has one home: the fixed parts are here; the parts a user may tune,
-U0's and U1's lead-in and wrap turns and U2's strike, are `tailkit.primitives.PrimitiveSet`'s fields.
-`PrimitiveSet` builds every robot path from both; U0's motion model (`tailkit.motion_models.PulleyDragModel`)
-and its fit (`tailkit.calibration.fit_drag_model`) read where U0 leaves the robot (`u0_robot_offset`).
+The fixed part of the primitives' robot geometry lives here, below the motion models, because U0's motion
+model (`tailkit.motion_models.PulleyDragModel`) and its fit (`tailkit.calibration.fit_drag_model`) need
+where U0 leaves the robot (`u0_robot_offset`). The parts a user may tune, U0's and U1's lead-in and wrap
+turns and U2's strike, are `tailkit.primitives.PrimitiveSet`'s fields; `PrimitiveSet` builds every robot
+path from both.
 
 Poses are relative to the object's start in the model frame (phi = 0, rotation direction +1: ahead, left,
 heading offset); the mirror image gives direction -1. Lengths in m, angles in rad.
