@@ -50,7 +50,7 @@ from tailkit.planning.search import GOAL_TERMS, J1_READINGS, J2_READINGS, Plan, 
 from tailkit.planning.tree import Tree, check_tree_memory, inputs_digest
 from tailkit.primitives import PrimitiveSet
 from tailkit.shapes import OBJECT_SHAPES
-from tailkit.storage import check_output_file, check_writable_folder, write_json
+from tailkit.storage import check_output_file, check_writable_folder, read_json, write_json
 from tailkit.world import SCENARIOS, World, scenario
 
 
@@ -399,8 +399,12 @@ def _experiments(args: argparse.Namespace) -> int:
             shape_sets, args.nodes, args.trials, args.seed, columns=args.columns or ex.SHAPE_COLUMNS
         ),
     }
-    record = {}
-    records = [out / "experiments.json"] + ([Path(args.record)] if args.record else [])
+    record: dict = {}
+    # --record keeps the parts of an existing record that this run does not redo (each part has its stamp).
+    kept = read_json(args.record, "--record") if args.record and Path(args.record).exists() else {}
+    if not isinstance(kept, dict):
+        raise TailkitError(f"--record {args.record} is not an experiments record (a JSON object of its parts)")
+    records = {out / "experiments.json": {}, **({Path(args.record): kept} if args.record else {})}
     for name in dict.fromkeys(args.figures):
         trials = make[name]()
         results = ex.run_trials(trials, max_workers=args.workers)
@@ -410,15 +414,15 @@ def _experiments(args: argparse.Namespace) -> int:
         record[name]["recorded"] = stamp()  # date, commit and machine of the run
         if name == "shapes":
             print(f"\n{ex.shape_table(record[name])}")
-        for path in records:  # after each part, so a later failure keeps the finished one
-            write_json(path, record)
+        for path, base in records.items():  # after each part, so a later failure keeps the finished one
+            write_json(path, {**base, **record})
         fig = plots.plot_trials(trials, results, primitive_set, paper.GOAL)
         fig.savefig(out / f"{name}_trials.png", dpi=80, bbox_inches="tight")
         plt.close(fig)
         fig = plots.plot_summary(summaries)
         fig.savefig(out / f"{name}_summary.png", dpi=90, bbox_inches="tight")
         plt.close(fig)
-    print(f"\nfigures and the record written to {', '.join(map(str, [out, *records[1:]]))}")
+    print(f"\nfigures and the record written to {', '.join(map(str, [out, *list(records)[1:]]))}")
     return 0
 
 

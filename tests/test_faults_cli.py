@@ -80,6 +80,15 @@ def test_unwritable_output_is_found_before_planning(argv, tmp_path):
     assert "growing" not in out.stderr + out.stdout
 
 
+@pytest.mark.parametrize("text", ["[1, 2]", "{not json"], ids=["list", "garbled"])
+def test_experiments_record_that_cannot_be_kept_is_found_before_planning(text, tmp_path):
+    """--record keeps the parts of an existing record; one it cannot read stops the command at once."""
+    (tmp_path / "r.json").write_text(text)
+    out = tailkit("experiments", "--nodes", "250000", "--trials", "1", "--record", "r.json", cwd=tmp_path)
+    assert_one_line_error(out, "r.json")
+    assert "growing" not in out.stderr + out.stdout
+
+
 @pytest.mark.parametrize(
     "doc",
     [
