@@ -14,6 +14,7 @@ from tailkit.paper.sweep import (
     fig8_regimes,
     fig12_frequencies,
     frequency_table,
+    j2_shortfalls,
     read_results,
     run_sweep,
     run_task,
@@ -98,3 +99,18 @@ def test_a_cluster_starts_when_the_dashboard_port_is_taken():
             pass  # taken already: the case under test
         with dask_executor(n_workers=1) as ex:
             assert ex.submit(sum, [1, 2]).result() == 3
+
+
+def test_j2_shortfalls_price_the_papers_plan_where_it_misses():
+    def record(kind, chosen_j, best):
+        plans = {"0.0002": {"kind": kind, "costs": {"J": chosen_j}}, "0.0003": {"kind": "U2-only", "costs": {"J": 1}}}
+        return {"task": {"figure": "fig8", "seed": 0}, "plans": plans, "best": {"0.0002": best, "0.0003": {}}}
+
+    records = [
+        record("U1-only", 3.0, {"U1+U2": {"J": 3.5}}),  # misses: J2 would have to fall by 0.5 / (1 - 2e-4)
+        record("mix", 3.0, {"U1+U2": {"J": 3.0}}),  # the paper's kind: nothing to price
+        record(None, 2.0, {"U1": {"J": 2.0}}),  # no U1 + U2 plan in the tree
+        {"task": {"figure": "fig12", "seed": 0}, "plans": {}},
+    ]
+    gaps = j2_shortfalls(records)
+    assert gaps["0.0002"] == pytest.approx([0.5 / (1 - 2e-4)]) and gaps["0.0003"] == []

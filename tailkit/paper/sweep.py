@@ -349,6 +349,31 @@ def goal_plan_medians(records: Sequence[dict], figure: str = "fig8") -> dict[str
     return {k: float(np.median([row[k] for row in rows])) for k in rows[0]} if rows else {}
 
 
+#: The composition whose best plan `j2_shortfalls` prices at the Fig. 8 preferences of the mix and of U2.
+SHORTFALL_COMPOSITIONS = {2e-4: "U1+U2", 3e-4: "U2"}
+
+
+def j2_shortfalls(records: Sequence[dict]) -> dict[str, list[float]]:
+    """Over the Fig. 8 records: by how much J2 the best plan of the paper's composition would have to fall to
+    win, where the search chose a plan of another kind.
+
+    For alpha1 = 2e-4 (the best "U1+U2" plan) and 3e-4 (the best "U2" plan) in `SHORTFALL_COMPOSITIONS`:
+    {"0.0002": [(J_best - J_chosen) / alpha2, ...], ...}, one value a record whose plan there is not the
+    paper's kind (`FIG8_KINDS`) and whose tree holds such a plan.
+    """
+    out: dict[str, list[float]] = {}
+    for a1, label in SHORTFALL_COMPOSITIONS.items():
+        key, gaps = f"{a1:g}", []
+        for r in records:
+            if r["task"]["figure"] != "fig8" or "best" not in r:
+                continue
+            chosen, best = r["plans"][key], r["best"][key].get(label)
+            if chosen["kind"] != FIG8_KINDS[a1] and best is not None:
+                gaps.append((best["J"] - chosen["costs"]["J"]) / (1.0 - a1))
+        out[key] = gaps
+    return out
+
+
 def _seed_sets(records: Sequence[dict]) -> list[tuple[str, list[dict]]]:
     """The records split by `SEED_SETS` (and one set for any other seeds), the empty sets left out."""
     out = []
@@ -395,6 +420,13 @@ def frequency_table(records: Sequence[dict]) -> str:
         for kind in (*PAPER_KINDS, "other"):
             cells = [f"{m[kind]:.0f} of {m['goal plans']:.0f}" for m in medians]
             row("Fig. 8", "goal plans a tree holds (median)", kind, cells)
+    shortfalls = [j2_shortfalls(sub) for _, sub in sets]
+    for a1, label in SHORTFALL_COMPOSITIONS.items():
+        cells = [
+            f"{np.median(g):.2f} ({min(g):.2f}-{max(g):.2f}) in {len(g)}" if (g := sf[f"{a1:g}"]) else "-"
+            for sf in shortfalls
+        ]
+        row("Fig. 8", f"alpha1 = {a1:g}, where it misses", f"J2 the best {label} plan lacks (median)", cells)
     for take in SAFETY_FROM:
         trades = [fig12_safety_trades(sub)[take] for _, sub in sets]
         if any(t[1] for t in trades):
@@ -417,6 +449,7 @@ __all__ = [
     "fig8_frequencies",
     "fig8_regimes",
     "goal_plan_medians",
+    "j2_shortfalls",
     "fig12_frequencies",
     "fig12_safety_trades",
     "frequency_table",
