@@ -26,3 +26,27 @@ def test_readme_example_runs(code, capsys):
     assert "250_000" not in code
     exec(compile(code, str(README), "exec"), {})
     assert capsys.readouterr().out.strip()
+
+
+def test_the_readmes_reproduction_figures_are_the_sweep_records():
+    """Every count and J2 margin the README gives for Fig. 8 and Fig. 12 is computed here from data/sweep.jsonl."""
+    import numpy as np
+
+    from tailkit.datafiles import data_file
+    from tailkit.paper.sweep import fig8_frequencies, fig12_frequencies, j2_shortfalls, read_results
+
+    records = read_results(data_file("sweep.jsonl"))
+    f8, f12, gaps = fig8_frequencies(records), fig12_frequencies(records), j2_shortfalls(records)
+    seeds = len({r["task"]["seed"] for r in records})
+    text = " ".join(README.read_text().split())
+    mix, strikes = gaps["0.0002"], gaps["0.0003"]
+    for phrase in (
+        f"grows {seeds} 250,000-vertex trees a figure",
+        f"U0-only at alpha1 = 1e-5 in {f8['1e-05']}, U1-only at 1e-4 in {f8['0.0001']}",
+        f"the paper's U1/U2 mix at 2e-4 in {f8['0.0002']} and U2-only at 3e-4 in {f8['0.0003']}",
+        f"the regimes run in the paper's order in {f8['order']}",
+        f"Fig. 12's four conditions hold in {f12['all']}",
+        f"J2 lower by {np.median(mix):.2f} (median of {len(mix)} trees)",
+        f"the best U2 plan by {np.median(strikes):.2f} ({len(strikes)})",
+    ):
+        assert phrase in text, phrase
