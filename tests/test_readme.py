@@ -1,11 +1,17 @@
-"""The README's Python examples run as written, at a smaller scale (fewer vertices, no replanning trees)."""
+"""The README's Python examples run as written, at a smaller scale (fewer vertices, no replanning trees), and
+its main job speaks at once."""
 
+import os
 import re
+import subprocess
+import sys
+import time
 from pathlib import Path
 
 import pytest
 
-README = Path(__file__).resolve().parents[1] / "README.md"
+ROOT = Path(__file__).resolve().parents[1]
+README = ROOT / "README.md"
 BLOCKS = re.findall(r"```python\n(.*?)```", README.read_text(), flags=re.S)
 #: Paper scale -> test scale; each replacement must apply, so an edited example cannot slip past the test.
 SMALLER = [
@@ -26,3 +32,47 @@ def test_readme_example_runs(code, capsys):
     assert "250_000" not in code
     exec(compile(code, str(README), "exec"), {})
     assert capsys.readouterr().out.strip()
+
+
+# The README's main job (its first command): its first line within FIRST_LINE s of the interpreter's start
+# on an idle machine. The heavy imports (numba, scipy: 1.2-1.3 s at a load of one job a core) come after it.
+# On a shared machine the bound grows with the load a core, which slows the interpreter's start as much.
+FIRST_LINE = 1.0
+DEMO = ["-m", "tailkit", "demo", "--nodes", "300"]
+
+
+def test_the_demo_speaks_before_its_heavy_imports(tmp_path):
+    """With numba and scipy unimportable, the demo still prints its first line, then fails on them."""
+    block = (
+        "import runpy, sys\n"
+        "class Block:\n"
+        "    def find_spec(self, name, path=None, target=None):\n"
+        "        if name.split('.')[0] in ('numba', 'scipy'):\n"
+        "            raise ImportError('blocked: ' + name)\n"
+        "sys.meta_path.insert(0, Block())\n"
+        f"sys.argv = ['tailkit', *{DEMO[2:]!r}, '--out', sys.argv[1]]\n"
+        "runpy.run_module('tailkit', run_name='__main__', alter_sys=True)\n"
+    )
+    out = subprocess.run(
+        [sys.executable, "-c", block, str(tmp_path)], capture_output=True, text=True, timeout=60, cwd=ROOT
+    )
+    assert out.stdout.startswith("tailkit demo: starting"), out
+    assert "blocked: " in out.stderr and out.returncode != 0, out.stderr[-2000:]
+
+
+def test_the_demo_prints_within_a_second(tmp_path):
+    load = os.getloadavg()[0] / (os.cpu_count() or 1)
+    t0 = time.monotonic()
+    proc = subprocess.Popen(
+        [sys.executable, *DEMO, "--out", str(tmp_path)], stdout=subprocess.PIPE, text=True, cwd=ROOT
+    )
+    try:
+        first = proc.stdout.readline()
+        elapsed = time.monotonic() - t0
+    finally:
+        proc.kill()
+        proc.wait(timeout=60)
+        proc.stdout.close()
+    print(f"demo's first line after {elapsed:.2f} s (load {load:.2f} a core): {first.strip()}")
+    assert first.startswith("tailkit demo:"), first
+    assert elapsed <= FIRST_LINE * max(1.0, load), (elapsed, load)
