@@ -3,10 +3,12 @@
 from __future__ import annotations
 
 import asyncio
+import io
 
 import numpy as np
 import pytest
 from ipywidgets import FloatSlider
+from PIL import Image
 
 from tailkit import pulley
 from tailkit.errors import ParameterError
@@ -78,6 +80,31 @@ def test_the_blitted_frame_equals_a_full_redraw():
     # Only where the blitted lines cross a legend (drawn over it, not under) do pixels differ visibly.
     differ = np.abs(blitted.astype(int) - full).max(axis=-1) > 20
     assert differ.mean() < 0.005, differ.mean()
+
+
+def test_the_frames_sent_rebuild_the_figure_in_the_browser():
+    """The PNG frames the canvas sends, a whole one and then diffs laid over it as ipympl's front end does
+    (transparent pixels keep the old ones), give the rendered figure at every step."""
+    live, _ = _live()
+    frames: list[tuple[str, np.ndarray]] = []
+
+    def send(content=None, buffers=None):
+        if buffers:
+            png = np.asarray(Image.open(io.BytesIO(bytes(buffers[0]))).convert("RGBA"))
+            frames.append((live.canvas._image_mode, png))
+
+    live.canvas.send = send
+    live.canvas.syncing_data_url = False  # as after the browser's "initialized" message
+    live.canvas.handle_event({"type": "refresh"})  # the browser asks for a whole frame
+    shown = None
+    for L, mu_o in ((0.75, 0.65), (0.75, 0.7), (1.5, 0.7), (1.45, 0.3)):  # blitted and rescaled steps
+        live.widgets["L"].value, live.widgets["mu_o"].value = L, mu_o
+        for mode, png in frames:
+            assert shown is not None or mode == "full"
+            shown = png.copy() if mode == "full" else np.where(png[..., 3:] == 0, shown, png)
+        frames.clear()
+        assert np.array_equal(shown, np.asarray(live.canvas.get_renderer().buffer_rgba())), (L, mu_o)
+    assert live.draws == 6
 
 
 def test_steps_closer_than_the_interval_are_drawn_once_with_the_newest_values():

@@ -7,14 +7,17 @@ canvas instead. On each change it calls ``compute(**values)`` (the model: a sear
 ``update(result)``, which changes the existing artists (``set_data``, ``set_text``). Artists marked
 ``animated`` are drawn over a cached background of everything else (matplotlib's blitting), so a step
 re-renders only them; the axes rescale, with a full redraw, only when the data leave the view or fill
-less than half of it. The canvas then sends only the pixels that changed. Changes that come faster
-than ``interval`` (a drag) are coalesced: the first is drawn at once, the rest wait for the interval and
-only the newest is drawn. A line under the plot gives
-the compute time and the draw time separately.
+less than half of it. The canvas then sends only the pixels that changed, as a PNG encoded for speed
+(`PNG_LEVEL`). Changes that come faster than ``interval`` (a drag) are coalesced: the first is drawn at
+once, the rest wait for the interval and only the newest is drawn. A line under the plot gives the
+compute time and the draw time (rendering, encoding and sending the frame) separately.
+
+A figure at most about 940 px wide (``figsize`` 9.4 in at 100 dpi) fits JupyterLab's output area (948 px), and the
+pixels a step encodes scale with its area: keep live figures that size.
 
 Usage (the widgets are any ipywidgets value widgets; their keys are ``compute``'s keyword arguments)::
 
-    live = LivePlot(profile_for, draw_profile, {"L": FloatSlider(...)}, figsize=(11, 4), ncols=2)
+    live = LivePlot(profile_for, draw_profile, {"L": FloatSlider(...)}, figsize=(9.4, 3.6), ncols=2)
     ...  # make the artists on live.axes once; draw_profile(result) updates them
     live.show()  # draws the defaults and displays sliders, figure and timings
     live.result, live.kwargs, live.timings  # the last result, the values it was computed for, times (s)
@@ -25,6 +28,7 @@ from __future__ import annotations
 import asyncio
 import time
 from collections.abc import Callable, Mapping
+from io import BytesIO
 from typing import Any
 
 import numpy as np
@@ -32,11 +36,40 @@ from ipympl.backend_nbagg import Canvas, FigureManager
 from ipywidgets import HTML, ValueWidget, VBox
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
+from PIL import Image
 
 from tailkit.errors import ParameterError
 
 #: Slider steps closer together than this (s) are coalesced into one redraw of the newest values.
 INTERVAL = 0.05
+#: zlib level of the frames sent to the browser. Encoding a step of notebook 01's 1100 x 400 px figure took
+#: 35 ms at Pillow's default (6) and 16 ms at level 1, for a frame 1.3 times as large (39 kB against 29 kB):
+#: even a 10 Mbit/s link to a remote JupyterLab carries the extra 10 kB in 8 ms.
+PNG_LEVEL = 1
+
+
+class _Canvas(Canvas):
+    """ipympl's canvas, its frames encoded at `PNG_LEVEL`: the encoding is most of a blitted step.
+
+    The frame is matplotlib's (webagg's ``get_diff_image``): the whole figure, or, once the browser holds a
+    frame, only the pixels that changed since it, the rest transparent.
+    """
+
+    def get_diff_image(self) -> bytes | None:
+        if not self._png_is_old:
+            return None
+        pixels = np.asarray(self.get_renderer().buffer_rgba())
+        buff = pixels.view(np.uint32).squeeze(2)  # one compare a pixel
+        # A transparent pixel in the frame would leave the browser's old one showing: send it whole.
+        full = self._force_full or buff.shape != self._last_buff.shape or bool((pixels[:, :, 3] != 255).any())
+        self.set_image_mode("full" if full else "diff")
+        output = buff if full else np.where(buff != self._last_buff, buff, 0)
+        self._last_buff, self._force_full, self._png_is_old = buff.copy(), False, False
+        with BytesIO() as png:
+            Image.fromarray(output.view(np.uint8).reshape(*output.shape, 4)).save(
+                png, format="png", compress_level=PNG_LEVEL
+            )
+            return png.getvalue()
 
 
 class LivePlot:
@@ -77,7 +110,7 @@ class LivePlot:
             self.figure.suptitle(title)
         axes = self.figure.subplots(nrows, ncols, squeeze=False)
         self.axes = axes[0, 0] if axes.size == 1 else (axes.ravel() if 1 in (nrows, ncols) else axes)
-        self.canvas = Canvas(self.figure)
+        self.canvas = _Canvas(self.figure)
         self.canvas.manager = FigureManager(self.canvas, 0)
         self.canvas.header_visible = False
         self.canvas.toolbar_position = "right"
@@ -89,6 +122,7 @@ class LivePlot:
         self._last = -np.inf  # monotonic time of the last redraw
         self._pending: asyncio.TimerHandle | None = None
         self._background: Any = None  # the rendered figure without its animated artists
+        self._animated: list[Any] = []  # the animated artists in z-order, found on every full draw
         self._scaled: list[tuple[Any, str, Callable[..., Any]]] = []  # (axes, interval, setter) rescaled here
         for w in self.widgets.values():
             w.observe(self._changed, names="value")
@@ -126,12 +160,13 @@ class LivePlot:
         self.status.value = f"<small>compute {1e3 * (t1 - t0):.1f} ms, draw {1e3 * (t2 - t1):.0f} ms</small>"
 
     def _draw_animated(self) -> None:
-        # In z-order, as a full draw would stack them.
-        for artist in sorted(self.figure.findobj(lambda a: a.get_animated()), key=lambda a: a.get_zorder()):
+        for artist in self._animated:
             self.figure.draw_artist(artist)
 
     def _drawn(self, _event: Any) -> None:
         self._background = self.canvas.copy_from_bbox(self.figure.bbox)
+        # In z-order, as a full draw would stack them.
+        self._animated = sorted(self.figure.findobj(lambda a: a.get_animated()), key=lambda a: a.get_zorder())
         self._draw_animated()
 
     def _rescale(self, first: bool = False) -> bool:

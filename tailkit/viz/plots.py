@@ -397,9 +397,16 @@ class PlanArtists:
         for a in (self.robot, *self.paths.values(), self.points, ax.title):
             a.set_animated(animated)
         ax.legend(loc="upper right", fontsize=8)
+        self._shown: tuple | None = None  # what identifies the plan drawn last
 
     def update(self, plan: Plan, title: str = "") -> None:
         """Show ``plan`` (and ``title`` above it)."""
+        self.ax.set_title(title)
+        shown = (plan.states.tobytes(), plan.robots.tobytes(), plan.kinds)
+        if shown == self._shown:
+            # A slider step that keeps the plan keeps its paths: sampling the robot's took 20 ms of a step.
+            return
+        self._shown = shown
         robot = [np.vstack([m.sample(0.03)[:, :2], [np.nan, np.nan]]) for m in plan.robot_motions(self.primitive_set)]
         xy = np.vstack(robot) if robot else np.empty((0, 2))
         self.robot.set_data(xy[:, 0], xy[:, 1])
@@ -412,7 +419,6 @@ class PlanArtists:
             xy = np.vstack(seg) if seg else np.empty((0, 2))
             line.set_data(xy[:, 0], xy[:, 1])
         self.points.set_data(plan.states[:, 0], plan.states[:, 1])
-        self.ax.set_title(title)
 
 
 class HullArtists:
