@@ -37,35 +37,38 @@ def _wait_redraw(nb, before: int) -> None:
     nb.wait_idle()
 
 
-def _step_latencies(nb, label: str, key: str, steps: int = LIVE_STEPS) -> list[float]:
-    """Press ``key`` on slider ``label`` ``steps`` times; each time, seconds from key press to redrawn plot."""
+def _step_latencies(nb, label: str, key: str, steps: int = LIVE_STEPS) -> tuple[list[float], list[dict]]:
+    """Press ``key`` on slider ``label`` ``steps`` times; each time, seconds from key press to redrawn plot,
+    and the kernel's compute and draw times of that redraw."""
     handle = nb.slider(label)
     handle.focus()
-    out = []
+    latencies, timings = [], []
     for _ in range(steps):
         before = nb.redraws()
         handle.press(key)
         _wait_redraw(nb, before)
-        out.append(nb.key_to_redraw())
-    return out
+        latencies.append(nb.key_to_redraw())
+        timings.append(_kernel_json(nb, "live.timings"))
+    return latencies, timings
 
 
 def _check_live(nb, label: str, key: str) -> None:
     """The slider's redraws are live: key press to redrawn plot, with the kernel's compute and draw times."""
-    _check_latencies(nb, label, _step_latencies(nb, label, key))
+    _check_latencies(nb, label, *_step_latencies(nb, label, key))
 
 
-def _check_latencies(nb, label: str, latencies: list[float]) -> None:
-    """Print the key-press-to-redraw times of slider ``label`` with the kernel's; their median is live."""
-    timings = _kernel_json(nb, "live.timings")
+def _check_latencies(nb, label: str, latencies: list[float], timings: list[dict]) -> None:
+    """Print the key-press-to-redraw times of slider ``label`` with the kernel's compute and draw times of
+    the same redraws; their median is live."""
     load = os.getloadavg()[0] / (os.cpu_count() or 1)
     median = float(np.median(latencies))
+    compute, draw = (float(np.median([t[k] for t in timings])) for k in ("compute", "draw"))
     print(
         f"{nb.path} {label!r}: key press to redrawn plot median {1e3 * median:.0f} ms "
-        f"({', '.join(f'{1e3 * t:.0f}' for t in latencies)} ms); kernel compute {1e3 * timings['compute']:.1f} ms, "
-        f"draw {1e3 * timings['draw']:.0f} ms; load {load:.2f} a core"
+        f"({', '.join(f'{1e3 * t:.0f}' for t in latencies)} ms); in the kernel, median compute {1e3 * compute:.1f} ms, "
+        f"draw {1e3 * draw:.0f} ms; load {load:.2f} a core"
     )
-    assert all(t > 0 for t in latencies), latencies
+    assert len(timings) == len(latencies) and all(t > 0 for t in latencies), latencies
     assert median <= (LIVE_LIMIT if load < 0.5 else LIVE_LIMIT_LOADED), (median, load)
 
 
@@ -130,7 +133,7 @@ def test_notebook_06_alpha_sliders(open_notebook):
     )
     alpha1, title, same = _kernel_json(nb, state)
     assert alpha1 == pytest.approx(1e-5) and same
-    kinds, latencies = [title.split(": ")[1]], []
+    kinds, latencies, timings = [title.split(": ")[1]], [], []
     handle = nb.slider("alpha1")
     handle.focus()
     while alpha1 < 1e-2 * 0.99:  # key steps of 0.05 decades to the slider's end
@@ -138,6 +141,7 @@ def test_notebook_06_alpha_sliders(open_notebook):
         handle.press("ArrowRight")
         _wait_redraw(nb, before)
         latencies.append(nb.key_to_redraw())
+        timings.append(_kernel_json(nb, "live.timings"))
         alpha1, title, same = _kernel_json(nb, state)
         assert same, title  # the title shows the plan the kernel searched for the slider's value
         if title.split(": ")[1] != kinds[-1]:
@@ -145,7 +149,7 @@ def test_notebook_06_alpha_sliders(open_notebook):
     paper_kinds = [k for k in kinds if k in ("U0-only", "U1-only", "mix", "U2-only")]
     print(f"notebook 06 alpha1 from 1e-5 to 1e-2: {' -> '.join(kinds)}")
     assert list(dict.fromkeys(paper_kinds)) == ["U0-only", "U1-only", "mix", "U2-only"], kinds
-    _check_latencies(nb, "alpha1", latencies)
+    _check_latencies(nb, "alpha1", latencies, timings)
     # alpha3 searches the obstacle tree, its weight taken from time and accuracy alike (the default), so
     # the chosen plan's J3 cannot grow, and each redraw is the plan searched for the slider's values.
     state = (
