@@ -7,7 +7,8 @@ unset (the full mode) and once with it set: the full run must pass within `FULL_
 
 Run as a script (``python tests/test_notebooks_full_mode.py``) it times every notebook in both modes the
 same way and prints the table the instructor guide (notebooks/exercises/README.md) gives, stamped with the
-machine, its load and the date.
+machine, its load and the date; with ``--write`` it puts the table into the guide, between the markers
+`GUIDE_MARKERS`, so the guide's times are never typed by hand.
 """
 
 from __future__ import annotations
@@ -23,6 +24,8 @@ from pathlib import Path
 import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
+GUIDE = ROOT / "notebooks" / "exercises" / "README.md"
+GUIDE_MARKERS = ("<!-- notebook times: begin -->", "<!-- notebook times: end -->")
 NOTEBOOKS = sorted((ROOT / "notebooks").glob("[0-9][0-9]_*.ipynb"))
 EXERCISES = sorted((ROOT / "notebooks" / "exercises" / "source").glob("*/*.ipynb"))  # the instructor versions
 FULL_MODE_BUDGET = 180.0  # s, a notebook in the full mode on 2 cores
@@ -84,5 +87,17 @@ def times_table() -> str:
     return stamp + "\n\n" + "\n".join(rows)
 
 
+def write_guide(table: str) -> None:
+    """Replace the table between `GUIDE_MARKERS` in the instructor guide."""
+    text = GUIDE.read_text()
+    begin, end = GUIDE_MARKERS
+    head, rest = text.split(begin, 1)
+    _, tail = rest.split(end, 1)
+    GUIDE.write_text(f"{head}{begin}\n{table}\n{end}{tail}")
+
+
 if __name__ == "__main__":
-    print(times_table())
+    table = times_table()
+    print(table)
+    if "--write" in sys.argv[1:]:
+        write_guide(table)
