@@ -366,7 +366,7 @@ def plot_pareto(search: Search, plan: Plan | None = None, ax: Axes | None = None
     kw = {"c": J[:, 2], "cmap": "viridis"} if safety else {"color": "0.7"}
     pts = ax.scatter(t, J[:, 1], s=6, alpha=0.5, label="goal plans", **kw)
     if safety:
-        plt.colorbar(pts, ax=ax, label="J3 (collision likelihood, summed)")
+        ax.figure.colorbar(pts, ax=ax, label="J3 (collision likelihood, summed)")
     order = np.argsort(t[front])
     ax.plot(t[front][order], J[front, 1][order], "o-", color="tab:red", ms=4, lw=1, label="non-dominated")
     if plan is not None:

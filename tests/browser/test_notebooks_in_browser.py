@@ -124,7 +124,7 @@ def test_notebook_04_cell_by_cell_and_slider(open_notebook):
 def test_notebook_06_alpha_sliders(open_notebook):
     """Notebook 06: moving alpha1 from 1e-5 up the slider, the plot's title passes through the paper's four
     kinds of plan in Fig. 8's order (U0-only, U1-only, the mix, U2-only) and each step redraws live; alpha3
-    trades safety for time on the obstacle tree."""
+    trades safety for time on the obstacle tree, as live."""
     nb = open_notebook("notebooks/06_preferences.ipynb")
     nb.run_all()
     nb.assert_clean()
@@ -159,14 +159,18 @@ def test_notebook_06_alpha_sliders(open_notebook):
     assert previous[0] == 0.0 and previous[2]
     handle = nb.slider("alpha3")
     handle.focus()
-    for _ in range(4):
+    latencies, timings = [], []
+    for _ in range(LIVE_STEPS):
         before = nb.redraws()
         handle.press("ArrowRight")
         _wait_redraw(nb, before)
+        latencies.append(nb.key_to_redraw())
+        timings.append(_kernel_json(nb, "w12.timings"))
         now = _kernel_json(nb, state)
         assert now[0] == pytest.approx(previous[0] + 0.05) and now[2], (previous, now)
         assert now[1] <= previous[1] + 1e-9, (previous, now)
         previous = now
+    _check_latencies(nb, "alpha3", latencies, timings)
     nb.assert_clean()
 
 
