@@ -202,7 +202,7 @@ def _tree(
     path = request["path"]
     if request["load"]:
         tree = Tree.load(path, world, primitive_set)  # its states and steps checked against both
-        print(f"loaded tree {path} ({len(tree)} vertices)")
+        print(f"loaded tree {path} ({len(tree)} vertices, {_megabytes(path)})")
         return tree
     _compile_planner(world, primitive_set, start, request["config"])
     tree = grow_tree(start, world, primitive_set, request["config"], np.random.default_rng(args.seed))
@@ -210,8 +210,13 @@ def _tree(
     tree.meta.update(robot=getattr(args, "robot", "paper"), models=getattr(args, "models", None))
     if request["save"]:
         tree.save(path)
-        print(f"tree saved to {path} ({path.stat().st_size / 1e6:.0f} MB)")
+        print(f"tree saved to {path} ({_megabytes(path)})")
     return tree
+
+
+def _megabytes(path: Path) -> str:
+    size = path.stat().st_size / 1e6
+    return f"{size:.0f} MB" if size >= 10 else f"{size:.1f} MB"
 
 
 #: Vertices of the throw-away tree that compiles the planner's kernels before the real tree's progress bar.

@@ -188,6 +188,9 @@ def test_stale_tree_is_rebuilt_and_kept_unless_asked(tmp_path):
     assert tree.read_bytes() != saved
     fourth = tailkit(*argv, "--strict-tree")
     assert fourth.returncode == 0 and "loaded tree" in fourth.stdout, fourth.stderr
+    # Both say how big the file is.
+    size = f"{tree.stat().st_size / 1e6:.1f} MB)"
+    assert size in third.stdout and f"vertices, {size}" in fourth.stdout, (third.stdout, fourth.stdout)
 
 
 def test_tree_grown_with_other_settings_is_not_overwritten(tmp_path, grown_tree):
