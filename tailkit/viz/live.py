@@ -12,8 +12,8 @@ less than half of it. The canvas then sends only the pixels that changed, as a P
 once, the rest wait for the interval and only the newest is drawn. A line under the plot gives the
 compute time and the draw time (rendering, encoding and sending the frame) separately.
 
-A figure at most about 940 px wide (``figsize`` 9.4 in at 100 dpi) fits JupyterLab's output area (948 px), and the
-pixels a step encodes scale with its area: keep live figures that size.
+A figure at most about 940 px wide (``figsize`` 9.4 in at 100 dpi) fits JupyterLab's output area (948 px),
+and the pixels a step encodes scale with its area: keep live figures that size.
 
 Usage (the widgets are any ipywidgets value widgets; their keys are ``compute``'s keyword arguments)::
 
@@ -49,7 +49,8 @@ PNG_LEVEL = 1
 
 
 class _Canvas(Canvas):
-    """ipympl's canvas, its frames encoded at `PNG_LEVEL`: the encoding is most of a blitted step.
+    """ipympl's canvas, its frames encoded at `PNG_LEVEL`: at the default level the encoding was the largest
+    part of a blitted step.
 
     The frame is matplotlib's (webagg's ``get_diff_image``): the whole figure, or, once the browser holds a
     frame, only the pixels that changed since it, the rest transparent.
