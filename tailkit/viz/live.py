@@ -56,6 +56,11 @@ class _Canvas(Canvas):
     frame, only the pixels that changed since it, the rest transparent.
     """
 
+    # Set by matplotlib's webagg canvas, which this method's bookkeeping follows.
+    _png_is_old: bool
+    _force_full: bool
+    _last_buff: np.ndarray
+
     def get_diff_image(self) -> bytes | None:
         if not self._png_is_old:
             return None
