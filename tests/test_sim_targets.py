@@ -26,18 +26,17 @@ def _paper_sd(primitive):
 
 def test_u2_strike_targets():
     forward, lateral, rotation = _runs("U2").object_delta.T
-    assert forward.mean() >= 0.5  # target: at least 0.5 m forward (0.89 m)
-    assert rotation.mean() >= 2.0  # target: a mean of at least 2 rad (2.52 rad)
-    # Every strike that reaches the object turns it Appendix A's way (+4.51 rad); the others miss it
-    # altogether: the tail's spoke is curled in when the car passes the object (README, notebook 3).
-    hit = forward > 0.1
-    assert np.all(rotation[hit] > 0) and np.all(np.abs(forward[~hit]) < 0.05)
-    # Target: the sign in at least 80 % of runs. Missed on the committed seed, 23 of 30 (77 %), since 7 of
-    # 30 strikes miss; met on seeds 1 and 2 (82 % of 50 runs; README).
-    assert 5 <= np.sum(~hit) <= 9 and np.mean(rotation > 0) == pytest.approx(np.mean(hit), abs=0.04)
-    # Missed (README, notebook 3): sd dy at most 2 x Appendix A's 0.026 m. The spoke meets the object at
-    # a different place on each pass, and the departure scatters by about 20 degrees: 0.33 m.
-    assert 0.2 <= lateral.std(ddof=1) <= 0.4 and lateral.std(ddof=1) > 2 * _paper_sd("U2")[1]
+    assert forward.mean() >= 0.5  # target: at least 0.5 m forward (1.21 m)
+    assert rotation.mean() >= 2.0  # target: a mean of at least 2 rad (3.91 rad; Appendix A 4.51)
+    # Target: Appendix A's sign in at least 80 % of runs (30 of 30). Every strike that reaches the object
+    # turns it that way; at the car's strike speed (over 1.5 m/s, tailkit.sim.robot.STRIKE_SPEED) the tail
+    # stands out on the pass, and 1 of 30 strikes misses (7 of 30 commanded at 1.5 m/s; README).
+    hit = np.hypot(forward, lateral) > 0.03
+    assert np.mean(rotation > 0) >= 0.8 and np.all(rotation[hit] > 0) and np.sum(~hit) <= 2
+    # Missed (README, notebook 3): sd dy at most 2 x Appendix A's 0.026 m. The object leaves across the
+    # link that strikes it, and the tail's swing about its whirling shape, weakly damped, turns that link
+    # by tens of degrees from run to run: 0.51 m over 1.2 m of travel.
+    assert 0.4 <= lateral.std(ddof=1) <= 0.6 and lateral.std(ddof=1) > 2 * _paper_sd("U2")[1]
 
 
 def test_u1_spread_is_the_papers_within_a_factor_two():

@@ -37,15 +37,23 @@ from tailkit.validation import generator
 from tailkit.world import World
 
 
+#: The simulated car's commanded strike speed (m/s). The paper's car struck at "over 1.5 m/s" (Sec. VI-A),
+#: and an unregulated car runs up to `Variability.speed` (8 %) below its command as its battery drains, so
+#: it is commanded 1.5 / (1 - 0.08) = 1.63 m/s: over 1.5 m/s at any charge. Commanded 1.5 m/s, the runs
+#: under about 1.45 m/s leave the tail folded across the circle's centre, and the strike misses (README).
+STRIKE_SPEED = 1.5 / (1.0 - Variability().speed)
+
+
 def simulated_system(system: TailSystem | None = None) -> TailSystem:
     """The simulated robot's physical parameters: the paper's (or ``system``), the planner's turning radius."""
     return system or TailSystem.paper()
 
 
 def simulated_primitive_set(models: MotionModels | None = None, system: TailSystem | None = None) -> PrimitiveSet:
-    """PrimitiveSet of the simulated robot: the planner's geometry, with ``models`` (default the paper's)."""
+    """PrimitiveSet of the simulated robot: the planner's geometry, with ``models`` (default the paper's), and
+    the car's strike speed `STRIKE_SPEED`."""
     system = simulated_system(system)
-    return PrimitiveSet(system, models or MotionModels.paper(system))
+    return PrimitiveSet(system, models or MotionModels.paper(system), strike_speed=STRIKE_SPEED)
 
 
 def file_stem(shape: str) -> str:
