@@ -1,10 +1,13 @@
 """`tailkit.sim.contacts`: the calibration's own runs, with what touched the object and how hard."""
 
 import numpy as np
+import pytest
 
 from tailkit.calibration import read_runs
 from tailkit.datafiles import data_dir
-from tailkit.sim.contacts import contact_study
+from tailkit.errors import TailkitError
+from tailkit.sim.contacts import contact_study, free_whirl
+from tailkit.sim.robot import STRIKE_SPEED
 
 RUNS = 3
 
@@ -13,12 +16,24 @@ def test_the_study_runs_are_the_committed_calibration_runs():
     records = contact_study("U2", RUNS, seed=0)
     committed = read_runs(data_dir() / "sim_U2.csv").object_delta[:RUNS]
     np.testing.assert_allclose([r.object_delta for r in records], committed, atol=1e-5)
-    # The first three committed strikes: a clean hit, one where the car's body also touched, and a miss.
-    clean, touched, miss = records
-    assert clean.hit and not clean.body_touched and touched.body_touched and not miss.hit
+    # The first three committed strikes: a clean hit, one where the car's body also touched, a clean hit.
+    clean, touched, other = records
+    assert clean.hit and not clean.body_touched and touched.body_touched and other.hit and not other.body_touched
     # A clean hit: the chain's angular impulse turns the object Appendix A's way, the contacts lie on the
-    # object's front on the direction's side, and the touching links move faster than the car (1.5 m/s).
-    assert clean.angular_impulse > 0 and clean.object_delta[2] > 0
-    assert 0 < np.median(clean.bearings) < np.pi / 2 and clean.link_speeds.max() > 2 * 1.5
-    assert clean.impulse[0] > 0  # pushed along phi
-    assert not np.any(miss.impulse) and miss.angular_impulse == 0 and len(miss.bearings) == 0
+    # object's front on the direction's side, and the touching links move faster than the car (1.63 m/s).
+    for r in (clean, other):
+        assert r.angular_impulse > 0 and r.object_delta[2] > 0
+        assert 0 < np.median(r.bearings) < np.pi / 2 and r.link_speeds.max() > 2 * STRIKE_SPEED
+        assert r.impulse[0] > 0  # pushed along phi
+
+
+def test_the_whirling_tail_swings_for_rounds():
+    # The tail stands out of the circle after the first round and swings about that shape by tens of
+    # degrees, still over 0.5 rad in the third round: the swing that scatters a strike's departure.
+    whirl = free_whirl(3.0)
+    swing = whirl.lag_swing()
+    assert len(swing) == 3 and swing[2] > 0.5
+    later = whirl.rounds >= 1.0
+    assert whirl.tip_radius[later].min() > 0.5 and whirl.tip_radius.max() <= 0.3 + 0.7 + 0.05
+    with pytest.raises(TailkitError, match="rounds"):
+        free_whirl(0.0)

@@ -5,7 +5,9 @@ and variability) and, every control step, reads pymunk's arbiters between the ob
 links or the car's body. Per run it sums the chain's impulse on the object and its angular impulse about
 the object's centre, both in the model frame (phi = 0, direction +1), and notes where the contacts were:
 the bearing of each contact point on the object's surface and the speed of the touching link. Notebook 3
-uses it to show what sets the strike's rotation and U1's sideways motion.
+uses it to show what sets the strike's rotation and U1's sideways motion. `free_whirl` drives the strike's
+circle with nothing in the tail's way and records how the tail's end swings about the shape it whirls in:
+the swing that sets the direction in which a struck object leaves.
 
 An arbiter holds the impulse of the last physics substep of a control step; the study counts it for all
 ``substeps`` of the step, an estimate good to the change of the contact within one step (1/120 s).
@@ -18,11 +20,16 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
+from tailkit.angles import wrap_to_pi
 from tailkit.command import Command
+from tailkit.errors import TailkitError
 from tailkit.motion_models import Primitive, to_model_frame
+from tailkit.paths import RobotPath
 from tailkit.sim.calibration_runs import CalibrationSetup, default_setup, one_run
+from tailkit.sim.robot import simulated_primitive_set
 from tailkit.sim.scene import Scene
-from tailkit.validation import FloatArray, integer_at_least
+from tailkit.validation import FloatArray, integer_at_least, positive_number
+from tailkit.world import World
 
 
 @dataclass(frozen=True, eq=False)
@@ -128,3 +135,48 @@ def contact_study(
         run = one_run(setup, p, np.random.default_rng(child), listener=recorder)
         out.append(recorder.record(run.command, run.object_delta))
     return out
+
+
+@dataclass(frozen=True, eq=False)
+class WhirlRecord:
+    """The tail whirled on the steering-lock circle with nothing in its way (`free_whirl`).
+
+    Attributes:
+        rounds: (n,) the car's progress round the circle (rounds), one sample a control step.
+        tip_radius: (n,) distance of the tail's end from the circle's centre (m).
+        lag: (n,) angle (rad) by which the tail's end trails the car about the circle's centre.
+    """
+
+    rounds: FloatArray
+    tip_radius: FloatArray
+    lag: FloatArray
+
+    def lag_swing(self) -> FloatArray:
+        """The lag's range (max - min, rad) within each whole round (k,): how far the tail swings."""
+        k = np.floor(self.rounds).astype(int)
+        return np.array([np.ptp(self.lag[k == i]) for i in range(int(self.rounds[-1]))])
+
+
+def free_whirl(rounds: float = 6.0, speed: float | None = None) -> WhirlRecord:
+    """Drive ``rounds`` of the steering-lock circle at ``speed`` (m/s; default the simulated car's strike
+    speed) in the nominal scene, the tail straight behind the car at the start and the object far away."""
+    positive_number(rounds, "rounds", "rounds", TailkitError)
+    prims = simulated_primitive_set()
+    speed = prims.strike_speed if speed is None else positive_number(speed, "speed", "m/s", TailkitError)
+    rho = prims.system.turning_radius
+    world = World.paper()
+    corner = np.array(world.bounds[2:]) - 0.3  # the object, out of the tail's reach (the circle's is 1 m)
+    start = np.array([0.0, -rho, 0.0])  # a left circle round the origin
+    scene = Scene(prims.system, world, np.r_[corner, 0.0], start)
+    samples: list[tuple[float, float, float]] = []
+
+    def record(s: Scene) -> None:
+        car, tip = s.robot_pose[:2], np.array(s.links[-1].position)
+        a_car, a_tip = np.arctan2(car[1], car[0]), np.arctan2(tip[1], tip[0])
+        samples.append((float(np.hypot(*tip)), a_car, a_tip))
+
+    length = 2 * np.pi * rho * rounds
+    scene.drive(RobotPath(start, np.ones(1), np.array([length]), np.array([rho])), speed, record)
+    radius, a_car, a_tip = np.array(samples).T
+    progress = np.unwrap(np.r_[-np.pi / 2, a_car])[1:] + np.pi / 2  # from the start, at -pi/2
+    return WhirlRecord(progress / (2 * np.pi), radius, wrap_to_pi(a_car - a_tip))

@@ -36,7 +36,6 @@ from tailkit.trajectory import Trajectory
 from tailkit.validation import generator
 from tailkit.world import World
 
-
 #: The simulated car's commanded strike speed (m/s). The paper's car struck at "over 1.5 m/s" (Sec. VI-A),
 #: and an unregulated car runs up to `Variability.speed` (8 %) below its command as its battery drains, so
 #: it is commanded 1.5 / (1 - 0.08) = 1.63 m/s: over 1.5 m/s at any charge. Commanded 1.5 m/s, the runs
