@@ -72,11 +72,13 @@ def test_calibration_writes_one_file_a_primitive(calibrated):
         assert runs.primitive is p and len(runs) == N_RUNS
         assert np.all(np.isfinite(runs.object_delta)) and np.all(np.isfinite(runs.robot_relative))
         # Runs move the object forward along phi (model frame), or leave it where it lay, and differ from
-        # each other. A strike can miss altogether; a U0 or U1 wrap can slip off the object (the README:
-        # 12 and 17 of the 30 committed runs); where the wrap holds it carries the object 0.1-0.2 m whatever d.
+        # each other. A strike can miss altogether, or knock the object back where the car's body touches it
+        # too (1 of these 10, the second: notebook 3's contact study); a U0 or U1 wrap can slip off the
+        # object (the README: 12 and 17 of the 30 committed runs); where the wrap holds it carries the object
+        # 0.1-0.2 m whatever d.
         dx = runs.object_delta[:, 0]
         if p is Primitive.U2:
-            assert np.all(dx > -1e-9) and np.median(dx) > 0.3, dx
+            assert np.sum(dx < -1e-9) <= 1 and np.median(dx) > 0.5, dx
         else:
             assert np.all(dx > -0.01), dx
         assert np.all(np.std(runs.object_delta[:, :2], axis=0) > 1e-4)

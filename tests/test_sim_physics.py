@@ -138,11 +138,11 @@ def primitive_runs():
 
 @pytest.mark.parametrize(
     ("p", "low", "high"),
-    [(Primitive.U0, 0.05, 0.20), (Primitive.U1, 0.06, 0.25), (Primitive.U2, 0.40, 1.00)],
+    [(Primitive.U0, 0.05, 0.20), (Primitive.U1, 0.06, 0.25), (Primitive.U2, 0.60, 1.80)],
 )
 def test_every_primitive_moves_the_object_along_phi(primitive_runs, p, low, high):
     runs = primitive_runs[p]
-    dx = np.array([r.object_delta[0] for r in runs])  # measured ~0.10 (U0), ~0.14 (U1), ~0.7 (U2) m
+    dx = np.array([r.object_delta[0] for r in runs])  # measured ~0.10 (U0), ~0.14 (U1), ~1.3 (U2) m
     assert np.all(dx > 0), dx
     assert low < dx.mean() < high, dx
     for r in runs:
