@@ -8,7 +8,8 @@ from the object pose the robot *believes* (an observation), with these physical 
   then u+: reverse d over the tail on an arc away from the object to release it.
 * U1: u- as for U0, then the drag continues along phi until the object has come to rest (speed below
   ``DriveRules.rest_speed`` for ``rest_time``); the robot stops there. u+ is empty.
-* U2: u- (Dubins path to the circle at steering lock) and the strike circle at 1.5 m/s; the robot then
+* U2: u- (Dubins path to the circle at steering lock) and the strike circle at the strike speed (the
+  simulated car's 1.63 m/s, `tailkit.sim.robot.STRIKE_SPEED`); the robot then
   waits for the object to come to rest and drives u+ to the stand-off X_any relative to where the object
   actually lies.
 

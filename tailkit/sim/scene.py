@@ -334,7 +334,7 @@ class Scene:
         """Advance one control step ``dt`` (``substeps`` physics steps)."""
         h = self.config.dt / self.config.substeps
         # The object's caps every step (its spin decides a strike); the links' every LINK_CAPS_EVERY steps,
-        # in which a link at 1.5 m/s moves 7.5 cm, under a third of a floor patch.
+        # in which the car at its strike speed (1.63 m/s) moves 8 cm, a third of a floor patch.
         self._steps += 1
         self._floor_caps(links=self._steps % LINK_CAPS_EVERY == 0)
         for _ in range(self.config.substeps):
