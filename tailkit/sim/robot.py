@@ -38,8 +38,9 @@ from tailkit.world import World
 
 #: The simulated car's commanded strike speed (m/s). The paper's car struck at "over 1.5 m/s" (Sec. VI-A),
 #: and an unregulated car runs up to `Variability.speed` (8 %) below its command as its battery drains, so
-#: it is commanded 1.5 / (1 - 0.08) = 1.63 m/s: over 1.5 m/s at any charge. Commanded 1.5 m/s, the runs
-#: under about 1.45 m/s leave the tail folded across the circle's centre, and the strike misses (README).
+#: it is commanded 1.5 / (1 - 0.08) = 1.63 m/s: over 1.5 m/s at any charge. Commanded 1.5 m/s, half the
+#: runs under about 1.45 m/s left the tail folded across the circle's centre, and the strike missed (the
+#: simulation guide's "The strike").
 STRIKE_SPEED = 1.5 / (1.0 - Variability().speed)
 
 
