@@ -178,7 +178,7 @@ def test_a_short_plan_executes_with_each_shape(shape):
     prims, world = robot_primitive_set("simulated", shape=shape), World.paper()
     assert prims.models.shape == shape
     config = PlannerConfig(n_nodes=600, n_particles=8, allowed=(Primitive.U2,), directions=paper.DIRECTIONS)
-    near = (-0.2, 0.3, 0.0)  # about a metre from the start: a plan of a few strikes
+    near = (0.2, 0.3, 0.0)  # 1.4 m from the start, about a strike's forward travel: a plan of a few strikes
     plan = ex.make_plan(prims, (3e-4, 1 - 3e-4, 0.0), world, config, seed=0, goal=near, progress=False)
     assert 1 <= len(plan) <= 6, plan.counts
     robot = SimulatedRobot(world, paper.START, paper.ROBOT_START, np.random.default_rng(1), prims)
