@@ -5,7 +5,8 @@ and variability) and, every control step, reads pymunk's arbiters between the ob
 links or the car's body. Per run it sums the chain's impulse on the object and its angular impulse about
 the object's centre, both in the model frame (phi = 0, direction +1), and notes where the contacts were:
 the bearing of each contact point on the object's surface and the speed of the touching link. Notebook 3
-uses it to show what sets the strike's rotation and U1's sideways motion. `free_whirl` drives the strike's
+uses it to show what sets the strike's rotation and U1's sideways motion; with a `WrapVariant`'s robot
+geometry it re-runs U1 with its wrap mirrored, moved, or left at another angle to phi. `free_whirl` drives the strike's
 circle with nothing in the tail's way and records how the tail's end swings about the shape it whirls in:
 the swing that sets the direction in which a struck object leaves.
 
@@ -16,15 +17,18 @@ Units: N s, N m s, m/s, rad.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, fields, replace
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from tailkit.angles import wrap_to_pi
 from tailkit.command import Command
 from tailkit.errors import TailkitError
 from tailkit.motion_models import Primitive, to_model_frame
 from tailkit.paths import RobotPath
+from tailkit.primitives import PathGeometry, PrimitiveSet
+from tailkit.robot_geometry import U0_WRAP_CENTRE
 from tailkit.sim.calibration_runs import CalibrationSetup, default_setup, one_run
 from tailkit.sim.robot import simulated_primitive_set
 from tailkit.sim.scene import Scene
@@ -135,6 +139,62 @@ def contact_study(
         run = one_run(setup, p, np.random.default_rng(child), listener=recorder)
         out.append(recorder.record(run.command, run.object_delta))
     return out
+
+
+@dataclass(frozen=True, eq=False)
+class WrapVariant(PrimitiveSet):
+    """A `PrimitiveSet` whose U0 and U1 wrap and drag differ from `tailkit.robot_geometry`'s, to measure
+    what sets U1's sideways motion and rotation (`wrap_variant` builds one; `contact_study` runs it).
+
+    Attributes (model frame: phi = 0, direction +1; lengths in m, angles in rad):
+        wrap_centre: centre (2,) of the wrap circle relative to the object (`U0_WRAP_CENTRE` by default).
+        drag_angle: the robot leaves the circle, and drags, heading phi + s * drag_angle: its exit (and the
+            lead-in's tangent, one round) turned by drag_angle about the centre; positive turns the drag
+            towards the circle's side of the object.
+        wrap_sense: +1, the circle turns with the direction (the default geometry); -1, the whole wrap and
+            drag mirrored across phi: the circle turns against the direction, the drag on the s side.
+    """
+
+    wrap_centre: tuple[float, float] = U0_WRAP_CENTRE
+    drag_angle: float = 0.0
+    wrap_sense: int = 1
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        centre = np.asarray(self.wrap_centre, dtype=float)
+        if centre.shape != (2,) or not np.all(np.isfinite(centre)):
+            raise TailkitError(f"wrap_centre must be a finite point (x, y) in m, got {self.wrap_centre!r}")
+        if not (np.isfinite(self.drag_angle) and abs(self.drag_angle) < np.pi / 2):
+            raise TailkitError(f"drag_angle must be an angle in (-pi/2, pi/2) rad, got {self.drag_angle!r}")
+        if self.wrap_sense not in (-1, 1):
+            raise TailkitError(f"wrap_sense must be +1 or -1, got {self.wrap_sense!r}")
+
+    def _geometry(
+        self,
+        p: Primitive,
+        objects: ArrayLike,
+        phi: ArrayLike,
+        direction: ArrayLike,
+        d: ArrayLike | None,
+        objects_after: ArrayLike | None,
+    ) -> PathGeometry:
+        # The compiled kernels build every wrap from the grasp pose (the circle's exit, turning s) and s.
+        g = super()._geometry(p, objects, phi, direction, d, objects_after)
+        (cx, cy), a, rho = self.wrap_centre, self.drag_angle, self.system.turning_radius
+        grasp = np.array([cx + rho * np.sin(a), cy - rho * np.cos(a), a])
+        return g._replace(grasp=grasp, sign=self.wrap_sense * g.sign)
+
+
+def wrap_variant(
+    primitive_set: PrimitiveSet,
+    wrap_centre: tuple[float, float] = U0_WRAP_CENTRE,
+    drag_angle: float = 0.0,
+    wrap_sense: int = 1,
+) -> WrapVariant:
+    """``primitive_set`` with U0's and U1's wrap and drag varied (`WrapVariant`); the defaults give its own
+    paths."""
+    kept = {f.name: getattr(primitive_set, f.name) for f in fields(PrimitiveSet)}
+    return WrapVariant(**kept, wrap_centre=tuple(wrap_centre), drag_angle=drag_angle, wrap_sense=wrap_sense)
 
 
 @dataclass(frozen=True, eq=False)
