@@ -1,12 +1,15 @@
 """`tailkit.sim.contacts`: the calibration's own runs, with what touched the object and how hard."""
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 
 from tailkit.calibration import read_runs
 from tailkit.datafiles import data_dir
 from tailkit.errors import TailkitError
-from tailkit.sim.contacts import contact_study, free_whirl
+from tailkit.sim.calibration_runs import default_setup
+from tailkit.sim.contacts import contact_study, free_whirl, wrap_variant
 from tailkit.sim.robot import STRIKE_SPEED
 
 RUNS = 3
@@ -37,3 +40,23 @@ def test_the_whirling_tail_swings_for_rounds():
     assert whirl.tip_radius[later].min() > 0.5 and whirl.tip_radius.max() <= 0.3 + 0.7 + 0.05
     with pytest.raises(TailkitError, match="rounds"):
         free_whirl(0.0)
+
+
+def test_a_wrap_variant_re_runs_u1_with_its_side_and_drag_angle():
+    base = default_setup()
+
+    def u1(**variant):
+        setup = replace(base, primitive_set=wrap_variant(base.primitive_set, **variant))
+        return contact_study("U1", 1, seed=0, setup=setup)[0].object_delta
+
+    # The defaults drive the calibration's own U1: its first committed run.
+    committed = read_runs(data_dir() / "sim_U1.csv").object_delta[0]
+    np.testing.assert_allclose(u1(), committed, atol=1e-5)
+    # The wrap mirrored across phi turns the object the other way and drifts it to the other side.
+    mirrored = u1(wrap_sense=-1)
+    assert committed[1] < 0 < committed[2] and mirrored[1] > 0 > mirrored[2]
+    for bad, match in (({"wrap_sense": 0}, "wrap_sense"), ({"drag_angle": 2.0}, "drag_angle")):
+        with pytest.raises(TailkitError, match=match):
+            wrap_variant(base.primitive_set, **bad)
+    with pytest.raises(TailkitError, match="wrap_centre"):
+        wrap_variant(base.primitive_set, wrap_centre=(0.0, np.nan))
