@@ -164,6 +164,7 @@ class WrapVariant(PrimitiveSet):
         centre = np.asarray(self.wrap_centre, dtype=float)
         if centre.shape != (2,) or not np.all(np.isfinite(centre)):
             raise TailkitError(f"wrap_centre must be a finite point (x, y) in m, got {self.wrap_centre!r}")
+        object.__setattr__(self, "wrap_centre", (float(centre[0]), float(centre[1])))
         if not (np.isfinite(self.drag_angle) and abs(self.drag_angle) < np.pi / 2):
             raise TailkitError(f"drag_angle must be an angle in (-pi/2, pi/2) rad, got {self.drag_angle!r}")
         if self.wrap_sense not in (-1, 1):
@@ -194,7 +195,7 @@ def wrap_variant(
     """``primitive_set`` with U0's and U1's wrap and drag varied (`WrapVariant`); the defaults give its own
     paths."""
     kept = {f.name: getattr(primitive_set, f.name) for f in fields(PrimitiveSet)}
-    return WrapVariant(**kept, wrap_centre=tuple(wrap_centre), drag_angle=drag_angle, wrap_sense=wrap_sense)
+    return WrapVariant(**kept, wrap_centre=wrap_centre, drag_angle=drag_angle, wrap_sense=wrap_sense)
 
 
 @dataclass(frozen=True, eq=False)
