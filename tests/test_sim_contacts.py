@@ -58,5 +58,6 @@ def test_a_wrap_variant_re_runs_u1_with_its_side_and_drag_angle():
     for bad, match in (({"wrap_sense": 0}, "wrap_sense"), ({"drag_angle": 2.0}, "drag_angle")):
         with pytest.raises(TailkitError, match=match):
             wrap_variant(base.primitive_set, **bad)
-    with pytest.raises(TailkitError, match="wrap_centre"):
-        wrap_variant(base.primitive_set, wrap_centre=(0.0, np.nan))
+    for centre in ((0.0, np.nan), ("ahead", "left"), (0.05, 0.14, 0.0)):
+        with pytest.raises(TailkitError, match="wrap_centre"):
+            wrap_variant(base.primitive_set, wrap_centre=centre)

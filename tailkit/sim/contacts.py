@@ -161,7 +161,10 @@ class WrapVariant(PrimitiveSet):
 
     def __post_init__(self) -> None:
         super().__post_init__()
-        centre = np.asarray(self.wrap_centre, dtype=float)
+        try:
+            centre = np.asarray(self.wrap_centre, dtype=float)
+        except (TypeError, ValueError):  # not numbers: the check below says what is allowed
+            centre = np.full(1, np.nan)
         if centre.shape != (2,) or not np.all(np.isfinite(centre)):
             raise TailkitError(f"wrap_centre must be a finite point (x, y) in m, got {self.wrap_centre!r}")
         object.__setattr__(self, "wrap_centre", (float(centre[0]), float(centre[1])))
