@@ -62,6 +62,7 @@ the tree's states, parents and edges do not depend on how the noise is drawn; th
 from __future__ import annotations
 
 import ctypes
+import functools
 import os
 import sys
 import threading
@@ -91,6 +92,8 @@ MIN_BANDWIDTH = 1e-3
 _MAX_EMPTY_BATCHES = 50
 #: Points a cell of NEAREST's grid holds on average when laid out (measured: see _NearestIndex).
 _PER_CELL = 16.0
+#: The central differences of the clearance gradient: +x, -x, +y, -y by 1e-4 m, evaluated in one call.
+_GRADIENT_STEPS = np.array([[1e-4, 0.0], [-1e-4, 0.0], [0.0, 1e-4], [0.0, -1e-4]])
 
 
 @dataclass(frozen=True)
@@ -470,6 +473,19 @@ def _classes(cfg: PlannerConfig) -> list[int]:
     return [c for c in range(1, full + 1) if c & full == c]
 
 
+@functools.cache
+def _class_odds(cfg: PlannerConfig) -> list[tuple[int, NDArray[np.int8], FloatArray]]:
+    """With "composition": for each allowed primitive, the classes that keep it and NEAREST's odds of each.
+
+    A class of k primitives is kept by k of them; odds k**-class_power favour the pure ones."""
+    out = []
+    for p in cfg.allowed:
+        keep = np.array([c for c in _classes(cfg) if c >> p & 1], np.int8)
+        odds = np.array([bin(c).count("1") for c in keep], float) ** -cfg.class_power
+        out.append((int(p), keep, odds / odds.sum()))
+    return out
+
+
 def _labels(cfg: PlannerConfig, comp: NDArray[np.int8]) -> NDArray[np.int8]:
     """Each vertex's class (`_classes`): its path's primitive if pure ("affinity"; 0 when mixed) or its
     path's composition ("composition")."""
@@ -515,22 +531,23 @@ def _extend(
     local = primitive_set.local_means(prim, d)
     delta = frame_to_world(local, phi, sign)
     query = _embed(target - delta, cfg.theta_weight)
-    near = index["all"].query(query)
+    near = np.empty(size, np.intp)
+    whole = np.ones(size, np.bool_)  # the samples that look among the whole tree
     if cfg.nearest != "plain":
         # Most samples extend a vertex of a class that the sampled primitive keeps (`_classes`).
         stay = rng.random(size) >= cfg.switch_probability
         cls = (np.int8(1) << prim).astype(np.int8)
         if cfg.nearest == "composition":
-            for p in cfg.allowed:
+            for p, keep, odds_c in _class_odds(cfg):
                 m = np.flatnonzero(prim == p)
-                keep = np.array([c for c in _classes(cfg) if c >> p & 1], np.int8)
-                # A class of k primitives is kept by k of them; odds k**-class_power favour the pure ones.
-                odds_c = np.array([bin(c).count("1") for c in keep], float) ** -cfg.class_power
-                cls[m] = rng.choice(keep, m.size, p=odds_c / odds_c.sum())
+                cls[m] = rng.choice(keep, m.size, p=odds_c)
         for c in np.unique(cls[stay]):
-            m = np.flatnonzero(stay & (cls == c))
             if len(index[int(c)]):
+                m = np.flatnonzero(stay & (cls == c))
                 near[m] = index[int(c)].query(query[m])
+                whole[m] = False
+    m = np.flatnonzero(whole)
+    near[m] = index["all"].query(query[m])
     new = states[near] + delta
     new[:, 2] = wrap_to_pi(new[:, 2])
     ok = world.discs_free(new[:, :2], r) & world.segments_free(states[near, :2], new[:, :2], clearance=r)
@@ -558,13 +575,8 @@ def _extend(
         clear[m] = low - cfg.robot_radius
         # Which way is free at the tightest point: the clearance gradient, by finite differences.
         tight = xy[np.arange(len(m)), k]
-        h = 1e-4
-        grad = np.column_stack(
-            [
-                world.clearance(tight + [h, 0.0]) - world.clearance(tight - [h, 0.0]),
-                world.clearance(tight + [0.0, h]) - world.clearance(tight - [0.0, h]),
-            ]
-        )
+        probes = world.clearance((tight + _GRADIENT_STEPS[:, None]).reshape(-1, 2)).reshape(4, len(m))
+        grad = np.column_stack([probes[0] - probes[1], probes[2] - probes[3]])
         away[m] = grad / np.maximum(np.linalg.norm(grad, axis=1, keepdims=True), 1e-12)
         time[m] = batch.total_lengths / primitive_set.speed(p)
         move_time[m] = np.abs(batch.lengths[:, parts[1]]).sum(axis=1) / primitive_set.speed(p)
