@@ -144,22 +144,34 @@ def move_particles(particles, near, rows, local, sqrt, prim, phi, sign, target, 
 
 
 @numba.njit(cache=True, nogil=True)
-def _bandwidth(xy, w, min_bandwidth):  # pragma: no cover - compiled
-    """`tailkit.planning.rrt.kernel_bandwidth` of one particle set: xy (P, >= 2), w (P,)."""
+def _bandwidths(a, b, w, min_bandwidth):  # pragma: no cover - compiled
+    """`tailkit.planning.rrt.kernel_bandwidth` of two particle sets a, b (P, >= 2) with the same weights w (P,).
+
+    One loop for both: their sums are independent chains, so the two sets cost little more than one.
+    """
     P = w.shape[0]
-    wsum = mx = my = 0.0
+    wsum = ax = ay = bx = by = 0.0
     for j in range(P):
         wj = np.float64(w[j])
         wsum += wj
-        mx += wj * xy[j, 0]
-        my += wj * xy[j, 1]
-    mx /= wsum
-    my /= wsum
-    var = 0.0
+        ax += wj * a[j, 0]
+        ay += wj * a[j, 1]
+        bx += wj * b[j, 0]
+        by += wj * b[j, 1]
+    ax /= wsum
+    ay /= wsum
+    bx /= wsum
+    by /= wsum
+    va = vb = 0.0
     for j in range(P):
-        ex, ey = xy[j, 0] - mx, xy[j, 1] - my
-        var += np.float64(w[j]) * (ex * ex + ey * ey)
-    return max(math.sqrt(0.5 * var / wsum) * P ** (-1.0 / 6.0), min_bandwidth)
+        wj = np.float64(w[j])
+        ex, ey = a[j, 0] - ax, a[j, 1] - ay
+        va += wj * (ex * ex + ey * ey)
+        ex, ey = b[j, 0] - bx, b[j, 1] - by
+        vb += wj * (ex * ex + ey * ey)
+    scale = P ** (-1.0 / 6.0)
+    ha = max(math.sqrt(0.5 * va / wsum) * scale, min_bandwidth)
+    return ha, max(math.sqrt(0.5 * vb / wsum) * scale, min_bandwidth)
 
 
 @numba.njit(cache=True, nogil=True)
@@ -200,8 +212,7 @@ def weigh_particles(
     for k in range(rows.shape[0]):
         i = rows[k]
         old, w, new = particles[near[i]], weights[near[i]], moved[i]
-        h_new = _bandwidth(new, w, min_bandwidth)
-        h_old = _bandwidth(old, w, min_bandwidth)
+        h_new, h_old = _bandwidths(new, old, w, min_bandwidth)
         lost = total = risk = 0.0
         for j in range(P):
             x, y = np.float64(new[j, 0]), np.float64(new[j, 1])
