@@ -378,8 +378,6 @@ def grow_tree(
         np.take(b.particles, idx, axis=0, out=particles[sl])  # type: ignore[arg-type]  # no (k, P, 3) temporary
         np.take(b.weights, idx, axis=0, out=weights[sl])  # type: ignore[arg-type]
         e_time[sl], e_move[sl], e_coll[sl] = b.time[idx], b.move_time[idx], b.collision[idx]  # type: ignore[index]
-        # parents are older than the batch, so the parts are independent
-        comp[sl] = comp[b.near[idx]] | (np.int8(1) << b.prim[idx])
 
     n = 1
     # A batch is split into `chunks` parts, each with its own child generator, computed by threads (numpy
@@ -416,17 +414,17 @@ def grow_tree(
                 short = max((count.sum() + nxt * rate.mean()) / len(count), count.max()) - count
                 short = np.maximum(short, 1e-3 * nxt)
                 odds[0] = (short / rate) / (short / rate).sum()
-            # The parts are stored in parallel too: the particle copies are most of the storing.
-            list(pool.map(store, batches, kept, starts))
+            for b, k, start in zip(batches, kept, starts, strict=True):
+                comp[start : start + len(k)] = comp[b.near[k]] | (np.int8(1) << b.prim[k])  # parents: older
+            points = _embed(np.concatenate([b.new[k] for b, k in zip(batches, kept, strict=True)]), cfg.theta_weight)
+            # The parts' stores and the indexes' additions touch disjoint arrays: the two threads share them
+            # (the largest first), rather than one thread adding to the indexes while the other waits.
+            jobs = _index_jobs(index, np.arange(n_before, n), points, _labels(cfg, comp[n_before:n]))
+            jobs[1:1] = [functools.partial(store, *job) for job in zip(batches, kept, starts, strict=True)]
+            for future in [pool.submit(job) for job in jobs]:
+                future.result()
             bar.update(n - n_before)
             empty = empty + 1 if n == n_before else 0
-            _index_add(
-                index,
-                np.arange(len(index["all"]), n),
-                states[len(index["all"]) : n],
-                _labels(cfg, comp[len(index["all"]) : n]),
-                cfg.theta_weight,
-            )
     populating.join()
     meta = {
         "config": cfg.to_dict(),
@@ -494,13 +492,17 @@ def _labels(cfg: PlannerConfig, comp: NDArray[np.int8]) -> NDArray[np.int8]:
     return comp
 
 
-def _index_add(index: dict, ids: NDArray[np.intp], states: FloatArray, labels: NDArray[np.int8], w: float) -> None:
-    points = _embed(states, w)
-    index["all"].add(ids, points)
+def _index_jobs(
+    index: dict, ids: NDArray[np.intp], points: FloatArray, labels: NDArray[np.int8]
+) -> list[functools.partial]:
+    """The additions of new vertices ``ids`` (embedded as ``points``, of classes ``labels``) to NEAREST's
+    indexes, one callable an index, the whole tree's first."""
+    jobs = [functools.partial(index["all"].add, ids, points)]
     for key, idx in index.items():
         if key != "all":
             m = labels == key
-            idx.add(ids[m], points[m])
+            jobs.append(functools.partial(idx.add, ids[m], points[m]))
+    return jobs
 
 
 def _extend(
