@@ -327,9 +327,14 @@ def grid_query(queries, grid):  # pragma: no cover - compiled
     m = queries.shape[0]
     out = np.full(m, -1, np.intp)
     x1, y1 = x0 + nx * h, y0 + ny * h
+    # Queries taken in cell order: neighbours search neighbouring cells, which are then still in the cache.
+    cells = np.empty(m, np.intp)
     for k in range(m):
+        cx, cy = _cell(queries[k, 0], queries[k, 1], x0, y0, h, nx, ny)
+        cells[k] = cy * nx + cx
+    for k in np.argsort(cells):
         q = queries[k]
-        cx, cy = _cell(q[0], q[1], x0, y0, h, nx, ny)
+        cx, cy = cells[k] % nx, cells[k] // nx
         best, arg = np.inf, -1
         r = 0
         while True:
