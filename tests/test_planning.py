@@ -492,12 +492,20 @@ def test_compiled_path_samples_match_path_batch():
         batch, _ = PRIMS.path_batch(p, obj, obj - [0.5, 0.0, 0.0], rng.uniform(0, 2 * np.pi, n), -1.0, d)
         xy, c = np.empty((n, 40, 2)), np.empty((n, 40))
         hw, hh = 0.5 * OPEN.width, 0.5 * OPEN.height
-        kernels.path_clearances(
-            batch.segment_poses, batch.cumulative_lengths, batch.turns, batch.lengths, batch.radii, hw, hh, xy, c
-        )
+        segments = (batch.segment_poses, batch.cumulative_lengths, batch.turns, batch.lengths, batch.radii, hw, hh)
+        spacing = batch.total_lengths / 39
+        low, at = kernels.path_clearances(*segments, spacing, -np.inf, xy, c)
         ref = batch.sample(40)[..., :2]
         np.testing.assert_allclose(xy, ref, atol=1e-12)
         np.testing.assert_allclose(c, OPEN.clearance(ref.reshape(-1, 2)).reshape(n, 40), atol=1e-12)
+        want_low, want_at = kernels.tightest(c, spacing)
+        np.testing.assert_array_equal(low, want_low)
+        np.testing.assert_array_equal(at, want_at)
+        # With a floor a path may stop early, but exactly the paths whose bound is below it end below it.
+        floor = float(np.median(want_low))
+        low, _ = kernels.path_clearances(*segments, spacing, floor, xy, c)
+        np.testing.assert_array_equal(low < floor, want_low < floor)
+        np.testing.assert_array_equal(low[want_low >= floor], want_low[want_low >= floor])
 
 
 def test_grid_nearest_is_exact_inside_and_outside_the_arena():

@@ -36,19 +36,26 @@ def _ndtr(x):  # pragma: no cover - compiled
 
 
 @numba.njit(cache=True, nogil=True)
-def path_clearances(poses, cum, turns, lengths, radii, half_width, half_height, xy, c):  # pragma: no cover
-    """Positions at k distances evenly spaced from start to end of each path of a `PathBatch`, and their clearance
-    from the walls.
+def path_clearances(
+    poses, cum, turns, lengths, radii, half_width, half_height, spacing, floor, xy, c
+):  # pragma: no cover - compiled
+    """Positions at k distances evenly spaced from start to end of each path of a `PathBatch`, their clearance
+    from the walls, and the path's lower bound on it (`tightest`), (m,) and (m,).
 
     The compiled `tailkit.paths.PathBatch.sample` (positions only): poses (m, S+1, 3) and cum (m, S+1) are the
-    batch's segment start poses and cumulative distances; turns, lengths, radii (m, S) its segments. Writes
-    the positions to xy (>= m, k, 2) and `tailkit.world.wall_clearance` of the arena (half extents in m) to
-    c (>= m, k). The closed form of `tailkit.dubins.advance`, with each segment's start heading's sine and
-    cosine computed once rather than at every sample.
+    batch's segment start poses and cumulative distances; turns, lengths, radii (m, S) its segments; spacing
+    (m,) the distance between samples. Writes the positions to xy (>= m, k, 2) and `tailkit.world.wall_clearance`
+    of the arena (half extents in m) to c (>= m, k). The closed form of `tailkit.dubins.advance`, with each
+    segment's start heading's sine and cosine computed once rather than at every sample. A path stops at the
+    first bound below ``floor``: its bound can only fall further, and the rest of its samples is not needed
+    to reject it (-inf: every sample, as the obstacles' clearance needs).
     """
     m, S = turns.shape
     k = xy.shape[1]
+    low = np.empty(m)
+    at = np.empty(m, np.intp)
     for i in range(m):
+        low[i], at[i] = np.inf, 0
         total = cum[i, S]
         seg = -1
         for j in range(k):
@@ -71,6 +78,13 @@ def path_clearances(poses, cum, turns, lengths, radii, half_width, half_height, 
                 x, y = x0 + u * c0, y0 + u * s0
             xy[i, j, 0], xy[i, j, 1] = x, y
             c[i, j] = wall_clearance(x, y, half_width, half_height)
+            if j > 0:
+                b = 0.5 * (c[i, j - 1] + c[i, j] - spacing[i])
+                if b < low[i]:
+                    low[i], at[i] = b, j - 1
+                    if b < floor:
+                        break
+    return low, at
 
 
 @numba.njit(cache=True, nogil=True)

@@ -567,13 +567,24 @@ def _extend(
             continue
         batch, parts = primitive_set.path_batch(p, states[near[m]], robots[near[m]], phi[m], sign[m], d[m], new[m])
         xy, c = ws.path_xy[: len(m)], ws.path_clearance[: len(m)]
-        kernels.path_clearances(
-            batch.segment_poses, batch.cumulative_lengths, batch.turns, batch.lengths, batch.radii, hw, hh, xy, c
+        # Clearance is 1-Lipschitz along the path, so the bound between samples holds for the continuous path.
+        spacing = batch.total_lengths / (cfg.path_samples - 1)
+        low, k = kernels.path_clearances(
+            batch.segment_poses,
+            batch.cumulative_lengths,
+            batch.turns,
+            batch.lengths,
+            batch.radii,
+            hw,
+            hh,
+            spacing,
+            -np.inf if world.obstacles else cfg.robot_radius,  # a path nearer a wall is rejected
+            xy,
+            c,
         )
         if world.obstacles:
             np.minimum(c, world.clearance(xy.reshape(-1, 2)).reshape(c.shape), out=c)
-        # Clearance is 1-Lipschitz along the path, so the bound between samples holds for the continuous path.
-        low, k = kernels.tightest(c, batch.total_lengths / (cfg.path_samples - 1))
+            low, k = kernels.tightest(c, spacing)
         clear[m] = low - cfg.robot_radius
         # Which way is free at the tightest point: the clearance gradient, by finite differences.
         tight = xy[np.arange(len(m)), k]
