@@ -36,6 +36,14 @@ def _ndtr(x):  # pragma: no cover - compiled
 
 
 @numba.njit(cache=True, nogil=True)
+def _ndtr_ratio(a, h):  # pragma: no cover - compiled
+    """_ndtr(a / h) for h > 0, without dividing where the quotient lies surely below -9 (most particles)."""
+    if a < -9.000000001 * h:
+        return 0.0
+    return _ndtr(a / h)
+
+
+@numba.njit(cache=True, nogil=True)
 def path_clearances(
     poses, cum, turns, lengths, radii, half_width, half_height, spacing, floor, xy, c
 ):  # pragma: no cover - compiled
@@ -233,14 +241,14 @@ def weigh_particles(
             c = wall_clearance(x, y, half_width, half_height)
             if obstacles:
                 c = min(c, clearance[k, j])
-            hit = _ndtr(-(c - radius) / h_new)
+            hit = _ndtr_ratio(-(c - radius), h_new)
             wj = np.float64(w[j])
             lost += wj * hit
             out_weights[i, j] = wj * (1.0 - hit)
             total += wj * (1.0 - hit)
             # The robot's path moves with the object: an offset towards the obstacle beyond the clearance hits.
             ox, oy = np.float64(old[j, 0]) - parent[i, 0], np.float64(old[j, 1]) - parent[i, 1]
-            risk += wj * _ndtr((-(ox * away[i, 0] + oy * away[i, 1]) - clear[i]) / h_old)
+            risk += wj * _ndtr_ratio(-(ox * away[i, 0] + oy * away[i, 1]) - clear[i], h_old)
         out_good[i] = total > 1e-9
         if out_good[i]:
             for j in range(P):
