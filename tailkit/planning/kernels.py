@@ -287,7 +287,8 @@ def grid_layout(points, count, x0, y0, h, nx, ny):  # pragma: no cover - compile
         row = fill[cells[i]]
         fill[cells[i]] += 1
         order[row] = i
-        sorted_points[row] = points[i]
+        for j in range(4):  # element by element: a row view would take and drop a reference
+            sorted_points[row, j] = points[i, j]
     return start, order, sorted_points
 
 
@@ -312,29 +313,10 @@ def _rect_gap2(qx, qy, ax, ay, bx, by):  # pragma: no cover - compiled
 
 
 @numba.njit(cache=True, nogil=True)
-def _dist2(p, q):  # pragma: no cover - compiled
-    d0, d1, d2, d3 = p[0] - q[0], p[1] - q[1], p[2] - q[2], p[3] - q[3]
+def _dist2(p, i, q0, q1, q2, q3):  # pragma: no cover - compiled
+    """Squared distance from point p[i] (4-D) to (q0, q1, q2, q3)."""
+    d0, d1, d2, d3 = p[i, 0] - q0, p[i, 1] - q1, p[i, 2] - q2, p[i, 3] - q3
     return d0 * d0 + d1 * d1 + d2 * d2 + d3 * d3
-
-
-@numba.njit(cache=True, nogil=True, inline="always")
-def _scan_cell(ix, iy, grid, q, best, arg):  # pragma: no cover - compiled
-    """The nearest of (best, arg) and the points of cell (ix, iy), unless the whole cell is farther."""
-    start, order, sorted_points, head, nxt, points, x0, y0, h, nx, ny = grid
-    if _rect_gap2(q[0], q[1], x0 + ix * h, y0 + iy * h, x0 + (ix + 1) * h, y0 + (iy + 1) * h) >= best:
-        return best, arg
-    c = iy * nx + ix
-    for row in range(start[c], start[c + 1]):
-        d = _dist2(sorted_points[row], q)
-        if d < best:
-            best, arg = d, order[row]
-    i = head[c]
-    while i >= 0:
-        d = _dist2(points[i], q)
-        if d < best:
-            best, arg = d, i
-        i = nxt[i]
-    return best, arg
 
 
 @numba.njit(cache=True, nogil=True)
@@ -343,9 +325,10 @@ def grid_query(queries, grid):  # pragma: no cover - compiled
 
     grid: (start, order, sorted_points, head, nxt, points, x0, y0, h, nx, ny). Rings of cells round the
     query's cell are searched outward until the cells not yet searched are farther in (x, y) alone than the
-    best point found, so the answer is exact. -1 when the grid is empty.
+    best point found, so the answer is exact. -1 when the grid is empty. One loop with no array-valued calls
+    or views inside: each would take and drop references to the arrays (measured: most of a query's time).
     """
-    x0, y0, h, nx, ny = grid[6], grid[7], grid[8], grid[9], grid[10]
+    start, order, sorted_points, head, nxt, points, x0, y0, h, nx, ny = grid
     m = queries.shape[0]
     out = np.full(m, -1, np.intp)
     x1, y1 = x0 + nx * h, y0 + ny * h
@@ -355,31 +338,40 @@ def grid_query(queries, grid):  # pragma: no cover - compiled
         cx, cy = _cell(queries[k, 0], queries[k, 1], x0, y0, h, nx, ny)
         cells[k] = cy * nx + cx
     for k in np.argsort(cells):
-        q = queries[k]
+        q0, q1, q2, q3 = queries[k, 0], queries[k, 1], queries[k, 2], queries[k, 3]
         cx, cy = cells[k] % nx, cells[k] // nx
         best, arg = np.inf, -1
         r = 0
         while True:
-            # Ring r: the cells at Chebyshev distance r from (cx, cy), within the grid.
+            # Ring r: the cells at Chebyshev distance r from (cx, cy), within the grid, row by row.
             for iy in range(max(cy - r, 0), min(cy + r, ny - 1) + 1):
-                if iy == cy - r or iy == cy + r:
-                    for ix in range(max(cx - r, 0), min(cx + r, nx - 1) + 1):
-                        best, arg = _scan_cell(ix, iy, grid, q, best, arg)
-                else:
-                    if cx - r >= 0:
-                        best, arg = _scan_cell(cx - r, iy, grid, q, best, arg)
-                    if r > 0 and cx + r <= nx - 1:
-                        best, arg = _scan_cell(cx + r, iy, grid, q, best, arg)
+                edge = iy == cy - r or iy == cy + r
+                for ix in range(max(cx - r, 0), min(cx + r, nx - 1) + 1):
+                    if not edge and ix != cx - r and ix != cx + r:
+                        continue
+                    if _rect_gap2(q0, q1, x0 + ix * h, y0 + iy * h, x0 + (ix + 1) * h, y0 + (iy + 1) * h) >= best:
+                        continue
+                    c = iy * nx + ix
+                    for row in range(start[c], start[c + 1]):
+                        d = _dist2(sorted_points, row, q0, q1, q2, q3)
+                        if d < best:
+                            best, arg = d, order[row]
+                    i = head[c]
+                    while i >= 0:
+                        d = _dist2(points, i, q0, q1, q2, q3)
+                        if d < best:
+                            best, arg = d, i
+                        i = nxt[i]
             # Squared (x, y) distance from the query to the cells not searched yet: the grid beyond each side.
             gap = np.inf
             if cx - r > 0:
-                gap = min(gap, _rect_gap2(q[0], q[1], x0, y0, x0 + (cx - r) * h, y1))
+                gap = min(gap, _rect_gap2(q0, q1, x0, y0, x0 + (cx - r) * h, y1))
             if cx + r < nx - 1:
-                gap = min(gap, _rect_gap2(q[0], q[1], x0 + (cx + r + 1) * h, y0, x1, y1))
+                gap = min(gap, _rect_gap2(q0, q1, x0 + (cx + r + 1) * h, y0, x1, y1))
             if cy - r > 0:
-                gap = min(gap, _rect_gap2(q[0], q[1], x0, y0, x1, y0 + (cy - r) * h))
+                gap = min(gap, _rect_gap2(q0, q1, x0, y0, x1, y0 + (cy - r) * h))
             if cy + r < ny - 1:
-                gap = min(gap, _rect_gap2(q[0], q[1], x0, y0 + (cy + r + 1) * h, x1, y1))
+                gap = min(gap, _rect_gap2(q0, q1, x0, y0 + (cy + r + 1) * h, x1, y1))
             if gap >= best:  # also when every cell has been searched (gap = inf)
                 break
             r += 1
