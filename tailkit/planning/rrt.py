@@ -550,9 +550,10 @@ def _extend(
                 whole[m] = False
     m = np.flatnonzero(whole)
     near[m] = index["all"].query(query[m])
-    new = states[near] + delta
+    parent = states[near]
+    new = parent + delta
     new[:, 2] = wrap_to_pi(new[:, 2])
-    ok = world.discs_free(new[:, :2], r) & world.segments_free(states[near, :2], new[:, :2], clearance=r)
+    ok = world.discs_free(new[:, :2], r) & world.segments_free(parent[:, :2], new[:, :2], clearance=r)
     time, move_time, robot = ws.time[:size], ws.move_time[:size], ws.robot[:size]
     clear, away = ws.clear[:size], ws.away[:size]
     time.fill(0.0), move_time.fill(0.0), robot.fill(0.0), clear.fill(-np.inf), away.fill(0.0)  # type: ignore[func-returns-value]
@@ -561,11 +562,11 @@ def _extend(
         # Most rejected candidates' paths cross a wall at a point every such path passes through: skip
         # building those (the bound is exact at those points, and the check below is no looser there).
         if m.size:
-            bound = primitive_set.wall_clearance_bound(p, states[near[m]], phi[m], sign[m], d[m], new[m], (hw, hh))
+            bound = primitive_set.wall_clearance_bound(p, parent[m], phi[m], sign[m], d[m], new[m], (hw, hh))
             m = m[bound >= cfg.robot_radius - 1e-9]
         if m.size == 0:
             continue
-        batch, parts = primitive_set.path_batch(p, states[near[m]], robots[near[m]], phi[m], sign[m], d[m], new[m])
+        batch, parts = primitive_set.path_batch(p, parent[m], robots[near[m]], phi[m], sign[m], d[m], new[m])
         xy, c = ws.path_xy[: len(m)], ws.path_clearance[: len(m)]
         # Clearance is 1-Lipschitz along the path, so the bound between samples holds for the continuous path.
         spacing = batch.total_lengths / (cfg.path_samples - 1)
@@ -595,7 +596,7 @@ def _extend(
         move_time[m] = np.abs(batch.lengths[:, parts[1]]).sum(axis=1) / primitive_set.speed(p)
         robot[m] = batch.ends
     ok &= clear >= 0.0
-    return _Batch(target, near, states[near], prim, phi, sign, d, local, new, ok, time, move_time, robot, clear, away)
+    return _Batch(target, near, parent, prim, phi, sign, d, local, new, ok, time, move_time, robot, clear, away)
 
 
 def kernel_bandwidth(xy: FloatArray, weights: FloatArray) -> FloatArray:
