@@ -66,6 +66,7 @@ import functools
 import os
 import sys
 import threading
+from collections.abc import Iterable
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 
@@ -347,8 +348,9 @@ def grow_tree(
     comp = np.zeros(N, np.int8)  # the set of primitives a vertex's path used, as bits 1 << p (root 0)
     states[0], robots[0] = q0, robot0
     particles[0], weights[0] = q0, 1.0 / P
+    _madvise((states, robots, phis, e_time, e_move, e_coll, particles, weights), _MADV_NOHUGEPAGE)
     # The kernel maps the arrays' pages in the background (a fresh page costs several us to fault in).
-    populating = threading.Thread(target=_populate, args=((particles, weights),), daemon=True)
+    populating = threading.Thread(target=_madvise, args=((particles, weights), _MADV_POPULATE_WRITE), daemon=True)
     populating.start()
 
     # NEAREST's indexes: the whole tree, and one a class of vertices (`_classes`); the root is in the pure ones.
@@ -438,12 +440,20 @@ def grow_tree(
     return Tree(states, robots, parents, prims, phis, dirs, dists, particles, weights, e_time, e_move, e_coll, meta)
 
 
+_MADV_NOHUGEPAGE = 15
 _MADV_POPULATE_WRITE = 23  # Linux 5.14+: fault pages in, writable, without changing their contents
 
 
-def _populate(arrays: tuple[NDArray, ...]) -> None:
-    """Ask Linux to fault in the pages of ``arrays`` now: safe while other threads write them, since the
-    contents stay as they are. Elsewhere, or on an older kernel, nothing happens (pages fault on first use)."""
+def _madvise(arrays: Iterable[NDArray], *advice: int) -> None:
+    """Give Linux each ``advice`` in turn for the whole pages inside each array; elsewhere, or where the kernel
+    does not know it, nothing happens. Safe while other threads use the arrays: no advice here changes their
+    contents.
+
+    The tree's arrays get 4 kB pages, not the 2 MB pages numpy asks for: on the 2-core VM, faulting 192 MB
+    in took 0.40-0.51 s of CPU in 2 MB pages and 0.05-0.06 s in 4 kB pages, on cores the growth's workers
+    need; they read a vertex's rows (768 B of particles at P = 64) one at a time, where large pages save
+    little. Particles and weights are also faulted in ahead, in a thread of
+    their own (`_MADV_POPULATE_WRITE`), so that storing a batch does not wait for its pages."""
     if not sys.platform.startswith("linux"):
         return
     try:
@@ -456,7 +466,8 @@ def _populate(arrays: tuple[NDArray, ...]) -> None:
         start = -(-a.ctypes.data // page) * page  # whole pages inside the array only
         end = (a.ctypes.data + a.nbytes) // page * page
         if end > start:
-            madvise(start, end - start, _MADV_POPULATE_WRITE)
+            for what in advice:
+                madvise(start, end - start, what)
 
 
 def _classes(cfg: PlannerConfig) -> list[int]:
