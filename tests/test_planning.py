@@ -515,8 +515,10 @@ def test_grid_nearest_is_exact_inside_and_outside_the_arena():
     states = np.column_stack([OPEN.sample_free(5000, rng, R), rng.uniform(-np.pi, np.pi, 5000)])
     points = rrt._embed(states, 0.1)
     index = rrt._NearestIndex(len(points), OPEN.bounds)
-    for lo, hi in ((0, 1), (1, 40), (40, 3000), (3000, 5000)):  # laid out anew and linked in between
+    # Laid out anew three times, then the last 1,000 points linked into per-cell lists (5,000 <= 1.25 * 4,000).
+    for lo, hi in ((0, 1), (1, 40), (40, 4000), (4000, 5000)):
         index.add(np.arange(lo, hi) + 7, points[lo:hi])
+    assert (index.laid_out, len(index)) == (4000, 5000)
     # Queries over twice the arena: NEAREST queries X_rand - mean, which can lie beyond the walls.
     q = rrt._embed(
         np.column_stack([rng.uniform(-5, 5, (3000, 1)), rng.uniform(-4, 4, (3000, 1)), rng.uniform(-4, 4, 3000)]), 0.1
