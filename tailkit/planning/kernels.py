@@ -36,19 +36,34 @@ def _ndtr(x):  # pragma: no cover - compiled
 
 
 @numba.njit(cache=True, nogil=True)
-def path_clearances(poses, cum, turns, lengths, radii, half_width, half_height, xy, c):  # pragma: no cover
-    """Positions at k distances evenly spaced from start to end of each path of a `PathBatch`, and their clearance
-    from the walls.
+def _ndtr_ratio(a, h):  # pragma: no cover - compiled
+    """_ndtr(a / h) for h > 0, without dividing where the quotient lies surely below -9 (most particles)."""
+    if a < -9.000000001 * h:
+        return 0.0
+    return _ndtr(a / h)
+
+
+@numba.njit(cache=True, nogil=True)
+def path_clearances(
+    poses, cum, turns, lengths, radii, half_width, half_height, spacing, floor, xy, c
+):  # pragma: no cover - compiled
+    """Positions at k distances evenly spaced from start to end of each path of a `PathBatch`, their clearance
+    from the walls, and the path's lower bound on it (`tightest`), (m,) and (m,).
 
     The compiled `tailkit.paths.PathBatch.sample` (positions only): poses (m, S+1, 3) and cum (m, S+1) are the
-    batch's segment start poses and cumulative distances; turns, lengths, radii (m, S) its segments. Writes
-    the positions to xy (>= m, k, 2) and `tailkit.world.wall_clearance` of the arena (half extents in m) to
-    c (>= m, k). The closed form of `tailkit.dubins.advance`, with each segment's start heading's sine and
-    cosine computed once rather than at every sample.
+    batch's segment start poses and cumulative distances; turns, lengths, radii (m, S) its segments; spacing
+    (m,) the distance between samples. Writes the positions to xy (>= m, k, 2) and `tailkit.world.wall_clearance`
+    of the arena (half extents in m) to c (>= m, k). The closed form of `tailkit.dubins.advance`, with each
+    segment's start heading's sine and cosine computed once rather than at every sample. A path stops at the
+    first bound below ``floor``: its bound can only fall further, and the rest of its samples is not needed
+    to reject it (-inf: every sample, as the obstacles' clearance needs).
     """
     m, S = turns.shape
     k = xy.shape[1]
+    low = np.empty(m)
+    at = np.empty(m, np.intp)
     for i in range(m):
+        low[i], at[i] = np.inf, 0
         total = cum[i, S]
         seg = -1
         for j in range(k):
@@ -71,6 +86,13 @@ def path_clearances(poses, cum, turns, lengths, radii, half_width, half_height, 
                 x, y = x0 + u * c0, y0 + u * s0
             xy[i, j, 0], xy[i, j, 1] = x, y
             c[i, j] = wall_clearance(x, y, half_width, half_height)
+            if j > 0:
+                b = 0.5 * (c[i, j - 1] + c[i, j] - spacing[i])
+                if b < low[i]:
+                    low[i], at[i] = b, j - 1
+                    if b < floor:
+                        break
+    return low, at
 
 
 @numba.njit(cache=True, nogil=True)
@@ -144,22 +166,34 @@ def move_particles(particles, near, rows, local, sqrt, prim, phi, sign, target, 
 
 
 @numba.njit(cache=True, nogil=True)
-def _bandwidth(xy, w, min_bandwidth):  # pragma: no cover - compiled
-    """`tailkit.planning.rrt.kernel_bandwidth` of one particle set: xy (P, >= 2), w (P,)."""
+def _bandwidths(a, b, w, min_bandwidth):  # pragma: no cover - compiled
+    """`tailkit.planning.rrt.kernel_bandwidth` of two particle sets a, b (P, >= 2) with the same weights w (P,).
+
+    One loop for both: their sums are independent chains, so the two sets cost little more than one.
+    """
     P = w.shape[0]
-    wsum = mx = my = 0.0
+    wsum = ax = ay = bx = by = 0.0
     for j in range(P):
         wj = np.float64(w[j])
         wsum += wj
-        mx += wj * xy[j, 0]
-        my += wj * xy[j, 1]
-    mx /= wsum
-    my /= wsum
-    var = 0.0
+        ax += wj * a[j, 0]
+        ay += wj * a[j, 1]
+        bx += wj * b[j, 0]
+        by += wj * b[j, 1]
+    ax /= wsum
+    ay /= wsum
+    bx /= wsum
+    by /= wsum
+    va = vb = 0.0
     for j in range(P):
-        ex, ey = xy[j, 0] - mx, xy[j, 1] - my
-        var += np.float64(w[j]) * (ex * ex + ey * ey)
-    return max(math.sqrt(0.5 * var / wsum) * P ** (-1.0 / 6.0), min_bandwidth)
+        wj = np.float64(w[j])
+        ex, ey = a[j, 0] - ax, a[j, 1] - ay
+        va += wj * (ex * ex + ey * ey)
+        ex, ey = b[j, 0] - bx, b[j, 1] - by
+        vb += wj * (ex * ex + ey * ey)
+    scale = P ** (-1.0 / 6.0)
+    ha = max(math.sqrt(0.5 * va / wsum) * scale, min_bandwidth)
+    return ha, max(math.sqrt(0.5 * vb / wsum) * scale, min_bandwidth)
 
 
 @numba.njit(cache=True, nogil=True)
@@ -200,22 +234,21 @@ def weigh_particles(
     for k in range(rows.shape[0]):
         i = rows[k]
         old, w, new = particles[near[i]], weights[near[i]], moved[i]
-        h_new = _bandwidth(new, w, min_bandwidth)
-        h_old = _bandwidth(old, w, min_bandwidth)
+        h_new, h_old = _bandwidths(new, old, w, min_bandwidth)
         lost = total = risk = 0.0
         for j in range(P):
             x, y = np.float64(new[j, 0]), np.float64(new[j, 1])
             c = wall_clearance(x, y, half_width, half_height)
             if obstacles:
                 c = min(c, clearance[k, j])
-            hit = _ndtr(-(c - radius) / h_new)
+            hit = _ndtr_ratio(-(c - radius), h_new)
             wj = np.float64(w[j])
             lost += wj * hit
             out_weights[i, j] = wj * (1.0 - hit)
             total += wj * (1.0 - hit)
             # The robot's path moves with the object: an offset towards the obstacle beyond the clearance hits.
             ox, oy = np.float64(old[j, 0]) - parent[i, 0], np.float64(old[j, 1]) - parent[i, 1]
-            risk += wj * _ndtr((-(ox * away[i, 0] + oy * away[i, 1]) - clear[i]) / h_old)
+            risk += wj * _ndtr_ratio(-(ox * away[i, 0] + oy * away[i, 1]) - clear[i], h_old)
         out_good[i] = total > 1e-9
         if out_good[i]:
             for j in range(P):
@@ -254,7 +287,8 @@ def grid_layout(points, count, x0, y0, h, nx, ny):  # pragma: no cover - compile
         row = fill[cells[i]]
         fill[cells[i]] += 1
         order[row] = i
-        sorted_points[row] = points[i]
+        for j in range(4):  # element by element: a row view would take and drop a reference
+            sorted_points[row, j] = points[i, j]
     return start, order, sorted_points
 
 
@@ -279,29 +313,10 @@ def _rect_gap2(qx, qy, ax, ay, bx, by):  # pragma: no cover - compiled
 
 
 @numba.njit(cache=True, nogil=True)
-def _dist2(p, q):  # pragma: no cover - compiled
-    d0, d1, d2, d3 = p[0] - q[0], p[1] - q[1], p[2] - q[2], p[3] - q[3]
+def _dist2(p, i, q0, q1, q2, q3):  # pragma: no cover - compiled
+    """Squared distance from point p[i] (4-D) to (q0, q1, q2, q3)."""
+    d0, d1, d2, d3 = p[i, 0] - q0, p[i, 1] - q1, p[i, 2] - q2, p[i, 3] - q3
     return d0 * d0 + d1 * d1 + d2 * d2 + d3 * d3
-
-
-@numba.njit(cache=True, nogil=True, inline="always")
-def _scan_cell(ix, iy, grid, q, best, arg):  # pragma: no cover - compiled
-    """The nearest of (best, arg) and the points of cell (ix, iy), unless the whole cell is farther."""
-    start, order, sorted_points, head, nxt, points, x0, y0, h, nx, ny = grid
-    if _rect_gap2(q[0], q[1], x0 + ix * h, y0 + iy * h, x0 + (ix + 1) * h, y0 + (iy + 1) * h) >= best:
-        return best, arg
-    c = iy * nx + ix
-    for row in range(start[c], start[c + 1]):
-        d = _dist2(sorted_points[row], q)
-        if d < best:
-            best, arg = d, order[row]
-    i = head[c]
-    while i >= 0:
-        d = _dist2(points[i], q)
-        if d < best:
-            best, arg = d, i
-        i = nxt[i]
-    return best, arg
 
 
 @numba.njit(cache=True, nogil=True)
@@ -310,38 +325,53 @@ def grid_query(queries, grid):  # pragma: no cover - compiled
 
     grid: (start, order, sorted_points, head, nxt, points, x0, y0, h, nx, ny). Rings of cells round the
     query's cell are searched outward until the cells not yet searched are farther in (x, y) alone than the
-    best point found, so the answer is exact. -1 when the grid is empty.
+    best point found, so the answer is exact. -1 when the grid is empty. One loop with no array-valued calls
+    or views inside: each would take and drop references to the arrays (measured: most of a query's time).
     """
-    x0, y0, h, nx, ny = grid[6], grid[7], grid[8], grid[9], grid[10]
+    start, order, sorted_points, head, nxt, points, x0, y0, h, nx, ny = grid
     m = queries.shape[0]
     out = np.full(m, -1, np.intp)
     x1, y1 = x0 + nx * h, y0 + ny * h
+    # Queries taken in cell order: neighbours search neighbouring cells, which are then still in the cache.
+    cells = np.empty(m, np.intp)
     for k in range(m):
-        q = queries[k]
-        cx, cy = _cell(q[0], q[1], x0, y0, h, nx, ny)
+        cx, cy = _cell(queries[k, 0], queries[k, 1], x0, y0, h, nx, ny)
+        cells[k] = cy * nx + cx
+    for k in np.argsort(cells):
+        q0, q1, q2, q3 = queries[k, 0], queries[k, 1], queries[k, 2], queries[k, 3]
+        cx, cy = cells[k] % nx, cells[k] // nx
         best, arg = np.inf, -1
         r = 0
         while True:
-            # Ring r: the cells at Chebyshev distance r from (cx, cy), within the grid.
+            # Ring r: the cells at Chebyshev distance r from (cx, cy), within the grid, row by row.
             for iy in range(max(cy - r, 0), min(cy + r, ny - 1) + 1):
-                if iy == cy - r or iy == cy + r:
-                    for ix in range(max(cx - r, 0), min(cx + r, nx - 1) + 1):
-                        best, arg = _scan_cell(ix, iy, grid, q, best, arg)
-                else:
-                    if cx - r >= 0:
-                        best, arg = _scan_cell(cx - r, iy, grid, q, best, arg)
-                    if r > 0 and cx + r <= nx - 1:
-                        best, arg = _scan_cell(cx + r, iy, grid, q, best, arg)
+                edge = iy == cy - r or iy == cy + r
+                for ix in range(max(cx - r, 0), min(cx + r, nx - 1) + 1):
+                    if not edge and ix != cx - r and ix != cx + r:
+                        continue
+                    if _rect_gap2(q0, q1, x0 + ix * h, y0 + iy * h, x0 + (ix + 1) * h, y0 + (iy + 1) * h) >= best:
+                        continue
+                    c = iy * nx + ix
+                    for row in range(start[c], start[c + 1]):
+                        d = _dist2(sorted_points, row, q0, q1, q2, q3)
+                        if d < best:
+                            best, arg = d, order[row]
+                    i = head[c]
+                    while i >= 0:
+                        d = _dist2(points, i, q0, q1, q2, q3)
+                        if d < best:
+                            best, arg = d, i
+                        i = nxt[i]
             # Squared (x, y) distance from the query to the cells not searched yet: the grid beyond each side.
             gap = np.inf
             if cx - r > 0:
-                gap = min(gap, _rect_gap2(q[0], q[1], x0, y0, x0 + (cx - r) * h, y1))
+                gap = min(gap, _rect_gap2(q0, q1, x0, y0, x0 + (cx - r) * h, y1))
             if cx + r < nx - 1:
-                gap = min(gap, _rect_gap2(q[0], q[1], x0 + (cx + r + 1) * h, y0, x1, y1))
+                gap = min(gap, _rect_gap2(q0, q1, x0 + (cx + r + 1) * h, y0, x1, y1))
             if cy - r > 0:
-                gap = min(gap, _rect_gap2(q[0], q[1], x0, y0, x1, y0 + (cy - r) * h))
+                gap = min(gap, _rect_gap2(q0, q1, x0, y0, x1, y0 + (cy - r) * h))
             if cy + r < ny - 1:
-                gap = min(gap, _rect_gap2(q[0], q[1], x0, y0 + (cy + r + 1) * h, x1, y1))
+                gap = min(gap, _rect_gap2(q0, q1, x0, y0 + (cy + r + 1) * h, x1, y1))
             if gap >= best:  # also when every cell has been searched (gap = inf)
                 break
             r += 1

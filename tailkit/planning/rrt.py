@@ -62,9 +62,11 @@ the tree's states, parents and edges do not depend on how the noise is drawn; th
 from __future__ import annotations
 
 import ctypes
+import functools
 import os
 import sys
 import threading
+from collections.abc import Iterable
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 
@@ -91,6 +93,8 @@ MIN_BANDWIDTH = 1e-3
 _MAX_EMPTY_BATCHES = 50
 #: Points a cell of NEAREST's grid holds on average when laid out (measured: see _NearestIndex).
 _PER_CELL = 16.0
+#: The central differences of the clearance gradient: +x, -x, +y, -y by 1e-4 m, evaluated in one call.
+_GRADIENT_STEPS = np.array([[1e-4, 0.0], [-1e-4, 0.0], [0.0, 1e-4], [0.0, -1e-4]])
 
 
 @dataclass(frozen=True)
@@ -344,8 +348,9 @@ def grow_tree(
     comp = np.zeros(N, np.int8)  # the set of primitives a vertex's path used, as bits 1 << p (root 0)
     states[0], robots[0] = q0, robot0
     particles[0], weights[0] = q0, 1.0 / P
+    _madvise((states, robots, phis, e_time, e_move, e_coll, particles, weights), _MADV_NOHUGEPAGE)
     # The kernel maps the arrays' pages in the background (a fresh page costs several us to fault in).
-    populating = threading.Thread(target=_populate, args=((particles, weights),), daemon=True)
+    populating = threading.Thread(target=_madvise, args=((particles, weights), _MADV_POPULATE_WRITE), daemon=True)
     populating.start()
 
     # NEAREST's indexes: the whole tree, and one a class of vertices (`_classes`); the root is in the pure ones.
@@ -375,8 +380,6 @@ def grow_tree(
         np.take(b.particles, idx, axis=0, out=particles[sl])  # type: ignore[arg-type]  # no (k, P, 3) temporary
         np.take(b.weights, idx, axis=0, out=weights[sl])  # type: ignore[arg-type]
         e_time[sl], e_move[sl], e_coll[sl] = b.time[idx], b.move_time[idx], b.collision[idx]  # type: ignore[index]
-        # parents are older than the batch, so the parts are independent
-        comp[sl] = comp[b.near[idx]] | (np.int8(1) << b.prim[idx])
 
     n = 1
     # A batch is split into `chunks` parts, each with its own child generator, computed by threads (numpy
@@ -413,17 +416,17 @@ def grow_tree(
                 short = max((count.sum() + nxt * rate.mean()) / len(count), count.max()) - count
                 short = np.maximum(short, 1e-3 * nxt)
                 odds[0] = (short / rate) / (short / rate).sum()
-            # The parts are stored in parallel too: the particle copies are most of the storing.
-            list(pool.map(store, batches, kept, starts))
+            for b, k, start in zip(batches, kept, starts, strict=True):
+                comp[start : start + len(k)] = comp[b.near[k]] | (np.int8(1) << b.prim[k])  # parents: older
+            points = _embed(np.concatenate([b.new[k] for b, k in zip(batches, kept, strict=True)]), cfg.theta_weight)
+            # The parts' stores and the indexes' additions touch disjoint arrays: the two threads share them
+            # (the largest first), rather than one thread adding to the indexes while the other waits.
+            jobs = _index_jobs(index, np.arange(n_before, n), points, _labels(cfg, comp[n_before:n]))
+            jobs[1:1] = [functools.partial(store, *job) for job in zip(batches, kept, starts, strict=True)]
+            for future in [pool.submit(job) for job in jobs]:
+                future.result()
             bar.update(n - n_before)
             empty = empty + 1 if n == n_before else 0
-            _index_add(
-                index,
-                np.arange(len(index["all"]), n),
-                states[len(index["all"]) : n],
-                _labels(cfg, comp[len(index["all"]) : n]),
-                cfg.theta_weight,
-            )
     populating.join()
     meta = {
         "config": cfg.to_dict(),
@@ -437,12 +440,20 @@ def grow_tree(
     return Tree(states, robots, parents, prims, phis, dirs, dists, particles, weights, e_time, e_move, e_coll, meta)
 
 
+_MADV_NOHUGEPAGE = 15
 _MADV_POPULATE_WRITE = 23  # Linux 5.14+: fault pages in, writable, without changing their contents
 
 
-def _populate(arrays: tuple[NDArray, ...]) -> None:
-    """Ask Linux to fault in the pages of ``arrays`` now: safe while other threads write them, since the
-    contents stay as they are. Elsewhere, or on an older kernel, nothing happens (pages fault on first use)."""
+def _madvise(arrays: Iterable[NDArray], *advice: int) -> None:
+    """Give Linux each ``advice`` in turn for the whole pages inside each array; elsewhere, or where the kernel
+    does not know it, nothing happens. Safe while other threads use the arrays: no advice here changes their
+    contents.
+
+    The tree's arrays get 4 kB pages, not the 2 MB pages numpy asks for: on the 2-core VM, faulting 192 MB
+    in took 0.40-0.51 s of CPU in 2 MB pages and 0.05-0.06 s in 4 kB pages, on cores the growth's workers
+    need; they read a vertex's rows (768 B of particles at P = 64) one at a time, where large pages save
+    little. Particles and weights are also faulted in ahead, in a thread of
+    their own (`_MADV_POPULATE_WRITE`), so that storing a batch does not wait for its pages."""
     if not sys.platform.startswith("linux"):
         return
     try:
@@ -455,7 +466,8 @@ def _populate(arrays: tuple[NDArray, ...]) -> None:
         start = -(-a.ctypes.data // page) * page  # whole pages inside the array only
         end = (a.ctypes.data + a.nbytes) // page * page
         if end > start:
-            madvise(start, end - start, _MADV_POPULATE_WRITE)
+            for what in advice:
+                madvise(start, end - start, what)
 
 
 def _classes(cfg: PlannerConfig) -> list[int]:
@@ -470,6 +482,19 @@ def _classes(cfg: PlannerConfig) -> list[int]:
     return [c for c in range(1, full + 1) if c & full == c]
 
 
+@functools.cache
+def _class_odds(cfg: PlannerConfig) -> list[tuple[int, NDArray[np.int8], FloatArray]]:
+    """With "composition": for each allowed primitive, the classes that keep it and NEAREST's odds of each.
+
+    A class of k primitives is kept by k of them; odds k**-class_power favour the pure ones."""
+    out = []
+    for p in cfg.allowed:
+        keep = np.array([c for c in _classes(cfg) if c >> p & 1], np.int8)
+        odds = np.array([bin(c).count("1") for c in keep], float) ** -cfg.class_power
+        out.append((int(p), keep, odds / odds.sum()))
+    return out
+
+
 def _labels(cfg: PlannerConfig, comp: NDArray[np.int8]) -> NDArray[np.int8]:
     """Each vertex's class (`_classes`): its path's primitive if pure ("affinity"; 0 when mixed) or its
     path's composition ("composition")."""
@@ -478,13 +503,17 @@ def _labels(cfg: PlannerConfig, comp: NDArray[np.int8]) -> NDArray[np.int8]:
     return comp
 
 
-def _index_add(index: dict, ids: NDArray[np.intp], states: FloatArray, labels: NDArray[np.int8], w: float) -> None:
-    points = _embed(states, w)
-    index["all"].add(ids, points)
+def _index_jobs(
+    index: dict, ids: NDArray[np.intp], points: FloatArray, labels: NDArray[np.int8]
+) -> list[functools.partial]:
+    """The additions of new vertices ``ids`` (embedded as ``points``, of classes ``labels``) to NEAREST's
+    indexes, one callable an index, the whole tree's first."""
+    jobs = [functools.partial(index["all"].add, ids, points)]
     for key, idx in index.items():
         if key != "all":
             m = labels == key
-            idx.add(ids[m], points[m])
+            jobs.append(functools.partial(idx.add, ids[m], points[m]))
+    return jobs
 
 
 def _extend(
@@ -515,25 +544,27 @@ def _extend(
     local = primitive_set.local_means(prim, d)
     delta = frame_to_world(local, phi, sign)
     query = _embed(target - delta, cfg.theta_weight)
-    near = index["all"].query(query)
+    near = np.empty(size, np.intp)
+    whole = np.ones(size, np.bool_)  # the samples that look among the whole tree
     if cfg.nearest != "plain":
         # Most samples extend a vertex of a class that the sampled primitive keeps (`_classes`).
         stay = rng.random(size) >= cfg.switch_probability
         cls = (np.int8(1) << prim).astype(np.int8)
         if cfg.nearest == "composition":
-            for p in cfg.allowed:
+            for p, keep, odds_c in _class_odds(cfg):
                 m = np.flatnonzero(prim == p)
-                keep = np.array([c for c in _classes(cfg) if c >> p & 1], np.int8)
-                # A class of k primitives is kept by k of them; odds k**-class_power favour the pure ones.
-                odds_c = np.array([bin(c).count("1") for c in keep], float) ** -cfg.class_power
-                cls[m] = rng.choice(keep, m.size, p=odds_c / odds_c.sum())
+                cls[m] = rng.choice(keep, m.size, p=odds_c)
         for c in np.unique(cls[stay]):
-            m = np.flatnonzero(stay & (cls == c))
             if len(index[int(c)]):
+                m = np.flatnonzero(stay & (cls == c))
                 near[m] = index[int(c)].query(query[m])
-    new = states[near] + delta
+                whole[m] = False
+    m = np.flatnonzero(whole)
+    near[m] = index["all"].query(query[m])
+    parent = states[near]
+    new = parent + delta
     new[:, 2] = wrap_to_pi(new[:, 2])
-    ok = world.discs_free(new[:, :2], r) & world.segments_free(states[near, :2], new[:, :2], clearance=r)
+    ok = world.discs_free(new[:, :2], r) & world.segments_free(parent[:, :2], new[:, :2], clearance=r)
     time, move_time, robot = ws.time[:size], ws.move_time[:size], ws.robot[:size]
     clear, away = ws.clear[:size], ws.away[:size]
     time.fill(0.0), move_time.fill(0.0), robot.fill(0.0), clear.fill(-np.inf), away.fill(0.0)  # type: ignore[func-returns-value]
@@ -542,35 +573,41 @@ def _extend(
         # Most rejected candidates' paths cross a wall at a point every such path passes through: skip
         # building those (the bound is exact at those points, and the check below is no looser there).
         if m.size:
-            bound = primitive_set.wall_clearance_bound(p, states[near[m]], phi[m], sign[m], d[m], new[m], (hw, hh))
+            bound = primitive_set.wall_clearance_bound(p, parent[m], phi[m], sign[m], d[m], new[m], (hw, hh))
             m = m[bound >= cfg.robot_radius - 1e-9]
         if m.size == 0:
             continue
-        batch, parts = primitive_set.path_batch(p, states[near[m]], robots[near[m]], phi[m], sign[m], d[m], new[m])
+        batch, parts = primitive_set.path_batch(p, parent[m], robots[near[m]], phi[m], sign[m], d[m], new[m])
         xy, c = ws.path_xy[: len(m)], ws.path_clearance[: len(m)]
-        kernels.path_clearances(
-            batch.segment_poses, batch.cumulative_lengths, batch.turns, batch.lengths, batch.radii, hw, hh, xy, c
+        # Clearance is 1-Lipschitz along the path, so the bound between samples holds for the continuous path.
+        spacing = batch.total_lengths / (cfg.path_samples - 1)
+        low, k = kernels.path_clearances(
+            batch.segment_poses,
+            batch.cumulative_lengths,
+            batch.turns,
+            batch.lengths,
+            batch.radii,
+            hw,
+            hh,
+            spacing,
+            -np.inf if world.obstacles else cfg.robot_radius,  # a path nearer a wall is rejected
+            xy,
+            c,
         )
         if world.obstacles:
             np.minimum(c, world.clearance(xy.reshape(-1, 2)).reshape(c.shape), out=c)
-        # Clearance is 1-Lipschitz along the path, so the bound between samples holds for the continuous path.
-        low, k = kernels.tightest(c, batch.total_lengths / (cfg.path_samples - 1))
+            low, k = kernels.tightest(c, spacing)
         clear[m] = low - cfg.robot_radius
         # Which way is free at the tightest point: the clearance gradient, by finite differences.
         tight = xy[np.arange(len(m)), k]
-        h = 1e-4
-        grad = np.column_stack(
-            [
-                world.clearance(tight + [h, 0.0]) - world.clearance(tight - [h, 0.0]),
-                world.clearance(tight + [0.0, h]) - world.clearance(tight - [0.0, h]),
-            ]
-        )
+        probes = world.clearance((tight + _GRADIENT_STEPS[:, None]).reshape(-1, 2)).reshape(4, len(m))
+        grad = np.column_stack([probes[0] - probes[1], probes[2] - probes[3]])
         away[m] = grad / np.maximum(np.linalg.norm(grad, axis=1, keepdims=True), 1e-12)
         time[m] = batch.total_lengths / primitive_set.speed(p)
         move_time[m] = np.abs(batch.lengths[:, parts[1]]).sum(axis=1) / primitive_set.speed(p)
         robot[m] = batch.ends
     ok &= clear >= 0.0
-    return _Batch(target, near, states[near], prim, phi, sign, d, local, new, ok, time, move_time, robot, clear, away)
+    return _Batch(target, near, parent, prim, phi, sign, d, local, new, ok, time, move_time, robot, clear, away)
 
 
 def kernel_bandwidth(xy: FloatArray, weights: FloatArray) -> FloatArray:
