@@ -52,7 +52,16 @@ from tailkit.dubins import WORD_TURNS, advance_pose
 from tailkit.errors import TailkitError
 from tailkit.motion_models import GaussianMotionModel, MotionModels, Primitive, check_direction, frame_to_world
 from tailkit.paths import PathBatch, RobotPath
-from tailkit.robot_geometry import U0_RELEASE_TURN, U0_TAKE_UP, u0_grasp
+from tailkit.robot_geometry import (
+    LEAD_IN,
+    STRIKE_BEARING,
+    STRIKE_REACH,
+    STRIKE_TURNS,
+    U0_RELEASE_TURN,
+    U0_TAKE_UP,
+    WRAP_TURNS,
+    u0_grasp,
+)
 from tailkit.system import TailSystem
 from tailkit.validation import FloatArray, positive_number
 from tailkit.world import wall_clearance
@@ -144,19 +153,20 @@ class PrimitiveSet:
         wrap_turns: rounds of the wrap circle in U0's and U1's u-.
         lead_in: straight (m) before the wrap circle that lays the tail out behind the robot (docs/decisions.md).
 
-    These fields are the robot geometry a user may tune; its fixed part, the wrap circle's centre, U0's
-    take-up and release, is `tailkit.robot_geometry`'s, which U0's motion model reads too.
+    These fields are the robot geometry a user may tune, defaulting to `tailkit.robot_geometry`'s values;
+    its fixed part, the wrap circle's centre, U0's take-up and release, is defined there too, where U0's
+    motion model reads it.
     """
 
     system: TailSystem
     models: MotionModels
     drag_speed: float = 0.4
     strike_speed: float = 1.5
-    strike_turns: float = 2.25
-    strike_reach: float = 0.2
-    strike_bearing: float = 0.6
-    wrap_turns: float = 1.0
-    lead_in: float = 0.6
+    strike_turns: float = STRIKE_TURNS
+    strike_reach: float = STRIKE_REACH
+    strike_bearing: float = STRIKE_BEARING
+    wrap_turns: float = WRAP_TURNS
+    lead_in: float = LEAD_IN
 
     def __post_init__(self) -> None:
         for name, unit in (

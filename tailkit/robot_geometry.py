@@ -1,10 +1,10 @@
 """Where the robot drives relative to the object in U0 and U1: the wrap, the grasp, the drag and the release.
 
-The fixed part of the primitives' robot geometry lives here, below the motion models, because U0's motion
-model (`tailkit.motion_models.PulleyDragModel`) and its fit (`tailkit.calibration.fit_drag_model`) need
-where U0 leaves the robot (`u0_robot_offset`). The parts a user may tune, U0's and U1's lead-in and wrap
-turns and U2's strike, are `tailkit.primitives.PrimitiveSet`'s fields; `PrimitiveSet` builds every robot
-path from both.
+Every value of the primitives' robot geometry is defined here, below the motion models, because U0's
+motion model (`tailkit.motion_models.PulleyDragModel`) and its fit (`tailkit.calibration.fit_drag_model`)
+need where U0 leaves the robot (`u0_robot_offset`). The values a user may tune (U0's and U1's lead-in and
+wrap turns, U2's strike) are the defaults of `tailkit.primitives.PrimitiveSet`'s fields, which carry them
+per primitive set; `PrimitiveSet` builds every robot path from those fields and the fixed values here.
 
 Poses are relative to the object's start in the model frame (phi = 0, rotation direction +1: ahead, left,
 heading offset); the mirror image gives direction -1. Lengths in m, angles in rad.
@@ -36,6 +36,17 @@ U0_TAKE_UP = 0.24
 #: U0's release u+ reverses d on a steering-lock arc of this turn (times the rotation direction): it swings
 #: the robot, which drags on the object's right heading along phi for direction +1, away from it.
 U0_RELEASE_TURN = -1.0
+
+#: Defaults of `tailkit.primitives.PrimitiveSet`'s tunable fields (the measured choices behind them:
+#: docs/decisions.md and the simulation guide). The straight lead-in (m) before the wrap circle, which lays
+#: the tail out behind the robot, and the rounds of that circle in U0's and U1's u-:
+LEAD_IN = 0.6
+WRAP_TURNS = 1.0
+#: U2's u: rounds of the steering-lock circle, the strike entry's distance (m) from the object's centre, and
+#: the angle (rad, times the direction) by which the strike is turned about the object.
+STRIKE_TURNS = 2.25
+STRIKE_REACH = 0.2
+STRIKE_BEARING = 0.6
 
 
 def u0_grasp(system: TailSystem) -> FloatArray:
