@@ -102,14 +102,17 @@ def test_a_cluster_starts_when_the_dashboard_port_is_taken():
 
 
 def test_j2_shortfalls_price_the_papers_plan_where_it_misses():
-    def record(kind, chosen_j, best):
-        plans = {"0.0002": {"kind": kind, "costs": {"J": chosen_j}}, "0.0003": {"kind": "U2-only", "costs": {"J": 1}}}
+    def record(primitives, chosen_j, best):
+        plans = {
+            "0.0002": {"primitives": primitives, "costs": {"J": chosen_j}},
+            "0.0003": {"primitives": ["U2"] * 4, "costs": {"J": 1}},
+        }
         return {"task": {"figure": "fig8", "seed": 0}, "plans": plans, "best": {"0.0002": best, "0.0003": {}}}
 
     records = [
-        record("U1-only", 3.0, {"U1+U2": {"J": 3.5}}),  # misses: J2 would have to fall by 0.5 / (1 - 2e-4)
-        record("mix", 3.0, {"U1+U2": {"J": 3.0}}),  # the paper's kind: nothing to price
-        record(None, 2.0, {"U1": {"J": 2.0}}),  # no U1 + U2 plan in the tree
+        record(["U1"] * 10, 3.0, {"U1+U2": {"J": 3.5}}),  # misses: J2 would have to fall by 0.5 / (1 - 2e-4)
+        record(["U1", "U2", "U2"], 3.0, {"U1+U2": {"J": 3.0}}),  # the paper's kind: nothing to price
+        record(["U0", "U1"], 2.0, {"U1": {"J": 2.0}}),  # no U1 + U2 plan in the tree
         {"task": {"figure": "fig12", "seed": 0}, "plans": {}},
     ]
     gaps = j2_shortfalls(records)

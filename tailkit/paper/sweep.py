@@ -277,14 +277,16 @@ def dask_executor(scheduler: str | None = None, n_workers: int | None = None) ->
             yield client.get_executor()
 
 
+def _kind(plan: dict) -> str | None:
+    """The paper's kind (`paper_kind`) of a plan as a record holds it, from its primitives ("U0", ...)."""
+    return paper_kind([int(p[1]) for p in plan["primitives"]])
+
+
 def fig8_frequencies(records: Sequence[dict]) -> dict[str, int]:
     """Over the Fig. 8 records: seeds whose plan is the paper's kind (`FIG8_KINDS`) for each alpha1
     ({"1e-05": k, ...}), and seeds whose regimes over alpha1 run in the paper's order ("order")."""
     recs = [r for r in records if r["task"]["figure"] == "fig8"]
-    out = {
-        f"{a1:g}": sum(paper_kind([int(p[1]) for p in r["plans"][f"{a1:g}"]["primitives"]]) == kind for r in recs)
-        for a1, kind in FIG8_KINDS.items()
-    }
+    out = {f"{a1:g}": sum(_kind(r["plans"][f"{a1:g}"]) == kind for r in recs) for a1, kind in FIG8_KINDS.items()}
     out["order"] = sum(bool(r.get("paper_order")) for r in recs)
     return out
 
@@ -368,7 +370,7 @@ def j2_shortfalls(records: Sequence[dict]) -> dict[str, list[float]]:
             if r["task"]["figure"] != "fig8" or "best" not in r:
                 continue
             chosen, best = r["plans"][key], r["best"][key].get(label)
-            if chosen["kind"] != FIG8_KINDS[a1] and best is not None:
+            if _kind(chosen) != FIG8_KINDS[a1] and best is not None:
                 gaps.append((best["J"] - chosen["costs"]["J"]) / (1.0 - a1))
         out[key] = gaps
     return out
