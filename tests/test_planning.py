@@ -162,12 +162,14 @@ def test_plans_start_at_start_end_in_goal_and_costs_recompute(fig8_tree):
         motions = plan.robot_motions(PRIMS)
         assert plan.time == pytest.approx(sum(m.time for m in motions), rel=1e-9)
         J1 = sum(m.times[1] for m in motions) * 1000.0  # ms of each primitive's u
-        # Per transition: 1 - P(one step of the model lands within the tolerance); the goal term at the end.
+        # Per transition: 1 - P(one step of the model lands within the tolerance of its prediction), and at the
+        # end 1 - P(the last step, from the previous prediction, lands in the goal region).
         within = {
             p: PRIMS.model(p).probability_within(np.zeros(3), 0.0, PRIMS.model(p).mean, TOLERANCE) for p in Primitive
         }
         J2 = sum(1 - within[k] for k in plan.kinds)
-        J2 += 1 - float(GOAL_REGION.fraction(plan.particles[-1], paper.GOAL, plan.weights[-1]))
+        last, c = PRIMS.model(plan.kinds[-1], plan.commands[-1].d), plan.commands[-1]
+        J2 += 1 - last.probability_within(plan.states[-2], c.phi, paper.GOAL, GOAL_REGION, c.direction)
         J3 = 100.0 * float(t.edge_collision[plan.nodes[1:]].sum())  # percent
         assert plan.costs["J1"] == pytest.approx(J1, rel=1e-9)
         assert plan.costs["J2"] == pytest.approx(J2, rel=1e-5)
@@ -388,11 +390,31 @@ def test_j2_goal_heading_option():
     turned = t.particles.copy()
     turned[2, ::2, 2] -= 0.5
     t2 = _hand_tree(t.states, t.parents, t.edge_time, particles=turned)
-    for j2 in ("transition", "particles"):
-        headed2 = Search(t2, GOAL, goal_region=ToleranceRegion(0.15, 0.2), j2=j2)
-        assert headed2.plan(a).costs["J2"] == pytest.approx(headed2.accuracy[2] + 0.5, abs=1e-6)
-    particles = Search(t2, GOAL, goal_region=ToleranceRegion(0.15, 0.2), j2="particles")
+    region = ToleranceRegion(0.15, 0.2)
+    particles = Search(t2, GOAL, goal_region=region, j2="particles")
+    assert particles.plan(a).costs["J2"] == pytest.approx(particles.accuracy[2] + 0.5, abs=1e-6)
     assert particles.accuracy[2] == pytest.approx(1 - TOLERANCE.fraction(turned[2], GOAL), abs=1e-6)
+    # Per transition the goal term is the one-step model's heading spread, whatever the particles.
+    step = Search(t2, GOAL, goal_region=region)
+    model = PRIMS.model(1)
+    inside = model.probability_within(np.asarray(GOAL) - model.displacement_mean(0.0, -1), 0.0, GOAL, region, -1)
+    assert step.plan(a).costs["J2"] == pytest.approx(step.accuracy[2] + 1 - inside, abs=1e-6)
+    assert 0.0 < 1 - inside < 0.5
+
+
+def test_j2_goal_term_per_transition_favours_a_precise_last_step():
+    """Read per transition, the goal term is the last step's own chance of landing in the goal region: a
+    drag that ends on the goal pays less than a strike that ends there, though both clouds sit on it."""
+    # Root -> U1 at the goal, root -> U2 at the goal (the U2 edge a little quicker), all particles on the goal.
+    t = _hand_tree([paper.START, GOAL, GOAL], [-1, 0, 0], [0.0, 1.0, 1.0], kinds=[1, 2])
+    step, particles = Search(t, GOAL), Search(t, GOAL, j2="particles")
+    drag, strike = step.goal_miss[1:]
+    assert drag < 0.01 < 0.1 < strike < 0.9
+    for k, miss in ((1, drag), (2, strike)):
+        model = PRIMS.model(k)
+        start = np.asarray(GOAL) - model.displacement_mean(0.0, -1)
+        assert miss == pytest.approx(1 - model.probability_within(start, 0.0, GOAL, GOAL_REGION, -1), abs=1e-9)
+    np.testing.assert_allclose(particles.goal_miss[1:], 0.0)
 
 
 def test_j3_resolves_likelihoods_below_one_particle():

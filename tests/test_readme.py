@@ -58,6 +58,28 @@ def test_the_readmes_reproduction_figures_are_the_sweep_records():
         assert phrase in text, phrase
 
 
+def test_the_readmes_per_metre_figures_are_the_models():
+    """The README's per-metre rates, the U1-U2 tie and the step times a tie at 1.41e-4 needs, recomputed."""
+    import numpy as np
+
+    from tailkit.paper.regimes import step_rate, tie_alpha1
+    from tailkit.primitives import PrimitiveSet
+
+    drag, strike = (step_rate(PrimitiveSet.paper(), p) for p in ("U1", "U2"))
+    target = float(np.sqrt(1e-4 * 2e-4))
+    gap = (strike.j2_per_metre - drag.j2_per_metre) * (1 - target) / target  # ms/m of J1 the tie needs
+    text = " ".join(README.read_text().split())
+    for phrase in (
+        f"costs a U1 step's drag {drag.j1_per_metre / 1e3:.2f} s of J1 and {drag.j2_per_metre:.3f} of J2",
+        f"a strike {strike.j1_per_metre / 1e3:.2f} s and {strike.j2_per_metre:.3f}",
+        f"the same at alpha1 = {tie_alpha1(drag, strike):.2e}".replace("e-0", "e-"),
+        f"at {target:.2e} (midway on a log scale)".replace("e-0", "e-"),
+        f"would take {(strike.j1_per_metre + gap) * drag.travel / 1e3:.2f} s instead of {drag.j1 / 1e3:.2f} s",
+        f"or a strike {(drag.j1_per_metre - gap) * strike.travel / 1e3:.2f} s instead of {strike.j1 / 1e3:.2f} s",
+    ):
+        assert phrase in text, phrase
+
+
 # The README's main job (its first command): its first line within FIRST_LINE s of the interpreter's start
 # on an idle machine. The heavy imports (numba, scipy: 1.2-1.3 s at a load of one job a core) come after it.
 # On a shared machine the bound grows with the load a core, which slows the interpreter's start as much.

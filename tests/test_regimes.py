@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from tailkit import TailkitError, paper
-from tailkit.motion_models import Primitive
+from tailkit.motion_models import Primitive, ToleranceRegion
 from tailkit.paper.regimes import (
     PAPER_ORDER,
     best_by_label,
@@ -19,10 +19,12 @@ from tailkit.paper.regimes import (
     preference,
     regime_map,
     safety_trade,
+    step_rate,
+    tie_alpha1,
     time_allowance,
 )
 from tailkit.planning.rrt import PlannerConfig, grow_tree
-from tailkit.planning.search import Search
+from tailkit.planning.search import TOLERANCE, Search
 from tailkit.planning.tree import Tree
 from tailkit.primitives import PrimitiveSet
 from tailkit.world import World
@@ -163,6 +165,50 @@ def test_best_by_label_and_the_time_allowance(search):
 @pytest.fixture(scope="module")
 def obstacle_search():
     return _search(World.fig12(), 4000, 1)
+
+
+def test_step_rates_are_what_a_search_counts_a_step():
+    """A step's J1 is its u in ms and its J2 the search's term for it; on the U1-U2 tie a metre by either costs
+    the same J, and a faster primitive is cheaper a metre above it, a more reliable one below."""
+    prims = PrimitiveSet.paper()
+    rates = {p: step_rate(prims, p) for p in Primitive}
+    states = [paper.START, (-0.5, 0.5, 0.0), (0.3, -0.2, 0.0)]
+    # A two-edge tree (U1 then U2) whose J2 sums the two steps' terms (the goal term aside: it ends far away).
+    tree = Tree(
+        states=np.asarray(states, float),
+        robots=np.zeros((3, 3)),
+        parents=np.array([-1, 0, 1], np.int32),
+        kinds=np.array([-1, 1, 2], np.int8),
+        phis=np.zeros(3),
+        directions=np.array([0, 1, 1], np.int8),
+        distances=np.zeros(3, np.float32),
+        particles=np.repeat(np.asarray(states, np.float32)[:, None], 4, axis=1),
+        weights=np.full((3, 4), 0.25, np.float32),
+        edge_time=np.ones(3),
+        edge_move_time=np.ones(3),
+        edge_collision=np.zeros(3),
+        meta={"transition_covariances": {p.name: prims.model(p).cov.tolist() for p in Primitive}},
+    )
+    assert Search(tree, paper.GOAL, goal_region=ToleranceRegion(0.15)).accuracy[2] == pytest.approx(
+        rates[Primitive.U1].j2 + rates[Primitive.U2].j2
+    )
+    for p, r in rates.items():
+        motions = prims.motions(prims.command(p, 0.3, -1), (0.2, 0.1, 1.0), (-1.0, 0.5, 0.0))
+        assert r.j1 == pytest.approx(motions.times[1] * 1e3)  # u's time does not depend on the pose
+        assert r.travel > 0.2
+    drag, strike = rates[Primitive.U1], rates[Primitive.U2]
+    assert strike.j1_per_metre < drag.j1_per_metre and strike.j2_per_metre > drag.j2_per_metre
+    tie = tie_alpha1(drag, strike)
+    assert 1e-4 < tie < 3e-4
+    for a1, faster_wins in ((tie, None), (tie * 1.1, True), (tie / 1.1, False)):
+        cost = [a1 * r.j1_per_metre + (1 - a1) * r.j2_per_metre for r in (drag, strike)]
+        if faster_wins is None:
+            assert cost[0] == pytest.approx(cost[1])
+        else:
+            assert (cost[1] < cost[0]) is faster_wins
+    with pytest.raises(TailkitError, match="faster and less reliable"):
+        tie_alpha1(strike, drag)
+    assert step_rate(prims, "U2", TOLERANCE).j2 == strike.j2
 
 
 def test_preference_takes_alpha3_from_accuracy_or_from_both():

@@ -8,6 +8,11 @@ labelled like "U1" (U1 only) or "U1+U2" (a mix). `regime_map` finds the interval
 regime is from winning: a U1-only plan beats a U2-only one at alpha1 only if it is at most
 ``(J2_U2 - J2_U1) / alpha1`` milliseconds slower (`time_allowance`).
 
+Why a regime sits where it does: a plan's J1 and J2 are sums over its steps, so per metre of object travel
+each primitive has a rate (`step_rate`), and two primitives cost the same per metre at one alpha1
+(`tie_alpha1`). Below it the slower, more reliable primitive is cheaper a metre, above it the faster one; a
+mix of the two wins only near that alpha1, where what the leftover distance and the last step cost decides.
+
 With obstacles, `safety_trade` tells whether raising alpha3 brings a safer, slower plan. Where alpha3's
 weight comes from matters (`preference`): the paper's alpha2 = 1 - alpha1 - alpha3 takes it from accuracy
 alone, so a higher alpha3 can also hand the choice to a faster, less accurate plan.
@@ -22,8 +27,9 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from tailkit.errors import TailkitError
-from tailkit.motion_models import Primitive
-from tailkit.planning.search import J1_UNIT, Search, check_alpha
+from tailkit.motion_models import Primitive, ToleranceRegion
+from tailkit.planning.search import J1_UNIT, TOLERANCE, Search, check_alpha, step_unreliability
+from tailkit.primitives import PrimitiveSet
 from tailkit.validation import FloatArray
 
 #: The alpha1 grid `regime_map` scans by default: 1e-6 to 1e-2, 40 points a decade.
@@ -235,6 +241,61 @@ def time_allowance(best: dict[str, dict[str, float]], label: str, rival: str, al
     return (1 - alpha1) * (best[rival]["J2"] - best[label]["J2"]) / alpha1 / J1_UNIT
 
 
+@dataclass(frozen=True)
+class StepRate:
+    """What one step of a primitive costs and gains, as the search counts it (alpha3 = 0).
+
+    Attributes:
+        primitive: the primitive.
+        travel: the model's mean object travel a step (m); U0's at its largest drag distance.
+        j1: J1 a step (ms): the time of the primitive's own motion u at the paper's speeds.
+        j2: J2's reliability term a step (`tailkit.planning.search.step_unreliability`).
+    """
+
+    primitive: Primitive
+    travel: float
+    j1: float
+    j2: float
+
+    @property
+    def j1_per_metre(self) -> float:
+        """J1 a metre of object travel (ms/m)."""
+        return self.j1 / self.travel
+
+    @property
+    def j2_per_metre(self) -> float:
+        """J2's reliability term a metre of object travel (1/m)."""
+        return self.j2 / self.travel
+
+
+def step_rate(
+    primitive_set: PrimitiveSet, primitive: Primitive | int | str, tolerance: ToleranceRegion = TOLERANCE
+) -> StepRate:
+    """One step of ``primitive``: its mean travel (m), J1 (ms, its u) and J2 reliability term (`StepRate`)."""
+    p = Primitive.parse(primitive)
+    command = primitive_set.command(p, 0.0, 1)
+    model = primitive_set.model(p, command.d)
+    # u does not depend on where the robot starts: U0's and U1's begins at the grasp, U2's at the strike entry.
+    motions = primitive_set.motions(command, np.zeros(3), np.array([-1.0, 0.0, 0.0]))
+    travel = float(np.hypot(*model.displacement_mean(0.0, 1)[:2]))
+    j2 = float(step_unreliability(model.cov, tolerance)[0])
+    return StepRate(p, travel, motions.times[1] * J1_UNIT, j2)
+
+
+def tie_alpha1(slow: StepRate, fast: StepRate) -> float:
+    """The alpha1 (alpha2 = 1 - alpha1, alpha3 = 0) at which a metre by ``slow`` and a metre by ``fast`` cost
+    the same J: alpha1 (J1_slow - J1_fast) = (1 - alpha1) (J2_fast - J2_slow), per metre. Above it the
+    faster primitive is the cheaper way to cover distance."""
+    dj1 = slow.j1_per_metre - fast.j1_per_metre
+    dj2 = fast.j2_per_metre - slow.j2_per_metre
+    if dj1 <= 0 or dj2 <= 0:
+        raise TailkitError(
+            f"{fast.primitive.name} must be faster and less reliable a metre than {slow.primitive.name} "
+            f"(J1 {dj1:+.4g} ms/m, J2 {dj2:+.4g} /m): no alpha1 trades them"
+        )
+    return dj2 / (dj1 + dj2)
+
+
 __all__ = [
     "ALPHA1_GRID",
     "PAPER_KINDS",
@@ -246,11 +307,14 @@ __all__ = [
     "SAFER_BY",
     "SAFETY_FROM",
     "Regime",
+    "StepRate",
     "best_by_label",
     "candidate_labels",
     "composition",
     "preference",
     "regime_map",
     "safety_trade",
+    "step_rate",
+    "tie_alpha1",
     "time_allowance",
 ]

@@ -12,7 +12,9 @@ text allows (docs: decisions, with each reading's measured effect):
   goal". By default (``j2="transition"``) a transition's term is 1 - the probability that one step of its
   model from the parent's predicted state lands within ``tolerance`` of the prediction (one number a
   primitive); ``j2="particles"`` reads the vertex's particle set instead, whose spread accumulates along
-  the path. The goal term is 1 - the particles' share within the goal region, at the final waypoint
+  the path. The goal term reads the same Pr(X_oi) (the paper computes both terms from it): per transition,
+  1 - the probability that one step of the edge's model from the parent's predicted state lands within the
+  goal region; from the particles, 1 - their share within it. It counts at the final waypoint
   (``goal_term="final"``) or, Eq. 3 read literally, at every waypoint after the start (``"every"``: it
   adds about 1 a waypoint outside the goal, and every alpha then prefers a few strikes). The goal region
   may bound the heading too (``ToleranceRegion(radius, angle)``).
@@ -40,7 +42,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from tailkit.command import Command
 from tailkit.errors import PlanningError, TailkitError
-from tailkit.motion_models import Primitive, ToleranceRegion, gaussian_region_probability
+from tailkit.motion_models import Primitive, ToleranceRegion, covariance_to_world, gaussian_region_probability
 from tailkit.planning.tree import Tree, accumulate
 from tailkit.primitives import PrimitiveMotions, PrimitiveSet
 from tailkit.validation import FloatArray
@@ -144,6 +146,13 @@ def check_alpha(alpha: ArrayLike) -> FloatArray:
     return np.clip(a, 0.0, 1.0)
 
 
+def step_unreliability(covs: ArrayLike, tolerance: ToleranceRegion = TOLERANCE) -> FloatArray:
+    """J2's reliability term of one step read per transition: 1 - P(a step of covariance ``cov`` lands within
+    ``tolerance`` of its prediction), (m,) for covariances (m, 3, 3) (one a primitive)."""
+    c = np.asarray(covs, dtype=float).reshape(-1, 3, 3)
+    return 1.0 - gaussian_region_probability(np.zeros((len(c), 3)), c, np.zeros(3), tolerance)
+
+
 def _transition_covariances(tree: Tree) -> FloatArray:
     """The one-step model covariances (3, 3, 3) by primitive index, from the tree's metadata (`grow_tree`)."""
     covs = tree.meta.get("transition_covariances")
@@ -158,6 +167,28 @@ def _transition_covariances(tree: Tree) -> FloatArray:
         raise TailkitError(
             f"the tree's transition_covariances must be three finite 3 x 3 matrices, got shape {out.shape}"
         )
+    return out
+
+
+def _step_goal_probability(
+    tree: Tree, covs: FloatArray, goal: FloatArray, region: ToleranceRegion, every: bool
+) -> FloatArray:
+    """P(one step of each vertex's incoming edge's model, from its parent's prediction, lands in ``region``
+    around ``goal``), (n,); the root's is 1 when its state is in the region.
+
+    The step's distribution is the model's covariance (``covs``, (3, 3, 3) by primitive) turned into the
+    world (`covariance_to_world`) round the vertex's predicted state. Integrated for the vertices in the
+    region (plans end there) or, when ``every``, for all within its radius plus 8 standard deviations of the
+    widest model; the rest cannot reach it and get 0.
+    """
+    out = np.zeros(len(tree))
+    out[0] = float(region.contains(tree.states[0], goal))
+    reach = region.radius + (8.0 * float(np.sqrt(np.linalg.eigvalsh(covs[:, :2, :2]).max())) if every else 0.0)
+    near = np.flatnonzero(np.hypot(*(tree.states[:, :2] - goal[:2]).T) <= reach)
+    near = near[near > 0]
+    if near.size:
+        world = covariance_to_world(covs[tree.kinds[near]], tree.phis[near], tree.directions[near])
+        out[near] = gaussian_region_probability(tree.states[near], world, goal, region)
     return out
 
 
@@ -258,9 +289,8 @@ class Search:
         tolerance: the region around every predicted state that J2's reliability term counts.
         goal_term: "final" (J2's goal term at the last waypoint; default) or "every" (at every waypoint).
         j1: "move" (J1 counts each primitive's u; default) or "all" (u-, u and u+); `J1_READINGS`.
-        j2: "transition" (the reliability term's Pr(X_oi) is one step of the edge's model from the parent's
-            predicted state; default) or "particles" (the vertex's particle set); `J2_READINGS`. The goal
-            term reads the particles either way: how close the belief about the state is to the goal.
+        j2: "transition" (Pr(X_oi), in both of J2's terms, is one step of the edge's model from the parent's
+            predicted state; default) or "particles" (the vertex's particle set); `J2_READINGS`.
     """
 
     def __init__(
@@ -290,13 +320,12 @@ class Search:
         self.j1_time = accumulate(tree.parents, tree.edge_move_time if j1 == "move" else tree.edge_time)  # s
         if j2 == "transition":
             # The one-step probability of landing within the tolerance of the prediction: one number a primitive.
-            zero = np.zeros(3)
-            within = gaussian_region_probability(np.zeros((3, 3)), _transition_covariances(tree), zero, tolerance)
-            per_edge = 1.0 - within[np.maximum(tree.kinds, 0)]
+            covs = _transition_covariances(tree)
+            per_edge = step_unreliability(covs, tolerance)[np.maximum(tree.kinds, 0)]
+            miss = 1.0 - _step_goal_probability(tree, covs, g, goal_region, goal_term == "every")
         else:
             per_edge = 1.0 - region_fraction(tree, tolerance, tree.states)
-        # The goal term reads the particles: 1 - their weighted share within the goal region.
-        miss = 1.0 - region_fraction(tree, goal_region, g)
+            miss = 1.0 - region_fraction(tree, goal_region, g)
         self.accuracy = accumulate(tree.parents, np.where(edge, per_edge + (miss if goal_term == "every" else 0), 0))
         self.collision = accumulate(tree.parents, tree.edge_collision) * J3_UNIT
         # The final waypoint's goal term, when it is not already in the sum.
