@@ -247,9 +247,9 @@ def test_fig9_plans_come_from_one_tree_of_all_primitives_and_a_simple_tree(fake_
             ("simple", 3000),
             ("simple", 3001),
         ]
-        allowed = tuple(Primitive) if label == "U2-only" else ex.COLUMN_PRIMITIVES[label]
         assert all(t.scenario == "open" and t.world == World.paper() for t in mine)
-        assert all(t.replan_config.allowed == allowed and t.replan_config.mode == "adjustable" for t in mine)
+        # Replanning searches by the preference: its trees hold all three primitives in every column.
+        assert all(t.replan_config.allowed == tuple(Primitive) and t.replan_config.mode == "adjustable" for t in mine)
 
 
 def test_fig12_trials_plan_around_the_obstacle():

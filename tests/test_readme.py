@@ -54,6 +54,7 @@ def test_the_readmes_reproduction_figures_are_the_sweep_records():
         f"Fig. 12's four conditions hold in {f12['all']}",
         f"J2 lower by {np.median(mix):.2f} (median of {len(mix)} trees)",
         f"the best U2 plan by {np.median(strikes):.2f} ({len(strikes)})",
+        f"Path-2 is safer than Path-1 in {f12['safer']}, and Path-3 is U1-only in {f12['path3_u1']},",
     ):
         assert phrase in text, phrase
 

@@ -65,7 +65,8 @@ def test_paper_kinds():
 
 def _four_kinds_tree() -> Tree:
     """Four goal plans by hand: 20 U0, 12 U1, 1 U1 + 3 U2 + 2 U1 (Fig. 8's mix) and 4 U2, each step's u taking
-    1.5, 2.0 and 1.6 s for U0, U1, U2, and the last strike's particles half outside the goal region."""
+    1.5, 2.0 and 1.6 s for U0, U1, U2. The last strike ends 12 cm short of the goal, inside the goal region,
+    where a strike lands within it with probability 0.6 (J2's goal term), and half its particles 0.5 m off."""
     chains = {0: [0] * 20, 1: [1] * 12, 2: [1, 2, 2, 2, 1, 1], 3: [2] * 4}
     move = {0: 1.5, 1: 2.0, 2: 1.6}
     states, parents, kinds, times = [paper.START], [-1], [-1], [0.0]
@@ -73,7 +74,8 @@ def _four_kinds_tree() -> Tree:
         prev = 0
         for i, k in enumerate(chain):
             last = i == len(chain) - 1
-            states.append(paper.GOAL if last else (-1.5 + 0.1 * i, 1.8 - 0.3 * row, 0.0))
+            short = 0.12 if row == 3 else 0.0
+            states.append((paper.GOAL[0] - short, *paper.GOAL[1:]) if last else (-1.5 + 0.1 * i, 1.8 - 0.3 * row, 0.0))
             parents.append(prev), kinds.append(k), times.append(move[k])
             prev = len(states) - 1
     n, P = len(states), 16

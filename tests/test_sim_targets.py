@@ -30,11 +30,12 @@ def test_u2_strike_targets():
     assert rotation.mean() >= 2.0  # target: a mean of at least 2 rad (3.91 rad; Appendix A 4.51)
     # Target: Appendix A's sign in at least 80 % of runs (30 of 30). Every strike that reaches the object
     # turns it that way; at the car's strike speed (over 1.5 m/s, tailkit.sim.robot.STRIKE_SPEED) the tail
-    # stands out on the pass, and 1 of 30 strikes misses (7 of 30 commanded at 1.5 m/s; README).
+    # stands out on the pass, and 1 of 30 strikes misses (7 of 30 commanded at 1.5 m/s; the simulation
+    # guide).
     hit = np.hypot(forward, lateral) > 0.03
     assert np.mean(rotation > 0) >= 0.8 and np.all(rotation[hit] > 0) and np.sum(~hit) <= 2
-    # Missed (README, notebook 3): sd dy at most 2 x Appendix A's 0.026 m. The object leaves across the
-    # link that strikes it, and the tail's swing about its whirling shape, weakly damped, turns that link
+    # Missed (the simulation guide, notebook 3): sd dy at most 2 x Appendix A's 0.026 m. The object leaves
+    # across the link that strikes it, and the tail's swing about its whirling shape, weakly damped, turns that link
     # by tens of degrees from run to run: 0.51 m over 1.2 m of travel.
     assert 0.4 <= lateral.std(ddof=1) <= 0.6 and lateral.std(ddof=1) > 2 * _paper_sd("U2")[1]
 
@@ -50,9 +51,9 @@ def test_u1_kind():
     # Met: one cluster (no gap over 2 cm), rotation of Appendix A's sign in every run.
     assert np.diff(np.sort(forward)).max() <= 0.02 and 0.15 <= np.median(forward) <= 0.40
     assert np.all(rotation > 0)
-    # Missed (README): the lateral sign. The car drags on the line 0.16 m to the -s side of the object,
-    # pulling from 16-22 degrees off phi, and the object follows the pull: dy -0.034 m against Appendix A's
-    # +0.052 m, in every run.
+    # Missed (the simulation guide, which says why the drag stays along phi): the lateral sign. The car drags
+    # on the line 0.16 m to the -s side of the object, pulling from 16-22 degrees off phi, and the object
+    # follows the pull: dy -0.034 m against Appendix A's +0.052 m, in every run.
     assert np.all(lateral < 0) and PAPER.model("U1").mean[1] > 0
 
 
@@ -77,8 +78,8 @@ def test_u0_targets():
     # Met up to d = 0.2 m: the object moves d +- 25 % along phi (every run).
     short = d <= 0.2
     assert short.sum() >= 15 and np.all(np.abs(forward[short] / d[short] - 1) <= 0.25)
-    # Nearly met above (the README): the chain has passed wholly round the object after about 0.6 m of drag,
-    # so the object moves at most about 0.22 m, 0.76-0.92 d for d in (0.21, 0.25] m (29 of 30 runs in all
+    # Nearly met above (the simulation guide): the chain has passed wholly round the object after about 0.6 m
+    # of drag, so the object moves at most about 0.22 m, 0.76-0.92 d for d in (0.21, 0.25] m (29 of 30 runs in all
     # within d +- 25 %).
     assert 0.18 <= forward.max() <= 0.23
     assert np.mean(np.abs(forward / d - 1) <= 0.25) >= 0.9

@@ -6,7 +6,10 @@
   primitives; the *simple* planner executes the plan of a simple-mode tree grown with the same seed, the
   other two the plan of the adjustable tree (Sec. VI-B). A column whose kind of plan (U0-only, U1-only,
   U1 + U2, U2-only: `COLUMN_PRIMITIVES`) that tree does not give is planned in a tree of only its
-  primitives, and the trials' ``replan_config.allowed`` says so (`fig9_trials` prints which and why).
+  primitives (`fig9_trials` prints which and why). That restriction stands in for the paper's tree giving
+  the column's kind; it is not the preference. Replanning searches by the preference, as the paper's
+  replanning phase does ("those preferences can be effective with the adjustable + replanning planner"),
+  so its trees hold all three primitives (``replan_config``) in every column.
 * Fig. 12: the obstacle scenario (`tailkit.world.World.fig12`), the paper's three preferences Path-1..3 on
   one tree of all three primitives (a simple-mode tree for the simple planner), each planner x 10 trials;
   collisions and arrivals (within 0.30 m) counted.
@@ -264,7 +267,7 @@ def _expand(
     settings: ClosedLoopSettings | None,
 ) -> list[Trial]:
     """Every preference x planner x trial as a `Trial` (trial t of every case has the same seed);
-    ``plans[label][planner]`` is the plan that planner executes and the tree settings it came from."""
+    ``plans[label][planner]`` is the plan that planner executes and the tree settings replanning grows with."""
     settings = settings or SETTINGS
     return [
         Trial(
@@ -316,7 +319,8 @@ def fig9_trials(
     columns: Iterable[str] = tuple(paper.FIG9_PREFERENCES),
 ) -> list[Trial]:
     """The trials of Figs. 9-11: the Fig. 8 preferences in one tree of all three primitives x planners x
-    ``trials``; a column whose kind of plan that tree cannot give is planned in a tree of its primitives.
+    ``trials``; a column whose kind of plan that tree cannot give is planned in a tree of its primitives,
+    and replanning still grows trees of all three (the module docstring).
     ``columns`` selects Fig. 9's columns (labels of `tailkit.paper.FIG9_PREFERENCES`); a column's trees have
     the same seeds whichever others are selected."""
     planners = _check_planners(planners)
@@ -337,9 +341,8 @@ def fig9_trials(
         got = {p: dict(plan.counts) for p, (plan, _) in plans[label].items()}
         print(f"{label}: the tree of all three primitives gives {got}; planning it in a tree of {allowed} only")
         own = replace(config, allowed=allowed)
-        plans[label] = _plans_by_planner(primitive_set, world, own, seed + 1 + k, {label: alpha}, planners, progress)[
-            label
-        ]
+        restricted = _plans_by_planner(primitive_set, world, own, seed + 1 + k, {label: alpha}, planners, progress)
+        plans[label] = {p: (plan, config) for p, (plan, _) in restricted[label].items()}
     return _expand("open", plans, primitive_set, world, trials, seed, settings)
 
 
