@@ -47,7 +47,7 @@ from tailkit.motion_models import Primitive, ToleranceRegion, aim
 from tailkit.planning.rrt import PlannerConfig, check_pose_free, check_robot_clear, grow_tree
 from tailkit.planning.search import GOAL_REGION, GOAL_TERMS, Plan, Search
 from tailkit.primitives import PrimitiveSet
-from tailkit.robot import TRACKER_ERROR, Observation, Robot
+from tailkit.robot import BACK_UP, TRACKER_ERROR, Observation, Robot
 from tailkit.validation import FloatArray, integer_at_least, pose
 from tailkit.world import World
 
@@ -370,21 +370,44 @@ def _replan(
     goal_region: ToleranceRegion,
     base: PlannerConfig | None,
 ) -> Plan | None:
-    """A new plan from the observed state, or None when the new tree cannot reach the goal."""
+    """A new plan from the observed state, or None when no tree from it reaches the goal.
+
+    An object struck against a wall lies closer to it than a tree may start from; it is planned from as far
+    inside as that needs, up to the tracker's error (`inside_walls`). A robot that has no room to turn
+    where it stands (at a wall, facing it) backs straight up before its next approach, as the robot
+    interface says (`tailkit.robot.BACK_UP`), so the tree is grown from the first backed-up pose that
+    gives one.
+    """
     base = base or PlannerConfig(directions=tuple(sorted({int(x) for x in plan.directions})) or (1, -1))
     config = replace(base, n_nodes=settings.replan_nodes, n_particles=settings.replan_particles)
-    obj, robot_pose = obs.object_pose, obs.robot_pose
-    try:  # an observed state the tree cannot start from (tracker error near a wall or the object): no new plan
-        check_pose_free(world, obj, primitive_set.system.r, "observed object")
-        check_pose_free(world, robot_pose, config.robot_radius, "observed robot")
-        check_robot_clear(obj, robot_pose, config.robot_radius)
-    except TailkitError:
-        return None
-    try:
-        tree = grow_tree(obj, world, primitive_set, config, rng, robot_start=robot_pose, progress=False)
-        return Search(tree, goal, goal_region, goal_term=settings.goal_term).plan(plan.alpha)
-    except PlanningError:
-        return None
+    obj = inside_walls(world, obs.object_pose, primitive_set.system.r, TRACKER_ERROR)
+    for back in (0.0, *BACK_UP):
+        robot_pose = obs.robot_pose.copy()
+        robot_pose[:2] -= back * np.array([math.cos(robot_pose[2]), math.sin(robot_pose[2])])
+        try:  # a state no tree can start from (in a wall or an obstacle, the robot on the object or boxed in)
+            check_pose_free(world, obj, primitive_set.system.r, "observed object")
+            check_pose_free(world, robot_pose, config.robot_radius, "observed robot")
+            check_robot_clear(obj, robot_pose, config.robot_radius)
+            tree = grow_tree(obj, world, primitive_set, config, rng, robot_start=robot_pose, progress=False)
+        except TailkitError:  # PlanningError too: the tree could not grow from there
+            continue
+        try:
+            return Search(tree, goal, goal_region, goal_term=settings.goal_term).plan(plan.alpha)
+        except PlanningError:  # the tree grew but reaches no goal: no new plan
+            return None
+    return None
+
+
+def inside_walls(world: World, pose: ArrayLike, radius: float, most: float) -> FloatArray:
+    """``pose`` (3,) moved inside the arena's walls until a disc of ``radius`` (m) lies clear of them, if that
+    takes at most ``most`` m; else the pose as it is. Obstacles are not considered."""
+    q = np.array(pose, dtype=float)
+    xmin, ymin, xmax, ymax = world.bounds
+    margin = radius + 1e-3
+    inside = q.copy()
+    inside[0] = min(max(q[0], xmin + margin), xmax - margin)
+    inside[1] = min(max(q[1], ymin + margin), ymax - margin)
+    return inside if float(np.hypot(*(inside[:2] - q[:2]))) <= most else q
 
 
 def final_error(result: ExecutionResult, true_final: ArrayLike | None = None) -> float:

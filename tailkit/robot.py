@@ -14,7 +14,9 @@ simulated one (`tailkit.sim.robot.SimulatedRobot`):
 
 A real implementation: ``observe`` reads the tracker; ``execute`` computes the motions with
 `tailkit.primitives.PrimitiveSet.motions` from the observed poses, sends them to the car at the
-primitive's speed and, for U1 and U2, watches the tracker until the object has come to rest.
+primitive's speed and, for U1 and U2, watches the tracker until the object has come to rest. When no
+clear approach leaves from where the car stands (beside a wall, facing it), it backs straight up by the
+first of `BACK_UP` that clears one, as the simulated car does and as replanning assumes.
 
 Execution waits for each call at most ``observe_timeout``, ``execute_timeout`` or ``stop_timeout``
 (`tailkit.execution.ClosedLoopSettings`), then calls ``stop()`` and gives up. Each call runs in a thread of
@@ -43,6 +45,9 @@ from tailkit.validation import FloatArray
 TRACKER_ERROR = 0.05
 #: Heading error of the tracker (rad, uniform +-); the paper gives none, this is tailkit's choice.
 TRACKER_HEADING_ERROR = 0.05
+#: How far (m) a robot with no clear approach from where it stands (against a wall, say) backs straight up,
+#: trying each in turn, before it drives a primitive's approach; replanning plans from those poses too.
+BACK_UP = (0.1, 0.2, 0.3, 0.4)
 
 
 @dataclass(frozen=True, eq=False)

@@ -385,3 +385,47 @@ def test_a_plan_from_the_paper_models_executes_on_the_simulated_robot(kind, goal
         # The strike moves the object towards the goal (the README: 0.65 m a strike along phi).
         start_gap = np.hypot(*(np.asarray(GOAL)[:2] - np.asarray(START)[:2]))
         assert np.hypot(*(robot.scene.object_pose[:2] - np.asarray(GOAL)[:2])) < start_gap - 0.3
+
+
+def test_replanning_backs_the_robot_off_a_wall(plan):
+    """A robot 13 cm from a wall and facing it has no room to turn: no tree grows from where it stands, nor
+    from 0.1 or 0.2 m back. Replanning plans from the first pose backed straight up that gives one."""
+    from tailkit.execution import _replan
+
+    obj, robot = np.array([0.711, 1.5, -5.11]), np.array([0.3, 2.0, 1.9])
+    config = replace(CONFIG, allowed=tuple(Primitive))
+    small = replace(config, n_nodes=2000, n_particles=8)
+    with pytest.raises(PlanningError, match="stopped growing at 1 vertices"):
+        grow_tree(obj, WORLD, PRIMS, small, np.random.default_rng(0), robot_start=robot, progress=False)
+    settings = ClosedLoopSettings(replan_nodes=2000, replan_particles=8)
+    new = _replan(
+        Observation(obj, robot, 0.0),
+        np.asarray(GOAL),
+        plan,
+        WORLD,
+        PRIMS,
+        np.random.default_rng(0),
+        settings,
+        GOAL_REGION,
+        config,
+    )
+    assert new is not None
+    np.testing.assert_allclose(new.states[0], obj)
+    heading = np.array([np.cos(robot[2]), np.sin(robot[2])])
+    np.testing.assert_allclose(new.robots[0][:2], robot[:2] - 0.3 * heading, atol=1e-9)  # the first that grows
+
+
+def test_an_object_touching_a_wall_is_planned_from_just_inside():
+    """An object struck against a wall lies closer to it than its radius allows a tree to start; replanning
+    moves it inside by what that takes (a few mm), never by more than the tracker's error."""
+    from tailkit.execution import inside_walls
+    from tailkit.planning.rrt import check_pose_free
+
+    obj, r = np.array([0.711, 2.060, -5.11]), PRIMS.system.r
+    with pytest.raises(TailkitError, match="within"):
+        check_pose_free(WORLD, obj, r, "object")
+    moved = inside_walls(WORLD, obj, r, TRACKER_ERROR)
+    check_pose_free(WORLD, moved, r, "object")
+    assert 0 < obj[1] - moved[1] < 0.01 and moved[0] == obj[0] and moved[2] == obj[2]
+    beyond = obj + [0.0, 0.2, 0.0]  # 0.2 m into the wall: no tracker puts it there
+    np.testing.assert_array_equal(inside_walls(WORLD, beyond, r, TRACKER_ERROR), beyond)

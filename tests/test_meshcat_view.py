@@ -378,18 +378,26 @@ def _run(robot_end: tuple[float, float], obj_end: tuple[float, float], k: int = 
 
 @pytest.mark.parametrize(
     ("robot_end", "obj_end"),
-    [((1.0, -1.0), (1.1, -0.9)), ((-0.9, 0.9), (-1.0, 1.0)), ((0.0, 0.0), (0.1, 0.0)), ((1.0, -1.0), (-1.0, 1.5))],
+    [
+        ((1.0, -1.0), (1.1, -0.9)),
+        ((-0.9, 0.9), (-1.0, 1.0)),
+        ((0.0, 0.0), (0.1, 0.0)),
+        ((1.0, -1.0), (-1.0, 1.5)),
+        ((2.2, -1.9), (2.3, -1.8)),  # a run over most of the arena: the box is CAMERA_MOST_HALF each way
+    ],
 )
 def test_the_run_box_keeps_the_end_in_the_middle(robot_end: tuple[float, float], obj_end: tuple[float, float]) -> None:
-    """The box is the run's 5-95 % range in size, moved only as far as it takes to put the robot and the
-    object where the run ends within CAMERA_END_OFFSET of its half-size from its centre."""
+    """The box is the run's 5-95 % range in size (at most CAMERA_MOST_HALF each way, unless the run's ends
+    lie further apart), moved only as far as it takes to put the robot and the object where the run ends
+    within CAMERA_END_OFFSET of its half-size from its centre."""
     poses = _run(robot_end, obj_end)
     box = np.array(MeshcatView._run_box(poses))
     centre, half = 0.5 * (box[:2] + box[2:]), 0.5 * (box[2:] - box[:2])
     xy = poses[..., :2].reshape(-1, 2)
     lo, hi = np.percentile(xy, 5, axis=0), np.percentile(xy, 95, axis=0)
     apart = np.abs(np.subtract(robot_end, obj_end))
-    np.testing.assert_allclose(half, np.maximum(0.5 * (hi - lo), apart / (2 * mv.CAMERA_END_OFFSET)))
+    spent = np.minimum(0.5 * (hi - lo), mv.CAMERA_MOST_HALF)
+    np.testing.assert_allclose(half, np.maximum(spent, apart / (2 * mv.CAMERA_END_OFFSET)))
     for end in (robot_end, obj_end):
         assert np.all(np.abs(np.subtract(end, centre)) <= mv.CAMERA_END_OFFSET * half + 1e-12), (end, centre, half)
     # Moved no further than it takes: on each axis, it is the run's centre, or an end point is at the limit.

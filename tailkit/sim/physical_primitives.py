@@ -34,12 +34,10 @@ from tailkit.motion_models import Primitive, to_model_frame
 from tailkit.paths import RobotPath
 from tailkit.primitives import ROBOT_RADIUS, PrimitiveMotions, PrimitiveSet
 from tailkit.pulley import check_drag_distance
+from tailkit.robot import BACK_UP
 from tailkit.sim.scene import Scene
 from tailkit.trajectory import Trajectory
 from tailkit.validation import FloatArray, integer_at_least, positive_number
-
-#: How far (m) the robot tries backing straight up, in turn, when no clear approach leaves from where it is.
-BACK_UP = (0.1, 0.2, 0.3, 0.4)
 
 
 @dataclass(frozen=True)

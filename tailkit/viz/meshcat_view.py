@@ -105,6 +105,10 @@ CAMERA_MARGIN = 0.2
 CAMERA_END_OFFSET = 0.25
 """How far from the framed box's centre the robot and the object may end a run, as a fraction of the box's
 half-size: a quarter keeps them in the middle third of the view, with room for the perspective."""
+CAMERA_MOST_HALF = 1.0
+"""Largest half-size (m) of the box framed for where a run spent its time: a run of strikes spreads over
+most of the arena, and framing all of it draws the 25 cm robot under 30 px across in an output cell. The
+robot and the object where the run ended are framed whatever their distance."""
 
 _START_TIMEOUT = 20.0  # s to wait for the server to report its URLs
 _REPLY_TIMEOUT = 30.0  # s to wait for the server to answer one request
@@ -855,7 +859,8 @@ class MeshcatView:
         """The floor box (m) the camera frames for a run's poses (F, m, 3): robot first, object last.
 
         Its size is the 5-95 % range of every pose (where the run spends its time, so one long approach leg
-        does not shrink the robot and the object to a few pixels), or larger when the run ends with the robot
+        does not shrink the robot and the object to a few pixels), at most :data:`CAMERA_MOST_HALF` each
+        way from its centre, or larger when the run ends with the robot
         and the object far apart. A paused replay shows the last frame, so the box is centred as near the
         range's centre as keeps the robot and the object there within :data:`CAMERA_END_OFFSET` of the box's
         half-size from its centre: in the middle of the view, with as much of the run around them as fits.
@@ -863,7 +868,9 @@ class MeshcatView:
         xy = poses[..., :2].reshape(-1, 2)
         lo, hi = np.percentile(xy, 5, axis=0), np.percentile(xy, 95, axis=0)
         robot, obj = poses[-1, 0, :2], poses[-1, -1, :2]
-        half = np.maximum(0.5 * (hi - lo), np.abs(robot - obj) / (2.0 * CAMERA_END_OFFSET))
+        half = np.maximum(
+            np.minimum(0.5 * (hi - lo), CAMERA_MOST_HALF), np.abs(robot - obj) / (2.0 * CAMERA_END_OFFSET)
+        )
         reach = CAMERA_END_OFFSET * half
         centre = np.clip(0.5 * (lo + hi), np.maximum(robot, obj) - reach, np.minimum(robot, obj) + reach)
         return (*(centre - half), *(centre + half))
