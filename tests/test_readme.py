@@ -46,6 +46,8 @@ def test_the_readmes_reproduction_figures_are_the_sweep_records():
     seeds = len({r["task"]["seed"] for r in records})
     text = " ".join(README.read_text().split())
     mix, strikes = gaps["0.0002"], gaps["0.0003"]
+    fig8 = [r["plans"]["0.0001"] for r in records if r["task"]["figure"] == "fig8"]
+    u1_misses = [p for p in fig8 if p["kind"] != "U1-only"]
     for phrase in (
         f"grows {seeds} 250,000-vertex trees a figure",
         f"U0-only at alpha1 = 1e-5 in {f8['1e-05']}, U1-only at 1e-4 in {f8['0.0001']}",
@@ -55,6 +57,7 @@ def test_the_readmes_reproduction_figures_are_the_sweep_records():
         f"J2 lower by {np.median(mix):.2f} (median of {len(mix)} trees)",
         f"the best U2 plan by {np.median(strikes):.2f} ({len(strikes)})",
         f"Path-2 is safer than Path-1 in {f12['safer']}, and Path-3 is U1-only in {f12['path3_u1']},",
+        f"U1-only at 1e-4 misses in {len(u1_misses)}, {sum(p['counts']['U0'] > 0 for p in u1_misses)} of them with U0",
     ):
         assert phrase in text, phrase
 
@@ -66,7 +69,8 @@ def test_the_readmes_per_metre_figures_are_the_models():
     from tailkit.paper.regimes import step_rate, tie_alpha1
     from tailkit.primitives import PrimitiveSet
 
-    drag, strike = (step_rate(PrimitiveSet.paper(), p) for p in ("U1", "U2"))
+    pulley, drag, strike = (step_rate(PrimitiveSet.paper(), p) for p in ("U0", "U1", "U2"))
+    assert pulley.j2 < 1e-3
     target = float(np.sqrt(1e-4 * 2e-4))
     gap = (strike.j2_per_metre - drag.j2_per_metre) * (1 - target) / target  # ms/m of J1 the tie needs
     text = " ".join(README.read_text().split())
@@ -77,6 +81,8 @@ def test_the_readmes_per_metre_figures_are_the_models():
         f"at {target:.2e} (midway on a log scale)".replace("e-0", "e-"),
         f"would take {(strike.j1_per_metre + gap) * drag.travel / 1e3:.2f} s instead of {drag.j1 / 1e3:.2f} s",
         f"or a strike {(drag.j1_per_metre - gap) * strike.travel / 1e3:.2f} s instead of {strike.j1 / 1e3:.2f} s",
+        f"a full U0 drag costs {pulley.j1_per_metre / 1e3:.2f} s of J1 a metre, only "
+        f"{100 * (pulley.j1_per_metre / drag.j1_per_metre - 1):.0f} % more than U1, and no J2",
     ):
         assert phrase in text, phrase
 
