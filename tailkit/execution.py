@@ -44,6 +44,7 @@ from numpy.typing import ArrayLike
 from tailkit.command import Command
 from tailkit.errors import PlanningError, TailkitError
 from tailkit.motion_models import Primitive, ToleranceRegion, aim
+from tailkit.paths import RobotPath
 from tailkit.planning.rrt import PlannerConfig, check_pose_free, check_robot_clear, grow_tree
 from tailkit.planning.search import GOAL_REGION, GOAL_TERMS, Plan, Search
 from tailkit.primitives import PrimitiveSet
@@ -381,11 +382,13 @@ def _replan(
     base = base or PlannerConfig(directions=tuple(sorted({int(x) for x in plan.directions})) or (1, -1))
     config = replace(base, n_nodes=settings.replan_nodes, n_particles=settings.replan_particles)
     obj = inside_walls(world, obs.object_pose, primitive_set.system.r, TRACKER_ERROR)
+    try:  # an object in a wall or an obstacle (beyond the tracker's error): no tree starts there
+        check_pose_free(world, obj, primitive_set.system.r, "observed object")
+    except TailkitError:
+        return None
     for back in (0.0, *BACK_UP):
-        robot_pose = obs.robot_pose.copy()
-        robot_pose[:2] -= back * np.array([math.cos(robot_pose[2]), math.sin(robot_pose[2])])
-        try:  # a state no tree can start from (in a wall or an obstacle, the robot on the object or boxed in)
-            check_pose_free(world, obj, primitive_set.system.r, "observed object")
+        robot_pose = RobotPath.straight(obs.robot_pose, -back).end if back else obs.robot_pose
+        try:  # a robot in a wall, on the object, or with no room to turn: no tree grows from there
             check_pose_free(world, robot_pose, config.robot_radius, "observed robot")
             check_robot_clear(obj, robot_pose, config.robot_radius)
             tree = grow_tree(obj, world, primitive_set, config, rng, robot_start=robot_pose, progress=False)
@@ -403,7 +406,7 @@ def inside_walls(world: World, pose: ArrayLike, radius: float, most: float) -> F
     takes at most ``most`` m; else the pose as it is. Obstacles are not considered."""
     q = np.array(pose, dtype=float)
     xmin, ymin, xmax, ymax = world.bounds
-    margin = radius + 1e-3
+    margin = radius + 1e-3  # 1 mm more: a disc exactly touching the wall counts as in it
     inside = q.copy()
     inside[0] = min(max(q[0], xmin + margin), xmax - margin)
     inside[1] = min(max(q[1], ymin + margin), ymax - margin)

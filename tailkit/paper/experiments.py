@@ -259,7 +259,8 @@ def _is_kind(plan: Plan, allowed: tuple[Primitive, ...]) -> bool:
 
 def _expand(
     scenario: str,
-    plans: dict[str, dict[str, tuple[Plan, PlannerConfig]]],
+    plans: dict[str, dict[str, Plan]],
+    config: PlannerConfig,
     primitive_set: PrimitiveSet,
     world: World,
     trials: int,
@@ -267,22 +268,13 @@ def _expand(
     settings: ClosedLoopSettings | None,
 ) -> list[Trial]:
     """Every preference x planner x trial as a `Trial` (trial t of every case has the same seed);
-    ``plans[label][planner]`` is the plan that planner executes and the tree settings replanning grows with."""
+    ``plans[label][planner]`` is the plan that planner executes, ``config`` the trees replanning grows."""
     settings = settings or SETTINGS
+    replan = replace(config, mode="adjustable")
     return [
-        Trial(
-            scenario,
-            label,
-            planner,
-            seed * 1000 + t,
-            plan,
-            primitive_set,
-            world,
-            replace(config, mode="adjustable"),
-            settings,
-        )
+        Trial(scenario, label, planner, seed * 1000 + t, plan, primitive_set, world, replan, settings)
         for label, by_planner in plans.items()
-        for planner, (plan, config) in by_planner.items()
+        for planner, plan in by_planner.items()
         for t in range(trials)
     ]
 
@@ -295,7 +287,7 @@ def _plans_by_planner(
     preferences: dict[str, tuple[float, float, float]],
     planners: list[str],
     progress: bool,
-) -> dict[str, dict[str, tuple[Plan, PlannerConfig]]]:
+) -> dict[str, dict[str, Plan]]:
     """Each preference's plan for each planner: simple from a simple-mode tree, the others from the
     adjustable tree (both grown with ``seed``)."""
     searches = {
@@ -303,7 +295,7 @@ def _plans_by_planner(
         for mode in dict.fromkeys("simple" if p == "simple" else "adjustable" for p in planners)
     }
     return {
-        label: {p: (searches["simple" if p == "simple" else "adjustable"].plan(alpha), config) for p in planners}
+        label: {p: searches["simple" if p == "simple" else "adjustable"].plan(alpha) for p in planners}
         for label, alpha in preferences.items()
     }
 
@@ -336,14 +328,15 @@ def fig9_trials(
         if label not in preferences:
             continue
         allowed = COLUMN_PRIMITIVES[label]
-        if all(_is_kind(plan, allowed) for plan, _ in plans[label].values()):
+        if all(_is_kind(plan, allowed) for plan in plans[label].values()):
             continue
-        got = {p: dict(plan.counts) for p, (plan, _) in plans[label].items()}
+        got = {p: dict(plan.counts) for p, plan in plans[label].items()}
         print(f"{label}: the tree of all three primitives gives {got}; planning it in a tree of {allowed} only")
         own = replace(config, allowed=allowed)
-        restricted = _plans_by_planner(primitive_set, world, own, seed + 1 + k, {label: alpha}, planners, progress)
-        plans[label] = {p: (plan, config) for p, (plan, _) in restricted[label].items()}
-    return _expand("open", plans, primitive_set, world, trials, seed, settings)
+        plans[label] = _plans_by_planner(primitive_set, world, own, seed + 1 + k, {label: alpha}, planners, progress)[
+            label
+        ]
+    return _expand("open", plans, config, primitive_set, world, trials, seed, settings)
 
 
 def fig12_trials(
@@ -360,7 +353,7 @@ def fig12_trials(
     world = World.fig12()
     config = PlannerConfig(n_nodes=n_nodes, directions=paper.DIRECTIONS)
     plans = _plans_by_planner(primitive_set, world, config, seed, paper.FIG12_PREFERENCES, planners, progress)
-    return _expand("obstacle", plans, primitive_set, world, trials, seed, settings)
+    return _expand("obstacle", plans, config, primitive_set, world, trials, seed, settings)
 
 
 #: The shape experiment's cases (Sec. VI-D beside Fig. 9): Fig. 9 columns and the planner. The U1 + U2
